@@ -19,9 +19,9 @@ import platform
 from pathlib import Path
 
 from dessin import atomic
-from dessin.objective import Problem, benchmark_evaluate
-from dessin.pose import load_pose, scenario_names
-from dessin.statics import CONTACT_MODELS
+from dessin.optimize.objective import Problem, benchmark_evaluate
+from dessin.model.pose import load_pose, scenario_names
+from dessin.physics.statics import CONTACT_MODELS
 
 
 def _one_blas_thread():
@@ -52,7 +52,7 @@ def main() -> None:
                 one = benchmark_evaluate(problem, (1,), repeats=20)[0]
                 fd = benchmark_evaluate(problem, (64,), repeats=5, sigma=1e-6)[0]
                 cma = benchmark_evaluate(problem, (64,), repeats=5, sigma=0.05)[0]
-                k = problem.scene.n_points if model == "friction" else problem.scene.n_contacts
+                k = problem.constraints.n_points if model == "friction" else problem.constraints.n_contacts
                 label = Path(name).stem
                 row = {"pose": label, "contact_model": model, "force_solver": args.force_solver, "force_points": k, "b1": one, "b64_fd": fd, "b64_cma": cma}
                 rows.append(row)

@@ -1,4 +1,4 @@
-"""Rebuild the six shipped scenarios (host/dessin/scenarios/pose*.json), the paper's Figure 4.
+"""Rebuild the six shipped scenarios (host/dessin/data/scenarios/pose*.json), the paper's Figure 4.
 
 Each pose is hand-chosen base angles plus a small least-squares solve for the
 parts that must touch: soles flat on z = 0, palms on the desk / the wall,
@@ -6,9 +6,9 @@ within the ranges of motion. Run: .venv/bin/python scripts/make_scenarios.py
 """
 import json, sys, numpy as np
 from scipy.optimize import least_squares
-from dessin.body import default_model
-from dessin.kinematics import forward, whole_body_com
-from dessin.pose import pose_from_dict
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward, whole_body_com
+from dessin.model.pose import pose_from_dict
 m = default_model()
 D = np.deg2rad
 AX = {"z": 0, "x": 1, "y": 2}
@@ -139,7 +139,7 @@ out["pose6"] = doc("pose6", "6: sitting slumped: thighs and shanks on a chair, r
 import re
 from pathlib import Path
 
-FOLDER = Path(__file__).resolve().parent.parent / "host" / "dessin" / "scenarios"
+FOLDER = Path(__file__).resolve().parent.parent / "host" / "dessin" / "data" / "scenarios"
 
 
 def _compact(d: dict) -> str:

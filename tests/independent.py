@@ -7,7 +7,7 @@ Rotation for the ZXY convention, one body at a time.
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dessin.body import default_model
+from dessin.model.body import default_model
 
 
 def scalar_fk(root_p, root_r, joints, model=None):

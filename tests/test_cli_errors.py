@@ -73,7 +73,7 @@ def test_an_output_that_is_a_folder(tmp_path, capsys):
 
 
 def test_render_bench_json_in_a_missing_folder(tmp_path, capsys):
-    from dessin import render_bench
+    from dessin.view import bench as render_bench
 
     assert render_bench.main(["--json", str(tmp_path / "no" / "rb.json"), "--no-window"]) == 2
     err = capsys.readouterr().err

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from dessin.envelope import FixedForces
-from dessin.objective import Problem
-from dessin.pose import load_pose
+from dessin.physics.envelope import FixedForces
+from dessin.optimize.objective import Problem
+from dessin.model.pose import load_pose
 
 
 def _near(problem, noise, seed=0):

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from dessin.body import default_model
-from dessin.kinematics import forward, subtree_mask, whole_body_com
-from dessin.pose import Pose
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward, subtree_mask, whole_body_com
+from dessin.model.pose import Pose
 from independent import scalar_fk
 
 M = default_model()

@@ -3,7 +3,7 @@
 import numpy as np
 from scipy.optimize import lsq_linear, nnls as scipy_nnls
 
-from dessin.nnls import nnls
+from dessin.physics.nnls import nnls
 
 
 def test_plain_nnls_matches_scipy():

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from dessin.body import default_model
+from dessin.model.body import default_model
 from dessin.errors import UserError
-from dessin.objective import OPTIONS, Problem, benchmark_evaluate, register_option
-from dessin.pose import Contact, Pose, Target, pose_from_dict
+from dessin.optimize.objective import OPTIONS, Problem, benchmark_evaluate, register_option
+from dessin.model.pose import Contact, Pose, Target, pose_from_dict
 
 M = default_model()
 FLOOR = np.array([0.0, 0.0, 1.0])

@@ -9,11 +9,11 @@ import json
 import numpy as np
 import pytest
 
-from dessin.benchmark import edited, feet_distance
-from dessin.body import default_model
+from dessin.optimize.benchmark import edited, feet_distance
+from dessin.model.body import default_model
 from dessin.cli import main
-from dessin.optimizer import PaperSettings, optimize
-from dessin.pose import load_pose
+from dessin.optimize.methods import PaperSettings, optimize
+from dessin.model.pose import load_pose
 
 MODEL = default_model()
 SMALL = PaperSettings(maxiter=20)
@@ -144,7 +144,7 @@ def test_suggestion_stays_where_the_user_put_the_body(name):
 
 def test_search_space_argument_searches_only_that_space():
     # A caller's own decision vector: here the left arm's angles only, root held.
-    from dessin.search_space import SearchSpace, axes_mask
+    from dessin.optimize.search_space import SearchSpace, axes_mask
 
     pose = load_pose("pose3")
     space = SearchSpace(pose, MODEL, free_axes=axes_mask({"shoulder_l": "zxy", "elbow_l": "y"}, MODEL), free_root=False)
@@ -158,7 +158,7 @@ def test_search_space_argument_searches_only_that_space():
 
 
 def test_search_space_and_budget_misuse_are_refused():
-    from dessin.search_space import SearchSpace
+    from dessin.optimize.search_space import SearchSpace
 
     pose = load_pose("pose3")
     with pytest.raises(ValueError, match="budget"):

@@ -5,8 +5,8 @@ from importlib import resources
 
 import numpy as np
 
-from dessin.body import default_model
-from dessin.passive import mirror_coefficients, passive_model
+from dessin.model.body import default_model
+from dessin.model.passive import mirror_coefficients, passive_model
 
 M = default_model()
 P = passive_model(M)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dessin.errors import UserError
-from dessin.pose import Pose, RangeWarning, load_pose, pose_from_dict
+from dessin.model.pose import Pose, RangeWarning, load_pose, pose_from_dict
 
 
 def _doc(**kw):

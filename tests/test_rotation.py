@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from dessin.rotation import euler_zxy_axes, euler_zxy_from_matrix, matrix_from_euler_zxy, rot_x, rot_y, rot_z
+from dessin.model.rotation import euler_zxy_axes, euler_zxy_from_matrix, matrix_from_euler_zxy, rot_x, rot_y, rot_z
 
 rng = np.random.default_rng(7)
 

@@ -5,9 +5,9 @@ import warnings
 import numpy as np
 import pytest
 
-from dessin.body import default_model
-from dessin.kinematics import forward
-from dessin.pose import load_pose, scenario_names
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward
+from dessin.model.pose import load_pose, scenario_names
 
 MODEL = default_model()
 NAMES = [f"pose{i}" for i in range(1, 7)]

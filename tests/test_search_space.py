@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from dessin.body import default_model
-from dessin.pose import load_pose
-from dessin.search_space import SearchSpace
+from dessin.model.body import default_model
+from dessin.model.pose import load_pose
+from dessin.optimize.search_space import SearchSpace
 
 MODEL = default_model()
 
@@ -55,7 +55,7 @@ def test_input_outside_the_range_is_clipped_into_it():
 def test_axes_mask_from_names():
     import pytest
 
-    from dessin.search_space import axes_mask
+    from dessin.optimize.search_space import axes_mask
 
     mask = axes_mask({"elbow_l": "y", "shoulder_r": "zxy"}, MODEL)
     assert mask.sum() == 4 and mask[MODEL.joint_index("elbow_l"), 2]

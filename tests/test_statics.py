@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from dessin.body import default_model
+from dessin.model.body import default_model
 from dessin.commands.statics import statics_report
-from dessin.objective import Problem
-from dessin.pose import Contact, Load, Pose
+from dessin.optimize.objective import Problem
+from dessin.model.pose import Contact, Load, Pose
 from independent import scalar_fk
 
 M = default_model()
@@ -80,7 +80,7 @@ def _random_pose(rng) -> Pose:
 
 def _fixed_forces(problem: Problem, statics) -> list:
     """(body, local point, force) of every contact force and load, from the solver's output."""
-    sc = problem.scene
+    sc = problem.constraints
     if statics.contact_model == "paper":
         local = sc.contact_local
     else:
@@ -113,10 +113,10 @@ def test_statics_json_matches_virtual_work():
     problem = Problem(pose)
     report = statics_report(problem)
     fixed = []
-    pts = problem.scene.point_local
+    pts = problem.constraints.point_local
     for k, c in enumerate(report["contacts"]):
         fixed.append((M.body_index(c["body"]), pts[k], np.array(c["force"])))
-    for b, m, loc in zip(problem.scene.load_body, problem.scene.load_mass, problem.scene.load_local):
+    for b, m, loc in zip(problem.constraints.load_body, problem.constraints.load_mass, problem.constraints.load_local):
         fixed.append((int(b), loc, m * G))
     expected = _virtual_work_torques(pose, fixed)
     got = np.array([report["joints"][j]["torque"] for j in M.joint_names])
@@ -159,7 +159,7 @@ def test_feasible_pose_is_balanced(model):
     np.testing.assert_allclose(st.forces[0].sum(axis=0), -52.7 * G, atol=1e-5)
     if model == "friction":
         assert st.feasible[0]
-        normals = problem.scene.contact_normal[st.point_contact]
+        normals = problem.constraints.contact_normal[st.point_contact]
         fn = np.einsum("ki,ki->k", st.forces[0], normals)
         ft = np.linalg.norm(st.forces[0] - fn[:, None] * normals, axis=1)
         assert (fn >= -1e-9).all() and (ft <= 0.6 * fn + 1e-6).all()  # inside the friction cones
@@ -266,7 +266,7 @@ def test_friction_forces_minimise_the_weighted_torques():
     pose.contacts.append(Contact("hand_r", np.array([-1.0, 0.0, 0.0])))
     problem = Problem(pose)
     ev = problem.evaluate(*problem.x0)
-    sc, st = problem.scene, ev.statics
+    sc, st = problem.constraints, ev.statics
     axes, centres, rot, org = _axes_and_centres(pose)
     inside = np.zeros((M.n_joints, M.n_bodies), bool)  # joint j moves body i: i descends from j + 1
     for i in range(1, M.n_bodies):

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from dessin.body import default_model
-from dessin.pose import Contact, Pose
+from dessin.model.body import default_model
+from dessin.model.pose import Contact, Pose
 
 M = default_model()
 

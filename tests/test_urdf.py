@@ -7,9 +7,9 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from dessin.body import default_model
-from dessin.kinematics import forward
-from dessin.urdf import urdf_text
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward
+from dessin.formats.urdf import urdf_text
 
 M = default_model()
 
@@ -20,7 +20,7 @@ def robot():
 
 
 def _rot(axis, angle):
-    """Rodrigues rotation about a unit axis (independent of dessin.rotation)."""
+    """Rodrigues rotation about a unit axis (independent of dessin.model.rotation)."""
     k = np.asarray(axis, dtype=float)
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx

@@ -10,7 +10,7 @@ Quick start (embedding)::
 
     bus = Bus.from_models([(i, "XL330-M288") for i in range(1, 27)],
                           eeprom={"Return Delay Time": 0, "Baud Rate": 3})   # a configured doll
-    # or: bus = Bus.from_doll("calibration/reference_doll.toml")   # [[servo]] id+model, [button] id
+    # or: bus = Bus.from_doll("host/dessin/data/dolls/reference.toml")   # [[servo]] id+model, [button] id
     with PtyServer(bus, link="/tmp/dessin-doll") as server:
         print(server.port)              # "/dev/pts/N": give it to PortHandler(...)
         s = bus.servo(5)

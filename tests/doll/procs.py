@@ -12,12 +12,12 @@ import threading
 import time
 from contextlib import contextmanager
 
-from dessin.bus import open_doll_bus
-from dessin.doll import load_doll
-from dessin.link import DollLink
-from dessin.motion import configure
-from dessin.pose import load_pose
-from dessin.sim_doll import SimDoll
+from dessin.doll.bus import open_doll_bus
+from dessin.doll.description import load_doll
+from dessin.doll.link import DollLink
+from dessin.doll.motion import configure
+from dessin.model.pose import load_pose
+from dessin.doll.simulated import SimDoll
 
 DESSIN = [sys.executable, "-m", "dessin"]
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from dessin.bus import DollFault, check_unstuffed, decode_hardware_error, decode_status_error, item, to_bytes, to_signed
-from dessin.doll import load_doll
-from dessin.ticks import Ticks
+from dessin.doll.bus import DollFault, check_unstuffed, decode_hardware_error, decode_status_error, item, to_bytes, to_signed
+from dessin.doll.description import load_doll
+from dessin.doll.ticks import Ticks
 
 
 def test_signed_items_are_twos_complement():

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from dessin import calibration
-from dessin.bus import open_doll_bus
-from dessin.doll import doll_from_dict, load_doll
-from dessin.link import DollLink
-from dessin.sim_doll import SimDoll
+from dessin.doll import calibration
+from dessin.doll.bus import open_doll_bus
+from dessin.doll.description import doll_from_dict, load_doll
+from dessin.doll.link import DollLink
+from dessin.doll.simulated import SimDoll
 
 RNG = np.random.default_rng(11)
 

@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dessin.bus import DollFault, find_port, open_doll_bus
-from dessin.doll import load_doll
+from dessin.doll.bus import DollFault, find_port, open_doll_bus
+from dessin.doll.description import load_doll
 from dessin.errors import UserError
-from dessin.link import DollLink
-from dessin.pose import load_pose
-from dessin.sim_doll import SimDoll
+from dessin.doll.link import DollLink
+from dessin.model.pose import load_pose
+from dessin.doll.simulated import SimDoll
 
 from procs import Sim, history_path, run_process
 
@@ -46,7 +46,7 @@ def test_scan_lists_every_device(tmp_path, sim):
 
 
 def test_history_lists_and_sends_back(tmp_path, sim):
-    from dessin.history import History
+    from dessin.doll.history import History
     h = History(history_path(tmp_path))
     h.append("captured", load_pose("pose3"))
     p, out, err = run_process(tmp_path, "history")
@@ -149,8 +149,8 @@ def test_sim_link_and_a_mixed_model_doll(tmp_path):
     try:
         assert s.ready["link"] == str(link_path)
         doll = load_doll(path)
-        from dessin.history import History
-        from dessin.pose import Pose
+        from dessin.doll.history import History
+        from dessin.model.pose import Pose
         goal = Pose.zero()
         m = doll.model
         goal.joints[m.joint_index("shoulder_r")] = np.deg2rad([20, -35, 0])
@@ -177,7 +177,7 @@ def test_calibrate_check_agrees_on_a_fresh_sim(tmp_path, sim):
 
 def test_scan_finds_devices_that_answer_late():
     # A loaded bus: a third of the replies come later than a single ping waits.
-    from dessin.bus import Bus, scan
+    from dessin.doll.bus import Bus, scan
     with SimDoll(seed=3) as sim:
         sim.bus.fault("delay", 0.06, 0.3, 3)
         with Bus(sim.port, DOLL.baud_rate, retries=2) as bus:

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from dessin.doll import doll_from_dict, load_doll
-from dessin.rotation import matrix_from_euler_zxy
-from dessin.servo_angles import ServoMap, chain_angles, chain_rotation
-from dessin.ticks import Ticks
+from dessin.doll.description import doll_from_dict, load_doll
+from dessin.model.rotation import matrix_from_euler_zxy
+from dessin.doll.servo_angles import ServoMap, chain_angles, chain_rotation
+from dessin.doll.ticks import Ticks
 
 RNG = np.random.default_rng(4)
 

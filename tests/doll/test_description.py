@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dessin.doll import load_doll, reference_doll_path
+from dessin.doll.description import load_doll, reference_doll_path
 from dessin.errors import UserError
 
 REF = reference_doll_path().read_text()

@@ -2,11 +2,11 @@
 
 import numpy as np
 
-from dessin import doll_scene
-from dessin.doll import load_doll
-from dessin.doll_search import DollSearchSpace, suggest
-from dessin.pose import load_pose
-from dessin.servo_angles import ServoMap
+from dessin.doll import scene as doll_scene
+from dessin.doll.description import load_doll
+from dessin.doll.search import DollSearchSpace, suggest
+from dessin.model.pose import load_pose
+from dessin.doll.servo_angles import ServoMap
 
 
 def test_suggestion_is_reachable_within_limits_and_better():

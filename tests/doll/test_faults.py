@@ -15,8 +15,8 @@ import time
 import numpy as np
 import pytest
 
-from dessin.doll import load_doll
-from dessin.pose import Pose
+from dessin.doll.description import load_doll
+from dessin.model.pose import Pose
 
 from procs import history_path, read_history, run_process
 

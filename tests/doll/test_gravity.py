@@ -8,13 +8,13 @@ import time
 import numpy as np
 import pytest
 
-from dessin.bus import DollFault
-from dessin.doll import doll_from_dict, load_doll
-from dessin.doll_gravity import DollGravity
-from dessin.kinematics import forward
-from dessin.motion import move
-from dessin.pose import load_pose
-from dessin.servo_angles import ServoMap
+from dessin.doll.bus import DollFault
+from dessin.doll.description import doll_from_dict, load_doll
+from dessin.doll.gravity import DollGravity
+from dessin.model.kinematics import forward
+from dessin.doll.motion import move
+from dessin.model.pose import load_pose
+from dessin.doll.servo_angles import ServoMap
 
 from procs import connected
 

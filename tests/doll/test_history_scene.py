@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from dessin import doll_scene
+from dessin.doll import scene as doll_scene
 from dessin.errors import UserError
-from dessin.history import History, default_path
-from dessin.pose import Pose, load_pose
+from dessin.doll.history import History, default_path
+from dessin.model.pose import Pose, load_pose
 
 
 def test_history_format_and_order(tmp_path):
@@ -51,7 +51,7 @@ def test_scene_detection_finds_the_floor_contacts():
     assert sorted(c.body for c in pose.contacts) == ["foot_l", "foot_r"]
     # Kneel-like: the left thigh lifted forward, so only the right foot stays down.
     bent = zero.copy()
-    from dessin.body import default_model
+    from dessin.model.body import default_model
     m = default_model()
     bent[m.joint_index("hip_l"), 2] = np.deg2rad(-60)
     pose = doll_scene.place(bent, doll_scene.resolve(None))

@@ -4,11 +4,12 @@ the simulated board, running the firmware's C core), idle before and done after.
 import threading
 import time
 
-from dessin import doll_scene, session as session_module
-from dessin.bus import item
-from dessin.history import History
-from dessin.link import LED_BUSY, LED_DONE, LED_IDLE
-from dessin.session import Session
+from dessin.doll import scene as doll_scene
+from dessin.doll import session as session_module
+from dessin.doll.bus import item
+from dessin.doll.history import History
+from dessin.doll.link import LED_BUSY, LED_DONE, LED_IDLE
+from dessin.doll.session import Session
 
 from procs import connected
 

@@ -3,9 +3,9 @@
 
 import numpy as np
 
-from dessin.doll import load_doll
-from dessin.servo_angles import ServoMap
-from dessin.ticks import Ticks
+from dessin.doll.description import load_doll
+from dessin.doll.servo_angles import ServoMap
+from dessin.doll.ticks import Ticks
 
 from procs import read_history, run_process
 
@@ -35,7 +35,7 @@ def test_run_once_moves_the_doll_to_the_suggestion(tmp_path, sim):
     now = np.deg2rad([state["pose"]["joints"][n] for n in names])
     for joint, idx in doll.chains.items():
         j = names.index(joint)
-        from dessin.rotation import matrix_from_euler_zxy
+        from dessin.model.rotation import matrix_from_euler_zxy
         r = matrix_from_euler_zxy(now[j]).T @ matrix_from_euler_zxy(goal[j])
         assert np.rad2deg(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1))) < 2.0, joint
     # The suggestion is not the captured pose (the optimizer did something).

@@ -6,8 +6,8 @@ import time
 import numpy as np
 import pytest
 
-from dessin.doll import load_doll
-from dessin.motion import move
+from dessin.doll.description import load_doll
+from dessin.doll.motion import move
 
 DOLL = load_doll()
 
@@ -84,9 +84,9 @@ def test_goals_beyond_the_limits_are_clamped(rig):
 
 
 def test_a_nudged_pose_warm_starts_from_the_last_suggestion(rig, tmp_path):
-    from dessin import doll_scene
-    from dessin.history import History
-    from dessin.session import CycleReport, Session
+    from dessin.doll import scene as doll_scene
+    from dessin.doll.history import History
+    from dessin.doll.session import CycleReport, Session
 
     sim, link = rig
     session = Session(link, History(tmp_path / "history.jsonl"), doll_scene.resolve("pose2"), log=lambda m: None)

@@ -4,8 +4,8 @@ import time
 
 import numpy as np
 
-from dessin.pose import load_pose
-from dessin.view_link import connect_sim
+from dessin.model.pose import load_pose
+from dessin.view.doll_link import connect_sim
 
 
 def test_view_link_reads_sends_and_releases():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dessin.body import default_model
-from dessin.pose import Contact, Pose
+from dessin.model.body import default_model
+from dessin.model.pose import Contact, Pose
 
 
 def standing(**joints_deg) -> Pose:
@@ -37,6 +37,6 @@ def bbox(mask: np.ndarray) -> tuple[int, int, int, int]:
 
 @pytest.fixture(scope="session")
 def renderer():
-    from dessin.picture import shared_renderer
+    from dessin.view.picture import shared_renderer
 
     return shared_renderer()

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dessin import bvh
-from dessin.body import default_model
+from dessin.formats import bvh
+from dessin.model.body import default_model
 from dessin.errors import UserError
-from dessin.pose import Pose
-from dessin.rotation import matrix_from_euler_zxy, rot_axis
+from dessin.model.pose import Pose
+from dessin.model.rotation import matrix_from_euler_zxy, rot_axis
 
 from .conftest import standing
 
@@ -98,7 +98,7 @@ def test_bad_files_name_the_problem(text, message):
 
 def test_the_commands_round_trip_through_files(tmp_path):
     from dessin.cli import main
-    from dessin.pose import load_pose
+    from dessin.model.pose import load_pose
 
     pose = random_pose(np.random.default_rng(3))
     src = tmp_path / "in.json"

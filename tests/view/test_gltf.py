@@ -6,9 +6,9 @@ import numpy as np
 import pygltflib
 from scipy.spatial.transform import Rotation
 
-from dessin import gltf
-from dessin.body import default_model
-from dessin.mannequin import default_mannequin
+from dessin.formats import gltf
+from dessin.model.body import default_model
+from dessin.view.mannequin import default_mannequin
 
 from .conftest import standing
 

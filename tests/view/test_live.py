@@ -8,8 +8,8 @@ import time
 
 import numpy as np
 
-from dessin.live_suggestion import LiveSuggester, changed, default_optimize
-from dessin.pose_source import DemoSource, FileSource
+from dessin.view.live_suggestion import LiveSuggester, changed, default_optimize
+from dessin.view.pose_source import DemoSource, FileSource
 
 from .conftest import standing
 
@@ -21,7 +21,7 @@ def test_demo_source_bends_joints_over_time_within_range():
     clock[0] = 1.3
     b = src()
     assert changed(a, b, np.deg2rad(1.0))
-    from dessin.body import default_model
+    from dessin.model.body import default_model
 
     rng = default_model().joint_range
     free = rng[..., 1] > rng[..., 0]

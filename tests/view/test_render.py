@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dessin import png
-from dessin.picture import camera_for, scene_for
-from dessin.picture import picture as _picture
+from dessin.view import png
+from dessin.view.picture import camera_for, scene_for
+from dessin.view.picture import picture as _picture
 
 from .conftest import bbox, figure_mask, standing
 

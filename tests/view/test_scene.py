@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from dessin import png
-from dessin.body import default_model
-from dessin.drawables import build_scene, convex_hull_2d, inside_polygon, statics_of
-from dessin.strength import effort_color, effort_ratio, joint_strengths
+from dessin.view import png
+from dessin.model.body import default_model
+from dessin.optimize.objective import pose_statics
+from dessin.view.drawables import build_drawing, convex_hull_2d, inside_polygon
+from dessin.model.strength import effort_color, effort_ratio, joint_strengths
 
 from .conftest import standing
 
@@ -24,7 +25,7 @@ def test_convex_hull_and_inside():
 
 
 def test_standing_has_its_centre_of_mass_over_the_feet():
-    scene = build_scene(standing())
+    scene = build_drawing(standing())
     assert len(scene.support) >= 4
     assert scene.com_inside is True
     assert abs(scene.floor_z) < 1e-9
@@ -32,19 +33,19 @@ def test_standing_has_its_centre_of_mass_over_the_feet():
     # centre of mass (on the midline) outside its polygon.
     pose = standing(hip_l=(0, 40, 0))
     pose.contacts = [c for c in pose.contacts if c.body == "foot_r"]
-    one_leg = build_scene(pose)
+    one_leg = build_drawing(pose)
     assert one_leg.support[:, 1].max() < -0.03
     assert one_leg.com_inside is False
 
 
 def test_statics_give_arrows_that_carry_the_weight():
     pose = standing()
-    st = statics_of(pose)
+    st = pose_statics(pose)
     assert st is not None
     weight = MODEL.total_mass * 9.81
     assert np.isclose(st.forces[:, 2].sum(), weight, rtol=1e-3)
-    with_arrows = build_scene(pose, statics=st)
-    without = build_scene(pose)
+    with_arrows = build_drawing(pose, statics=st)
+    without = build_drawing(pose)
     assert len(with_arrows.marks.positions) > len(without.marks.positions)  # arrows join the COM sign
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from dessin import png
+from dessin.view import png
 
 from .conftest import figure_mask
 
@@ -61,7 +61,7 @@ def test_view_without_a_display_is_one_clear_error(tmp_path):
 
 
 def test_view_of_a_port_defaults_to_the_reference_doll():
-    from dessin.sim_doll import SimDoll
+    from dessin.doll.simulated import SimDoll
 
     with SimDoll() as sim:
         r = xvfb(DESSIN, "view", "--port", sim.port, "--no-suggest", "--frames", "3", "--size", "320x240")

@@ -14,9 +14,9 @@ import sys
 import time
 from pathlib import Path
 
-from dessin.live_suggestion import LiveSuggester, default_optimize
-from dessin.pose_source import DemoSource
-from dessin.window import Viewer
+from dessin.view.live_suggestion import LiveSuggester, default_optimize
+from dessin.view.pose_source import DemoSource
+from dessin.view.window import Viewer
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from view.conftest import standing  # noqa: E402

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import sys
 
-from dessin import atomic, benchmark
+from dessin import atomic
+from dessin.optimize import benchmark
 from dessin.errors import UserError
-from dessin.optimizer import CONTACT_MODELS, QUICK_PAPER_MAXITER
-from dessin.pose import scenario_names
+from dessin.optimize.methods import CONTACT_MODELS, QUICK_PAPER_MAXITER
+from dessin.model.pose import scenario_names
 
 
 def register(sub) -> None:

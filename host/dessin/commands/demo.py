@@ -3,7 +3,7 @@
 The simulator (sim/dxlsim) starts in-process on a pty with the reference doll
 (26 XL330-M288 and the button board running the firmware's C core). A
 scripted hand bends the torque-off doll into a paper scenario and presses the
-button; the host runs the real loop (:class:`dessin.session.Session`) over
+button; the host runs the real loop (:class:`dessin.doll.session.Session`) over
 the pty with the real dynamixel-sdk: read, optimize (LED busy), safe motion,
 verify; the hand presses again to release. The report gives each stage's
 time, the joint-torque reduction, the contacts used and every joint's
@@ -21,16 +21,17 @@ import threading
 import time
 from pathlib import Path
 
-from dessin import atomic, doll_scene
-from dessin.bus import DollFault, open_doll_bus
-from dessin.doll import load_doll
-from dessin.doll_search import BUDGETS
-from dessin.history import History
-from dessin.link import DollLink
-from dessin.motion import configure
-from dessin.pose import load_pose, scenario_names
-from dessin.session import DEFAULT_BUDGET, Session
-from dessin.sim_doll import SimDoll
+from dessin import atomic
+from dessin.doll import scene as doll_scene
+from dessin.doll.bus import DollFault, open_doll_bus
+from dessin.doll.description import load_doll
+from dessin.doll.search import BUDGETS
+from dessin.doll.history import History
+from dessin.doll.link import DollLink
+from dessin.doll.motion import configure
+from dessin.model.pose import load_pose, scenario_names
+from dessin.doll.session import DEFAULT_BUDGET, Session
+from dessin.doll.simulated import SimDoll
 
 EXIT_FAULT = 3
 

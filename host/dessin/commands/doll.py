@@ -14,15 +14,15 @@ import sys
 import numpy as np
 
 from dessin import atomic
-from dessin.bus import Bus, DollFault, model_name, open_doll_bus, scan, find_port
-from dessin.doll import load_doll
+from dessin.doll.bus import Bus, DollFault, model_name, open_doll_bus, scan, find_port
+from dessin.doll.description import load_doll
 from dessin.errors import UserError
-from dessin.doll_scene import resolve
-from dessin.doll_search import BUDGETS
-from dessin.history import History
-from dessin.link import DollLink
-from dessin.motion import configure, move
-from dessin.session import DEFAULT_BUDGET, Session
+from dessin.doll.scene import resolve
+from dessin.doll.search import BUDGETS
+from dessin.doll.history import History
+from dessin.doll.link import DollLink
+from dessin.doll.motion import configure, move
+from dessin.doll.session import DEFAULT_BUDGET, Session
 
 EXIT_FAULT = 3
 
@@ -30,7 +30,7 @@ EXIT_FAULT = 3
 def _doll_args(p, *, doll: bool = True) -> None:
     p.add_argument("--port", help="serial device (default: the one U2D2 plugged in)")
     if doll:
-        p.add_argument("--doll", help="doll description (default: calibration/reference_doll.toml)")
+        p.add_argument("--doll", help="doll description (default: the shipped reference doll)")
 
 
 def register(sub) -> None:
@@ -100,7 +100,7 @@ def run(args) -> int:
 
 
 def read(args) -> int:
-    from dessin.doll_scene import place
+    from dessin.doll.scene import place
 
     doll = load_doll(args.doll)
     if args.output:
@@ -193,7 +193,7 @@ def _ask(message: str) -> None:
 
 def calibrate_cmd(args) -> int:
     if args.action != "check":  # before the procedure, not after it
-        from dessin.doll import reference_doll_path
+        from dessin.doll.description import reference_doll_path
 
         atomic.check_writable(args.output or args.doll or reference_doll_path())
     return _drive(args, lambda link: _calibrate(link, args))
@@ -202,8 +202,8 @@ def calibrate_cmd(args) -> int:
 def _calibrate(link: DollLink, args) -> int:
     import threading
 
-    from dessin import calibration
-    from dessin.doll import reference_doll_path
+    from dessin.doll import calibration
+    from dessin.doll.description import reference_doll_path
 
     doll = link.doll
     if args.action == "check":

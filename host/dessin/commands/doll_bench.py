@@ -21,16 +21,17 @@ import sys
 import threading
 import time
 
-from dessin import atomic, doll_scene
-from dessin.bus import open_doll_bus
-from dessin.doll import load_doll
-from dessin.doll_search import BUDGETS
-from dessin.history import History
-from dessin.link import DollLink
-from dessin.motion import configure
-from dessin.pose import load_pose, scenario_names
-from dessin.session import DEFAULT_BUDGET, Session
-from dessin.sim_doll import SimDoll
+from dessin import atomic
+from dessin.doll import scene as doll_scene
+from dessin.doll.bus import open_doll_bus
+from dessin.doll.description import load_doll
+from dessin.doll.search import BUDGETS
+from dessin.doll.history import History
+from dessin.doll.link import DollLink
+from dessin.doll.motion import configure
+from dessin.model.pose import load_pose, scenario_names
+from dessin.doll.session import DEFAULT_BUDGET, Session
+from dessin.doll.simulated import SimDoll
 
 PRESS_TO_MOTION_TARGET_S = 1.0
 READ_BACK_TARGET_HZ = 50.0

@@ -48,7 +48,7 @@ def register_pose_format(formats, name: str, help: str, writer: str) -> None:
 def _export_pose(args, writer: str) -> int:
     from dessin import atomic
     from dessin.errors import UserError
-    from dessin.pose import load_pose
+    from dessin.model.pose import load_pose
 
     atomic.check_writable(args.output)
     pose = load_pose(args.pose)

@@ -1,4 +1,4 @@
-"""``dessin export glb POSE -o FILE.glb``: the posed mannequin as glTF 2.0 binary (dessin.gltf)."""
+"""``dessin export glb POSE -o FILE.glb``: the posed mannequin as glTF 2.0 binary (dessin.formats.gltf)."""
 
 from __future__ import annotations
 
@@ -6,4 +6,4 @@ from dessin.commands.export import register_pose_format
 
 
 def register(formats) -> None:
-    register_pose_format(formats, "glb", "the posed mannequin as glTF 2.0 binary (one node per body)", "dessin.gltf")
+    register_pose_format(formats, "glb", "the posed mannequin as glTF 2.0 binary (one node per body)", "dessin.formats.gltf")

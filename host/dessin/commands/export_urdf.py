@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dessin import atomic
 from dessin.errors import UserError
-from dessin.urdf import urdf_text
+from dessin.formats.urdf import urdf_text
 
 
 def register(formats) -> None:

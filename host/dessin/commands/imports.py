@@ -4,7 +4,8 @@ from __future__ import annotations
 
 
 def _bvh(args) -> int:
-    from dessin import atomic, bvh
+    from dessin import atomic
+    from dessin.formats import bvh
     from dessin.errors import UserError
 
     atomic.check_writable(args.output)

@@ -7,8 +7,8 @@ import sys
 
 from dessin import atomic
 from dessin.errors import UserError
-from dessin.optimizer import CONTACT_MODELS, METHODS, PaperSettings, optimize
-from dessin.pose import load_pose
+from dessin.optimize.methods import CONTACT_MODELS, METHODS, PaperSettings, optimize
+from dessin.model.pose import load_pose
 
 
 def register(sub) -> None:

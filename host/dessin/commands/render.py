@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from dessin.camera import VIEWS
+from dessin.view.camera import VIEWS
 from dessin.errors import UserError
-from dessin.pose import load_pose
+from dessin.model.pose import load_pose
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -32,8 +32,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from dessin import atomic, png
-    from dessin.picture import picture
+    from dessin import atomic
+    from dessin.view import png
+    from dessin.view.picture import picture
 
     size = parse_size(args.size)
     atomic.check_writable(args.output)

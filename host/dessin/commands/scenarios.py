@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dessin.pose import load_pose, scenario_names
+from dessin.model.pose import load_pose, scenario_names
 
 
 def register(sub) -> None:

@@ -14,15 +14,15 @@ Runs until stdin closes or ``quit``.
 
 from __future__ import annotations
 
-from dessin.doll import load_doll
+from dessin.doll.description import load_doll
 from dessin.errors import UserError
-from dessin.pose import load_pose
-from dessin.sim_doll import SimDoll
+from dessin.model.pose import load_pose
+from dessin.doll.simulated import SimDoll
 
 
 def register(sub) -> None:
     p = sub.add_parser("sim", help="run the simulated doll on a pty (JSON-lines control on stdin)")
-    p.add_argument("--doll", help="doll description (default: calibration/reference_doll.toml)")
+    p.add_argument("--doll", help="doll description (default: the shipped reference doll)")
     p.add_argument("--link", help="also make this symlink to the pty")
     p.add_argument("--seed", type=int, default=0, help="seed of the random faults")
     p.add_argument("--byte-time", action="store_true", help="pace replies at the client's baud rate")

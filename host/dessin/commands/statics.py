@@ -12,9 +12,9 @@ from __future__ import annotations
 import json
 import sys
 
-from dessin.objective import Problem
-from dessin.pose import load_pose
-from dessin.statics import CONTACT_MODELS, DEFAULT_CONTACT_MODEL
+from dessin.optimize.objective import Problem
+from dessin.model.pose import load_pose
+from dessin.physics.statics import CONTACT_MODELS, DEFAULT_CONTACT_MODEL
 
 
 def register(sub) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from dessin.camera import VIEWS
+from dessin.view.camera import VIEWS
 from dessin.commands.render import parse_size
 from dessin.errors import UserError
 
@@ -13,7 +13,7 @@ def register(sub) -> None:
     p = sub.add_parser("view", help="the live 3D window (a pose file, a doll, or the simulated doll)")
     p.add_argument("pose", nargs="?", metavar="POSE", help="a pose file or shipped scenario (the start pose with --demo)")
     p.add_argument("--port", help="mirror the doll on this serial port")
-    p.add_argument("--doll", metavar="FILE", help="doll description (default: calibration/reference_doll.toml)")
+    p.add_argument("--doll", metavar="FILE", help="doll description (default: the shipped reference doll)")
     p.add_argument("--sim", action="store_true", help="mirror the built-in simulated doll")
     p.add_argument("--demo", action="store_true", help="a virtual user slowly bends the pose's joints")
     p.add_argument("--no-suggest", action="store_true", help="show the pose only, no background optimisation")
@@ -28,8 +28,8 @@ def register(sub) -> None:
 
 
 def _source(args):
-    from dessin import pose_source
-    from dessin.pose import Pose, load_pose
+    from dessin.view import pose_source
+    from dessin.model.pose import Pose, load_pose
 
     if args.port or args.sim:
         link = pose_source.connect_sim(args.doll) if args.sim else pose_source.connect(args.port, args.doll)
@@ -44,8 +44,8 @@ def _source(args):
 
 
 def run(args) -> int:
-    from dessin.live_suggestion import LiveSuggester
-    from dessin.window import Viewer
+    from dessin.view.live_suggestion import LiveSuggester
+    from dessin.view.window import Viewer
 
     if args.screenshot and not args.frames:
         raise UserError("--screenshot needs --frames N (or press P in the window)")

@@ -1,0 +1,402 @@
+"""The bus client: the doll's servos and button board over dynamixel-sdk.
+
+One :class:`Bus` owns one serial port (a U2D2, or the simulator's pty) and
+speaks Protocol 2.0 through the real SDK (``PortHandler`` and
+``Protocol2PacketHandler``). Control-table addresses come from
+``data/control_table.toml``.
+
+Reading is careful about freshness. The SDK's ``GroupSyncRead`` keeps the
+data of a previous round for the IDs after the first one that failed and
+drops each reply's error byte, so this module drives the same SDK calls
+(``syncReadTx`` then ``readRx`` per ID, in ID order) itself: every value it
+returns was answered to a request sent during that call, IDs that did not
+answer are asked again (alone or in smaller groups) a bounded number of
+times, and a servo that still does not answer is an error, never an old
+value. The error bytes are kept: an Alert bit (a latched hardware error)
+is decoded by reading Hardware Error Status and named with the servo's joint.
+
+Errors: :class:`~dessin.errors.UserError` for set-up problems the user fixes
+(no port, missing or wrong servos); :class:`DollFault` for faults while the
+doll runs (lost servo, hardware error), which the caller answers by turning
+torque off.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import time
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import dynamixel_sdk as sdk
+
+from dessin.doll.description import Doll
+from dessin.errors import UserError
+
+ALERT_BIT = 0x80
+LATE_REPLY_GRACE_S = 0.03  # quiet time that ends the wait for stragglers before a read after a retry
+
+
+class DollFault(Exception):
+    """A fault while the doll is connected: the caller turns torque off and exits non-zero."""
+
+
+class LostDevices(DollFault):
+    """Devices that stopped answering; ``ids`` names them."""
+
+    def __init__(self, message: str, ids: list[int]):
+        super().__init__(message)
+        self.ids = ids
+
+
+@functools.cache
+def table() -> dict:
+    text = resources.files("dessin").joinpath("data/control_table.toml").read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+def item(model: str, name: str) -> tuple[int, int]:
+    """(address, size) of a control-table item of a model ("XL330-M288", "button")."""
+    return tuple(table()["item"][model][name])
+
+
+def decode_hardware_error(bits: int) -> list[str]:
+    names = table()["hardware_error_bits"]
+    return [names.get(str(b), f"hardware error bit {b}") for b in range(8) if bits >> b & 1]
+
+
+def decode_status_error(err: int) -> str:
+    return table()["status_errors"].get(str(err & 0x7F), f"error {err & 0x7F}")
+
+
+def to_signed(value: int, size: int) -> int:
+    """Two's complement: positions decoded as unsigned make servos swing violently."""
+    bits = 8 * size
+    return value - (1 << bits) if value >= 1 << (bits - 1) else value
+
+
+def to_bytes(value: int, size: int) -> list[int]:
+    return list(int(value & ((1 << 8 * size) - 1)).to_bytes(size, "little"))
+
+
+def check_unstuffed(params: list[int], what: str) -> None:
+    """dynamixel-sdk 4.1 sends packets needing byte stuffing unstuffed (NOTES.md): refuse them."""
+    for i in range(len(params) - 2):
+        if params[i] == 0xFF and params[i + 1] == 0xFF and params[i + 2] == 0xFD:
+            raise DollFault(f"{what}: the value would put FF FF FD on the wire, which dynamixel-sdk sends malformed")
+
+
+# ---------------------------------------------------------------- ports
+
+
+def u2d2_ports() -> list[str]:
+    """Serial devices with the U2D2's USB IDs (pyserial's list_ports)."""
+    from serial.tools import list_ports
+
+    ids = table()["u2d2"]
+    return sorted(p.device for p in list_ports.comports() if p.vid == ids["vid"] and p.pid == ids["pid"])
+
+
+def find_port(port: str | None) -> str:
+    """``--port``, or the one U2D2 plugged in."""
+    if port:
+        if not Path(port).exists():
+            raise UserError(f"--port {port}: no such device; plug the U2D2 in or leave --port out to find it")
+        return port
+    found = u2d2_ports()
+    if not found:
+        ids = table()["u2d2"]
+        raise UserError(f"no U2D2 found (USB {ids['vid']:04x}:{ids['pid']:04x}); plug it in or pass --port PORT")
+    if len(found) > 1:
+        raise UserError(f"several U2D2s found ({', '.join(found)}); pass --port PORT")
+    return found[0]
+
+
+def _set_low_latency(port: str) -> None:
+    """FTDI adapters buffer 16 ms by default; 1 ms makes reads fast (best effort)."""
+    name = Path(os.path.realpath(port)).name
+    knob = Path(f"/sys/bus/usb-serial/devices/{name}/latency_timer")
+    try:
+        if knob.exists() and knob.read_text().strip() != "1":
+            knob.write_text("1")
+    except OSError:
+        pass
+
+
+# ---------------------------------------------------------------- the bus
+
+
+@dataclass
+class Reply:
+    data: list[int]
+    error: int
+
+
+class Bus:
+    """One Protocol 2.0 bus. ``retries``: attempts per read before an ID counts as lost."""
+
+    def __init__(self, port: str, baud_rate: int = 1_000_000, *, retries: int = 40):
+        self.port_name = port
+        self.baud_rate = baud_rate
+        self.retries = retries
+        self.port = sdk.PortHandler(port)
+        self.ph = sdk.Protocol2PacketHandler()
+        self.stats = {"reads": 0, "retries": 0, "writes": 0}
+        self._late_replies_possible = False
+        try:
+            ok = self.port.openPort()
+        except Exception as e:  # pyserial raises SerialException / OSError
+            why = getattr(e, "strerror", None) or str(e)
+            raise UserError(f"cannot open ({why}); is it the U2D2's serial device?", where=port) from None
+        if not ok:
+            raise UserError(f"cannot open {port}")
+        _set_low_latency(port)
+        self.set_baud(baud_rate)
+
+    def recover(self) -> None:
+        """After an interrupted transaction (Ctrl-C inside the SDK): the port is
+        left marked busy and may hold half a packet; free and drain it."""
+        self.port.is_using = False
+        try:
+            self.port.clearPort()
+        except Exception:
+            pass
+        self._late_replies_possible = True
+
+    def close(self) -> None:
+        try:
+            self.port.closePort()
+        except Exception:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def set_baud(self, baud_rate: int) -> None:
+        if not self.port.setBaudRate(baud_rate):
+            raise UserError(f"{self.port_name}: cannot set {baud_rate} baud")
+        self.baud_rate = baud_rate
+
+    # --- single-device transactions (retried) ---
+
+    def ping(self, dxl_id: int, tries: int = 10) -> int | None:
+        """Model number of ``dxl_id``, or None when it does not answer."""
+        for _ in range(tries):
+            model, result, _err = self.ph.ping(self.port, dxl_id)
+            if result == sdk.COMM_SUCCESS:
+                return model
+        return None
+
+    def read(self, dxl_id: int, address: int, size: int, *, signed: bool = False) -> int:
+        for attempt in range(self.retries):
+            data, result, err = self.ph.readTxRx(self.port, dxl_id, address, size)
+            if result == sdk.COMM_SUCCESS and len(data) == size:
+                if err & 0x7F:
+                    raise DollFault(f"device {dxl_id}: reading address {address}: {decode_status_error(err)}")
+                value = int.from_bytes(bytes(data), "little")
+                return to_signed(value, size) if signed else value
+            self.stats["retries"] += 1
+        raise DollFault(f"device {dxl_id} does not answer (read of address {address}, {self.retries} tries)")
+
+    def write(self, dxl_id: int, address: int, size: int, value: int) -> None:
+        """Write and check the status reply (retried when lost)."""
+        data = to_bytes(value, size)
+        check_unstuffed(data, f"write to device {dxl_id} at {address}")
+        for _ in range(self.retries):
+            result, err = self.ph.writeTxRx(self.port, dxl_id, address, size, data)
+            self.stats["writes"] += 1
+            if result == sdk.COMM_SUCCESS:
+                if err & 0x7F:
+                    raise DollFault(f"device {dxl_id}: writing {value} at address {address}: {decode_status_error(err)}")
+                return
+            self.stats["retries"] += 1
+        raise DollFault(f"device {dxl_id} does not answer (write at address {address}, {self.retries} tries)")
+
+    # --- group transactions ---
+
+    def _sync_read_once(self, address: int, size: int, ids: list[int], got: dict[int, Reply]) -> None:
+        """One Sync Read; every CRC-valid reply of a wanted ID is kept, whatever order.
+
+        The SDK's own ``readRx(id)`` discards valid replies of other IDs while
+        it looks for one that was lost, so one corrupted reply would cost all
+        those after it; reading each status packet with ``rxPacket`` and
+        sorting them by ID keeps them.
+        """
+        result = self.ph.syncReadTx(self.port, address, size, ids, len(ids), False)
+        if result != sdk.COMM_SUCCESS:
+            return
+        want = set(ids)
+        while want:
+            packet, result = self.ph.rxPacket(self.port, False)
+            if result == sdk.COMM_SUCCESS:
+                pid = packet[sdk.PKT_ID]
+                length = sdk.DXL_MAKEWORD(packet[sdk.PKT_LENGTH_L], packet[sdk.PKT_LENGTH_H])
+                if pid in want and length == size + 4:
+                    data = packet[sdk.PKT_PARAMETER0 + 1: sdk.PKT_PARAMETER0 + 1 + size]
+                    got[pid] = Reply(list(data), packet[sdk.PKT_ERROR])
+                    want.discard(pid)
+            elif result == sdk.COMM_RX_TIMEOUT or self.port.isPacketTimeout():
+                return
+
+    def _drain(self) -> None:
+        """Discard input until the line has been quiet for LATE_REPLY_GRACE_S (at most 10 times that)."""
+        end = time.monotonic() + 10 * LATE_REPLY_GRACE_S
+        quiet_since = time.monotonic()
+        self.port.clearPort()
+        while time.monotonic() < end:
+            time.sleep(0.005)
+            if self.port.ser.in_waiting:
+                self.port.clearPort()
+                quiet_since = time.monotonic()
+            elif time.monotonic() - quiet_since >= LATE_REPLY_GRACE_S:
+                return
+
+    def sync_read(self, address: int, size: int, ids: list[int]) -> dict[int, Reply]:
+        """Fresh replies of every ID, or :class:`DollFault` naming who did not answer.
+
+        IDs that fail are asked again, in halving groups, at most ``retries``
+        rounds; the port is drained between rounds so a late reply of one
+        round cannot be taken as another's.
+        """
+        self.stats["reads"] += 1
+        if self._late_replies_possible:
+            # A reply that missed its window in an earlier call may still be
+            # on its way; it must not pass for an answer to this call.
+            self._drain()
+            self._late_replies_possible = False
+        got: dict[int, Reply] = {}
+        pending = list(ids)
+        group = len(pending)
+        for attempt in range(self.retries):
+            for start in range(0, len(pending), group):
+                self._sync_read_once(address, size, pending[start:start + group], got)
+            pending = [i for i in pending if i not in got]
+            if not pending:
+                return got
+            self._late_replies_possible = True
+            self.stats["retries"] += 1
+            group = max(1, group // 2)
+            self.port.clearPort()
+        raise LostDevices(f"no reply from {', '.join(map(str, pending))} at address {address} after {self.retries} tries", pending)
+
+    def sync_write(self, address: int, size: int, values: dict[int, int]) -> None:
+        """One Sync Write (no reply); callers that need certainty read back."""
+        params: list[int] = []
+        for dxl_id, value in values.items():
+            params += [dxl_id] + to_bytes(value, size)
+        check_unstuffed(params, f"sync write at address {address}")
+        result = self.ph.syncWriteTxOnly(self.port, address, size, params, len(params))
+        self.stats["writes"] += 1
+        if result != sdk.COMM_SUCCESS:
+            raise DollFault(f"sync write at address {address} failed to send ({self.ph.getTxRxResult(result)})")
+
+    def sync_write_verified(self, address: int, size: int, values: dict[int, int], *, signed: bool = False) -> None:
+        """Sync Write, read the items back and write again what did not land (a
+        corrupted Sync Write is silently dropped by the servos)."""
+        todo = dict(values)
+        group = len(todo)
+        for _ in range(self.retries):
+            items = list(todo.items())
+            for start in range(0, len(items), group):
+                self.sync_write(address, size, dict(items[start:start + group]))
+            back = self.sync_read(address, size, list(todo))
+            todo = {i: v for i, v in todo.items() if self._value(back[i], size, signed) != v}
+            if not todo:
+                return
+            self.stats["retries"] += 1
+            group = max(1, group // 2)  # a long packet is likelier to be hit: shorten them
+        raise DollFault(f"write at address {address} did not take on {', '.join(map(str, todo))}")
+
+    @staticmethod
+    def _value(reply: Reply, size: int, signed: bool) -> int:
+        v = int.from_bytes(bytes(reply.data[:size]), "little")
+        return to_signed(v, size) if signed else v
+
+    def read_values(self, address: int, size: int, ids: list[int], *, signed: bool = False) -> tuple[dict[int, int], dict[int, int]]:
+        """``({id: value}, {id: error byte})`` from one fresh sync read."""
+        replies = self.sync_read(address, size, ids)
+        return (
+            {i: self._value(r, size, signed) for i, r in replies.items()},
+            {i: r.error for i, r in replies.items()},
+        )
+
+
+SCAN_RECHECKS = 2  # broadcast pings after the ID-by-ID pass (each waits ~0.8 s for all 253 IDs)
+
+
+def scan(bus: Bus, ids=range(0, 253)) -> dict[int, int]:
+    """{id: model number} of every device that answers a ping.
+
+    Each ID is pinged once; then broadcast pings (one slot per ID, a generous
+    timeout) catch a device a loaded bus answered too late, and an ID they
+    find is pinged on its own again (retried) before it counts.
+    """
+    ids = list(ids)
+    found = {}
+    for i in ids:
+        model, result, _ = bus.ph.ping(bus.port, i)
+        if result == sdk.COMM_SUCCESS:
+            found[i] = model
+    for _ in range(SCAN_RECHECKS):
+        seen, _result = bus.ph.broadcastPing(bus.port)
+        for i in sorted(set(seen) & set(ids) - set(found)):
+            model = bus.ping(i)
+            found[i] = seen[i][0] if model is None else model
+    return dict(sorted(found.items()))
+
+
+def model_name(number: int) -> str:
+    for name, n in table()["models"].items():
+        if n == number:
+            return name
+    return f"model {number}"
+
+
+def baud_scan(port: str, doll: Doll, probe_ids: list[int]) -> "Bus":
+    """Open ``port`` at the doll's baud rate, or find the rate its servos answer at."""
+    rates = [doll.baud_rate] + [int(b) for b in table()["baud_codes"] if int(b) != doll.baud_rate]
+    bus = Bus(port, rates[0])
+    for rate in rates:
+        bus.set_baud(rate)
+        if any(bus.ping(i, tries=2) is not None for i in probe_ids[:3]):
+            return bus
+    bus.close()
+    raise UserError(f"{port}: no servo of the doll answers at any baud rate ({', '.join(map(str, rates))}); check power and cables")
+
+
+def check_devices(bus: Bus, doll: Doll) -> None:
+    """Ping every expected device; one error listing every missing or wrong one with its joint."""
+    problems = []
+    expected = [(s.id, s.model_number, s.label) for s in doll.servos]
+    if doll.button_id is not None:
+        expected.append((doll.button_id, table()["models"]["button"], doll.label(doll.button_id)))
+    for dxl_id, want, label in expected:
+        got = bus.ping(dxl_id)
+        if got is None:
+            problems.append(f"{label} does not answer")
+        elif got != want:
+            problems.append(f"{label} is a {model_name(got)}, expected {model_name(want)}")
+    if problems:
+        raise UserError(f"{bus.port_name}: " + "; ".join(problems) + "; check its cable and ID (`dessin scan`)")
+
+
+def open_doll_bus(port: str | None, doll: Doll) -> Bus:
+    """Find the port, the baud rate, and check that every device of the doll is there."""
+    port = find_port(port)
+    bus = baud_scan(port, doll, doll.ids)
+    try:
+        check_devices(bus, doll)
+    except BaseException:
+        bus.close()
+        raise
+    return bus
+
+
+def wait_s(seconds: float) -> None:
+    time.sleep(max(0.0, seconds))

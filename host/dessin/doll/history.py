@@ -1,0 +1,101 @@
+"""The pose history: every captured and suggested pose, one JSON object a line.
+
+``$XDG_DATA_HOME/dessin/history.jsonl`` (default ``~/.local/share/dessin/``),
+pinned in DESIGN.md::
+
+    {"time": "2026-12-12T10:00:00+00:00", "kind": "captured" | "suggested", "pose": {...}}
+
+Each record is appended, flushed and fsynced before the call returns, so a
+crash or a Ctrl-C loses nothing already recorded. Reading tolerates a torn
+last line (a crash mid-write) and says so.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from dessin.errors import UserError
+from dessin.model.pose import Pose, pose_from_dict
+
+KINDS = ("captured", "suggested")
+
+
+def default_path() -> Path:
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "dessin" / "history.jsonl"
+
+
+@dataclass
+class Entry:
+    index: int  # 1-based line number: what `dessin history` shows and takes
+    time: str
+    kind: str
+    pose: dict
+    extra: dict
+
+    def to_pose(self) -> Pose:
+        return pose_from_dict(self.pose, where=f"history entry {self.index}")
+
+
+class History:
+    def __init__(self, path: str | os.PathLike | None = None):
+        self.path = Path(path) if path is not None else default_path()
+
+    def append(self, kind: str, pose: Pose | dict, **extra) -> None:
+        """Append one record and make it durable before returning."""
+        if kind not in KINDS:
+            raise ValueError(f"history kind {kind!r}")
+        record = {
+            "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "kind": kind,
+            "pose": pose.to_dict() if isinstance(pose, Pose) else pose,
+        }
+        record.update(extra)
+        line = json.dumps(record, separators=(",", ":")) + "\n"
+        with self._open() as f:
+            f.write(line)
+            f.flush()
+            os.fsync(f.fileno())
+
+    def check_writable(self) -> None:
+        """Raise a :class:`UserError` now if records cannot be appended (before the doll moves)."""
+        with self._open():
+            pass
+
+    def _open(self):
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            return open(self.path, "a", encoding="utf-8")
+        except OSError as e:
+            raise UserError(f"cannot write the history: {e.strerror or e}; pass --history FILE", where=str(self.path)) from None
+
+    def entries(self) -> list[Entry]:
+        try:
+            lines = self.path.read_text(encoding="utf-8").splitlines()
+        except FileNotFoundError:
+            return []
+        except OSError as e:
+            raise UserError(f"cannot read the history: {e}", where=str(self.path)) from None
+        out = []
+        for n, line in enumerate(lines, 1):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+                entry = Entry(n, rec["time"], rec["kind"], rec["pose"], {k: v for k, v in rec.items() if k not in ("time", "kind", "pose")})
+            except (json.JSONDecodeError, KeyError, TypeError):
+                warnings.warn(f"{self.path}: line {n} is not a history record (torn by a crash?); skipped")
+                continue
+            out.append(entry)
+        return out
+
+    def entry(self, index: int) -> Entry:
+        for e in self.entries():
+            if e.index == index:
+                return e
+        raise UserError(f"no history entry {index}; `dessin history` lists them", where=str(self.path))

@@ -1,0 +1,146 @@
+"""The doll on its bus: servo angles and the button, in the doll's terms.
+
+:class:`DollLink` joins a :class:`~dessin.doll.bus.Bus`, a doll description and
+its calibration. One Sync Read at Present Position (132, 4 bytes) reads every
+servo's position and the button board's Press Count + Button State together
+(the board's table puts them at 132 for exactly this). Every reply's error
+byte is checked: an Alert bit means a latched hardware error, decoded from
+Hardware Error Status and raised as :class:`~dessin.doll.bus.DollFault` naming the
+servo and its joint ("overload on servo 7 (shoulder_l, X)").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dessin.doll.bus import ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item, to_signed
+from dessin.doll.description import CURRENT_CONTROL, Doll
+from dessin.doll.servo_angles import ServoMap
+from dessin.doll.ticks import Ticks
+
+LED_OFF, LED_IDLE, LED_BUSY, LED_DONE, LED_ERROR = 0, 1, 2, 3, 4
+
+
+@dataclass
+class Reading:
+    ticks: np.ndarray  # (n,) raw Present Position, signed, bus order
+    angles: np.ndarray  # (n,) servo angles, rad
+    press_count: int | None  # the button board's counter (None without a board)
+    button_held: bool
+
+
+class DollLink:
+    def __init__(self, bus: Bus, doll: Doll):
+        self.bus = bus
+        self.doll = doll
+        self.ticks = Ticks(doll)
+        self.map = ServoMap(doll)
+        self.servo_ids = doll.ids
+        self.read_ids = self.servo_ids + ([doll.button_id] if doll.button_id is not None else [])
+        self.position_item = item(doll.servos[0].model, "present_position")
+
+    # --- reading ---
+
+    def read(self) -> Reading:
+        """A fresh reading of every servo (and the button) in one Sync Read."""
+        address, size = self.position_item
+        try:
+            replies = self.bus.sync_read(address, size, self.read_ids)
+        except LostDevices as e:
+            names = ", ".join(self.doll.label(i) for i in e.ids)
+            raise LostDevices(f"lost {names}: no reply after {self.bus.retries} tries (power or cable?)", e.ids) from None
+        self._check_errors({i: r.error for i, r in replies.items()})
+        ticks = np.array(
+            [to_signed(int.from_bytes(bytes(replies[i].data), "little"), size) for i in self.servo_ids], dtype=np.int64
+        )
+        press, held = None, False
+        if self.doll.button_id is not None:
+            data = replies[self.doll.button_id].data
+            press, held = data[0] | data[1] << 8, bool(data[2])
+        return Reading(ticks, self.ticks.angles(ticks), press, held)
+
+    def currents(self) -> dict[int, int]:
+        """{id: Present Current (mA, signed)} of the servos that measure current (XL330)."""
+        ids = [s.id for s in self.doll.servos if s.model in CURRENT_CONTROL]
+        if not ids:
+            return {}
+        address, size = item(self.doll.servo(ids[0]).model, "present_current")
+        values, _ = self.bus.read_values(address, size, ids, signed=True)
+        return values
+
+    def joints(self, angles, reference=None) -> np.ndarray:
+        """Servo angles -> (18, 3) ZXY joint angles."""
+        return self.map.joints_from_servos(angles, reference=reference)
+
+    def _check_errors(self, errors: dict[int, int]) -> None:
+        alerts = [i for i, e in errors.items() if e & ALERT_BIT]
+        if alerts:
+            self.raise_hardware_errors(alerts)
+        bad = {i: e for i, e in errors.items() if e & 0x7F}
+        if bad:
+            i, e = next(iter(bad.items()))
+            raise DollFault(f"{self.doll.label(i)} answered with a {decode_status_error(e)}")
+
+    def hardware_errors(self, ids=None) -> dict[int, int]:
+        """{id: Hardware Error Status} of the servos that have one latched."""
+        address, size = item(self.doll.servos[0].model, "hardware_error_status")
+        values, _ = self.bus.read_values(address, size, list(ids or self.servo_ids))
+        return {i: v for i, v in values.items() if v}
+
+    def raise_hardware_errors(self, ids=None) -> None:
+        errors = self.hardware_errors(ids)
+        if not errors:
+            return
+        parts = [f"{' and '.join(decode_hardware_error(bits))} on {self.doll.label(i)}" for i, bits in errors.items()]
+        raise DollFault("; ".join(parts))
+
+    # --- writing ---
+
+    def _group(self, name: str, values: dict[int, int], *, signed: bool = False, verify: bool = True) -> None:
+        """One item written to many servos, grouped by address (models can differ)."""
+        by_item: dict[tuple[int, int], dict[int, int]] = {}
+        for sid, v in values.items():
+            by_item.setdefault(item(self.doll.servo(sid).model, name), {})[sid] = int(v)
+        for (address, size), group in by_item.items():
+            if verify:
+                self.bus.sync_write_verified(address, size, group, signed=signed)
+            else:
+                self.bus.sync_write(address, size, group)
+
+    def torque(self, on: bool, ids=None) -> None:
+        ids = list(ids or self.servo_ids)
+        self._group("torque_enable", {i: int(on) for i in ids})
+
+    def torque_off_best_effort(self) -> bool:
+        """Torque off every servo, whatever state the bus is in (cleanup path).
+
+        Sends the Sync Write a few times (a corrupted one is dropped silently)
+        and then tries to confirm; returns whether it was confirmed.
+        """
+        self.bus.recover()
+        address, size = item(self.doll.servos[0].model, "torque_enable")
+        for _ in range(3):
+            try:
+                self.bus.sync_write(address, size, {i: 0 for i in self.servo_ids})
+            except Exception:
+                pass
+        try:
+            values, _ = self.bus.read_values(address, size, self.servo_ids)
+            left = [i for i, v in values.items() if v]
+            if left:
+                self._group("torque_enable", {i: 0 for i in left})
+            return True
+        except Exception:
+            return False
+
+    def led(self, mode: int) -> None:
+        """The button board's LED (idle, busy, done, error); silently absent without a board."""
+        if self.doll.button_id is None:
+            return
+        address, size = item("button", "led_mode")
+        try:
+            self.bus.write(self.doll.button_id, address, size, mode)
+        except DollFault:
+            pass  # the LED is a courtesy: never fail a move over it

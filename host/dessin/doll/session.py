@@ -1,0 +1,186 @@
+"""The doll loop: pose by hand, press, get a suggestion, see the doll take it.
+
+One cycle of :meth:`Session.cycle`:
+    torque off -> wait for a press (the board's Press Count; Enter without a
+    board) -> read -> record "captured" -> optimize (LED busy) -> record
+    "suggested" -> move (safe motion) -> verify -> LED done.
+Then the doll holds the suggestion until the next press, which releases
+torque so the user can pose again; ``once`` ends there.
+
+Any fault (hardware error, lost servo, blocked joint) or Ctrl-C: torque off,
+LED error, the stage report so far, and :class:`~dessin.doll.bus.DollFault` (or
+KeyboardInterrupt) to the caller, which exits non-zero. History records are
+durable as soon as they are written, so nothing already captured is lost.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dessin.doll import scene as scenes
+from dessin.doll.search import suggest
+from dessin.doll.history import History
+from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
+from dessin.doll.motion import MoveResult, NotArrived, configure, move
+from dessin.model.pose import Pose
+
+PRESS_POLL_S = 0.005
+# The loop's optimizer budget: "quick" (one local solve) suggests as well as "full"
+# on the six scenarios at a third of the wait (README, doll section: bench-doll numbers).
+DEFAULT_BUDGET = "quick"
+WARM_START_DEG = 10.0
+
+
+@dataclass
+class CycleReport:
+    stages_s: dict[str, float] = field(default_factory=dict)  # read, optimize, move, ...
+    press_to_first_motion_s: float | None = None
+    captured: Pose | None = None
+    suggested: Pose | None = None
+    move: MoveResult | None = None
+    scene: str = ""
+
+    def lines(self) -> list[str]:
+        out = [f"scene: {self.scene}"]
+        out += [f"  {k:<22} {v * 1000:8.1f} ms" for k, v in self.stages_s.items()]
+        if self.press_to_first_motion_s is not None:
+            out.append(f"  {'press -> first motion':<22} {self.press_to_first_motion_s * 1000:8.1f} ms")
+        if self.suggested is not None and self.suggested.report:
+            r = self.suggested.report
+            out.append(
+                f"objective {r.get('objective_before', float('nan')):.4g} -> {r.get('objective_after', float('nan')):.4g}; "
+                f"joint-torque cost reduced {r.get('torque_reduction_pct', float('nan')):.1f} %"
+            )
+        if self.move is not None:
+            errs = self.move.joint_error_deg
+            worst = max(errs, key=errs.get) if errs else None
+            out.append("arrival error (deg): " + ", ".join(f"{j} {e:.2f}" for j, e in errs.items()))
+            if worst:
+                out.append(f"worst joint: {worst} {errs[worst]:.2f} deg")
+            if self.move.clamped:
+                out.append("clamped to limits: " + ", ".join(self.move.clamped))
+            if self.move.not_arrived:
+                out.append("did not arrive (blocked?): " + "; ".join(self.move.not_arrived))
+            held = self.move.hold_current_ma
+            if held:
+                worst = max(held, key=held.get)
+                out.append(f"holding current: worst {worst} {held[worst]} mA of the {self.move.current_cap_ma:.0f} mA "
+                           f"Goal Current cap; median {np.median(list(held.values())):.0f} mA")
+        return out
+
+
+class Session:
+    def __init__(self, link: DollLink, history: History, scene: scenes.Scene, *, method: str = "fast",
+                 seed: int = 0, budget: str = DEFAULT_BUDGET, log=None, enter_key=None):
+        self.link = link
+        self.history = history
+        self.scene = scene
+        self.method = method
+        self.seed = seed
+        self.budget = budget
+        self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        self.enter_key = enter_key or (lambda: sys.stdin.readline())
+        self.last_press = None
+        self.last_suggested: Pose | None = None
+
+    # --- the button ---
+
+    def arm(self) -> None:
+        """Remember the press counter so the next wait sees only new presses."""
+        self.last_press = self.link.read().press_count
+
+    def wait_press(self) -> float:
+        """Block until a new press; returns perf_counter when it was seen."""
+        if self.link.doll.button_id is None:
+            self.enter_key()
+            return time.perf_counter()
+        while True:
+            count = self.link.read().press_count
+            if count != self.last_press:
+                self.last_press = count
+                return time.perf_counter()
+            time.sleep(PRESS_POLL_S)
+
+    # --- one cycle ---
+
+    def warm_start(self, captured: Pose) -> Pose | None:
+        """The previous suggestion, when the user only nudged it (every angle within
+        WARM_START_DEG): the optimizer starts there instead of from scratch."""
+        last = self.last_suggested
+        if last is None or [c.body for c in last.contacts] != [c.body for c in captured.contacts]:
+            return None
+        if np.rad2deg(np.abs(last.joints - captured.joints).max()) > WARM_START_DEG:
+            return None
+        return captured.with_angles(root_position=last.root_position, joints=last.joints)
+
+    def capture(self) -> tuple[Pose, np.ndarray]:
+        reading = self.link.read()
+        joints = self.link.joints(reading.angles)
+        pose = scenes.place(joints, self.scene, self.link.doll.model, name="captured from the doll")
+        return pose, reading.angles
+
+    def cycle(self, report: CycleReport, t_press: float) -> CycleReport:
+        link = self.link
+        report.scene = self.scene.source
+        t = time.perf_counter()
+        captured, angles = self.capture()
+        report.captured = captured
+        self.history.append("captured", captured)
+        report.scene = scenes.describe(captured, self.scene)
+        report.stages_s["read"] = time.perf_counter() - t
+
+        link.led(LED_BUSY)
+        t = time.perf_counter()
+        warm = self.warm_start(captured)
+        suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, budget=self.budget,
+                                    warm_start=warm)
+        self.last_suggested = suggested
+        suggested.name = "suggested for the doll"
+        report.suggested = suggested
+        report.stages_s["optimize"] = time.perf_counter() - t
+        self.history.append("suggested", suggested)
+
+        t = time.perf_counter()
+        result = move(link, target)
+        report.move = result
+        report.stages_s["move"] = result.t_done - t
+        if result.t_first_motion is not None:
+            report.press_to_first_motion_s = result.t_first_motion - t_press
+        if not result.ok:
+            raise NotArrived("did not arrive (blocked?): " + "; ".join(result.not_arrived))
+        link.led(LED_DONE)
+        return report
+
+    def run(self, *, once: bool = False, on_report=None) -> list[CycleReport]:
+        """The loop; returns the cycle reports (raises on faults, torque off first)."""
+        link = self.link
+        reports = []
+        try:
+            link.torque(False)
+            configure(link)
+            link.led(LED_IDLE)
+            self.arm()
+            while True:
+                self.log("pose the doll, then press the button" + (" (Enter)" if link.doll.button_id is None else ""))
+                t_press = self.wait_press()
+                report = CycleReport()
+                reports.append(report)
+                try:
+                    self.cycle(report, t_press)
+                finally:
+                    if on_report:
+                        on_report(report)
+                self.log("holding the suggested pose; press again to release")
+                self.wait_press()
+                link.torque(False)
+                link.led(LED_IDLE)
+                if once:
+                    return reports
+        except BaseException:  # a fault, Ctrl-C or a bug: never leave torque on
+            link.torque_off_best_effort()
+            link.led(LED_ERROR)
+            raise

@@ -1,0 +1,149 @@
+"""The simulated doll: the simulator's bus (sim/dxlsim) seen through a doll description.
+
+:class:`SimDoll` builds a :mod:`dxlsim` bus from a doll file, serves it on a
+pty, and plays the user's hand in the doll's own terms: ``pose(joints)`` bends
+every torque-off servo so the doll takes the given ZXY joint angles (through
+the same calibration and servo map the host uses, so the host reads back
+what the hand set), and ``joints()`` reports the doll's pose. Gravity loads
+it: while it runs, every servo's load torque (what Present Current follows,
+and what the Goal Current cap must cover) is the statics of the pose it
+stands in (:mod:`dessin.doll.gravity`), recomputed whenever a servo has
+moved, plus any extra load a test puts on a servo (``extra_load``). Used by
+``dessin sim`` (its ``pose`` command and the ``pose`` field of ``state``),
+``dessin demo`` and the tests.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from dessin.doll.calibration import file_position_limits
+from dessin.doll.description import Doll, load_doll
+from dessin.doll.gravity import DollGravity
+from dessin.errors import UserError
+from dessin.doll.servo_angles import ServoMap
+from dessin.doll.ticks import Ticks
+
+
+def _dxlsim():
+    try:
+        import dxlsim
+    except ImportError:
+        raise UserError("the simulator (sim/dxlsim) is not installed; run `make setup`") from None
+    return dxlsim
+
+
+GRAVITY_PERIOD_S = 0.04  # how often the loads follow the pose (a moving doll's servos travel < 4 degrees meanwhile)
+
+
+class SimDoll:
+    def __init__(self, doll: Doll | None = None, *, link: str | None = None, seed: int = 0, byte_time: bool = False):
+        dxlsim = _dxlsim()
+        self.doll = doll or load_doll()
+        self.map = ServoMap(self.doll)
+        self.ticks = Ticks(self.doll)
+        try:
+            self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed)
+        except Exception as e:  # the firmware library may fail to build
+            raise UserError(f"cannot start the simulated doll: {e}") from None
+        self._program_position_limits()
+        if self.doll.button_id is not None and not any(getattr(d, "id", None) == self.doll.button_id for d in self.bus.raw_devices):
+            raise UserError("the simulated button board (sim/dxlsim/button_board.py) is not available")
+        self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time)
+        self.gravity = DollGravity(self.doll, self.map)
+        self.extra_load: dict[int, float] = {}  # N m added to gravity on a servo (a finger, a test)
+        self._stop = threading.Event()
+        self._loads = threading.Thread(target=self._follow_pose, name="doll-gravity", daemon=True)
+
+    def _program_position_limits(self) -> None:
+        """EEPROM Min/Max Position Limit as `dessin calibrate` leaves them on a physical doll."""
+        for s, lim in zip(self.doll.servos, file_position_limits(self.doll)):
+            if lim is not None:
+                servo = self.bus.servo(s.id)
+                servo.configure("Min Position Limit", lim[0])
+                servo.configure("Max Position Limit", lim[1])
+
+    @property
+    def port(self) -> str:
+        return self.server.port
+
+    def start(self) -> "SimDoll":
+        self.apply_loads()
+        self._loads.start()
+        self.server.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._loads.is_alive():
+            self._loads.join()
+        self.server.close()
+
+    def loads(self, ticks=None) -> np.ndarray:
+        """(n,) N m each servo must hold now (gravity + extra), bus order."""
+        ticks = self.present_ticks() if ticks is None else ticks
+        torque = self.gravity.hold_torques(self.ticks.angles(ticks))
+        return torque + np.array([self.extra_load.get(s.id, 0.0) for s in self.doll.servos])
+
+    def apply_loads(self, ticks=None) -> None:
+        for s, nm in zip(self.doll.servos, self.loads(ticks)):
+            self.bus.servo(s.id).set_load_torque(float(nm))
+
+    def set_extra_load(self, servo_id: int, nm: float) -> None:
+        if servo_id not in self.doll.ids:
+            raise KeyError(f"no servo {servo_id} in the doll (IDs: {', '.join(map(str, self.doll.ids))})")
+        self.extra_load[servo_id] = float(nm)
+        self.apply_loads()
+
+    def _follow_pose(self) -> None:
+        last = None
+        while not self._stop.wait(GRAVITY_PERIOD_S):
+            ticks = self.present_ticks()
+            if last is None or not np.array_equal(ticks, last):
+                self.apply_loads(ticks)
+                last = ticks
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def servo(self, servo_id: int):
+        return self.bus.servo(servo_id)
+
+    def present_ticks(self) -> np.ndarray:
+        by_id = {s["id"]: s for s in self.bus.snapshot()}
+        return np.array([by_id[s.id]["present"] for s in self.doll.servos], dtype=np.int64)
+
+    def angles(self) -> np.ndarray:
+        return self.ticks.angles(self.present_ticks())
+
+    def joints(self) -> np.ndarray:
+        """(18, 3) ZXY radians of the doll as it stands."""
+        return self.map.joints_from_servos(self.angles())
+
+    def pose(self, joints) -> dict:
+        """The hand bends the doll to ``joints`` ((18, 3) ZXY rad): torque-off servos only.
+
+        Returns ``{"posed": [ids], "held": [ids with torque on, left alone]}``.
+        """
+        present = self.present_ticks()
+        q = self.map.servos_from_joints(np.asarray(joints, dtype=float), reference=self.ticks.angles(present))
+        ticks = self.ticks.goal_ticks(q, present)
+        posed, held = [], []
+        with self.bus.lock:
+            for s, t in zip(self.doll.servos, ticks):
+                servo = self.bus.servo(s.id)
+                if servo.torque_on:
+                    held.append(s.id)
+                    continue
+                servo.set_present_ticks(int(t))
+                posed.append(s.id)
+        return {"posed": posed, "held": held}
+
+    def joints_deg(self) -> dict[str, list[float]]:
+        theta = np.rad2deg(self.joints())
+        return {n: [round(float(v), 4) + 0.0 for v in theta[i]] for i, n in enumerate(self.doll.model.joint_names)}

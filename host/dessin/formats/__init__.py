@@ -1,0 +1,1 @@
+"""Other tools' formats: BVH (import and export), glTF binary, URDF."""

@@ -1,0 +1,89 @@
+"""Measures of a suggestion against its input: the optimizer report's numbers.
+
+All lengths in metres, in the world frame.
+
+- ``objective_before`` / ``objective_after``: T + D + Q of the input and of the
+  suggestion (the input's own Q is 0), with ``terms_before`` / ``terms_after``.
+- ``torque_reduction_pct``: 100 (1 - T_after / T_before): how much of the
+  weighted joint-torque cost (the paper's Eq. 10) the suggestion removes.
+- ``contact_drift_m``: the largest distance, along its normal, by which any
+  touching contact point left its contact plane (the objective's own
+  ``contact_drift``: the points that touch in the input, each against the plane
+  through it there).
+- ``contact_slide_m``: the largest movement of a contact body's point within its plane.
+- ``target_error_m``: the largest displacement of a target body's centre of
+  mass along its held axes.
+- ``feasible_before`` / ``feasible_after``: whether the contacts can hold the
+  pose still (from the statics).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dessin.model.body import BodyModel
+from dessin.model.kinematics import forward
+from dessin.model.pose import Pose
+
+
+def contact_points(model: BodyModel, body: str) -> np.ndarray:
+    """(K, 3) contact points of a body in its own frame (its origin when it has none)."""
+    pts = [v for k, v in model.points.get(body, {}).items() if k != "grasp"]
+    return np.array(pts) if pts else np.zeros((1, 3))
+
+
+def _terms(ev, i: int = 0) -> dict:
+    return {"T": float(ev.T[i]), "D": float(ev.D[i]), "Q": float(ev.Q[i])}
+
+
+def geometry(model: BodyModel, before: Pose, after: Pose) -> dict:
+    """Contact drift and slide, target error: how well the constraints's constraints were kept."""
+    fb = forward(model, before.root_position, before.root_rotation, before.joints)
+    fa = forward(model, after.root_position, after.root_rotation, after.joints)
+    drift = slide = target = 0.0
+    for c in before.contacts:
+        i = model.body_index(c.body)
+        pts = contact_points(model, c.body)
+        d = fa.point(i, pts)[0] - fb.point(i, pts)[0]
+        normal = d @ c.normal
+        drift = max(drift, float(np.abs(normal).max()))
+        slide = max(slide, float(np.linalg.norm(d - normal[:, None] * c.normal, axis=1).max()))
+    for t in before.targets:
+        i = model.body_index(t.body)
+        d = (fa.com[0, i] - fb.com[0, i]) * t.axes
+        target = max(target, float(np.linalg.norm(d)))
+    return {"contact_drift_m": drift, "contact_slide_m": slide, "target_error_m": target}
+
+
+def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
+    """The report's numbers for ``after`` as a suggestion for ``before`` (``problem`` built on ``before``)."""
+    root = np.stack([before.root_position, after.root_position])
+    joints = np.stack([before.joints, after.joints])
+    ev = problem.evaluate(root, joints)
+    tb, ta = _terms(ev, 0), _terms(ev, 1)
+    feasible = getattr(getattr(ev, "statics", None), "feasible", None)
+    out = {
+        "objective_before": float(ev.total[0]),
+        "objective_after": float(ev.total[1]),
+        "terms_before": tb,
+        "terms_after": ta,
+        "torque_reduction_pct": 100.0 * (1.0 - ta["T"] / tb["T"]) if tb["T"] > 0 else 0.0,
+        **geometry(model, before, after),
+    }
+    # the objective's own measures, on the points it constrains (the contact points touching in the input)
+    if getattr(ev, "contact_drift", None) is not None:
+        drift = np.asarray(ev.contact_drift)
+        out["contact_drift_m"] = float(drift[1].max()) if drift.shape[1] else 0.0
+    if getattr(ev, "target_error", None) is not None:
+        err = np.asarray(ev.target_error)
+        out["target_error_m"] = float(err[1].max()) if err.shape[1] else 0.0
+    statics = getattr(ev, "statics", None)
+    if statics is not None and getattr(statics, "residual_force", None) is not None:
+        out["residual_after"] = {
+            "force": [float(v) for v in statics.residual_force[1]],
+            "moment": [float(v) for v in statics.residual_moment[1]],
+        }
+    if feasible is not None:
+        out["feasible_before"] = bool(np.asarray(feasible)[0])
+        out["feasible_after"] = bool(np.asarray(feasible)[1])
+    return out

@@ -1,0 +1,118 @@
+"""The live view's link to the doll (the ViewLink of dessin.view.pose_source).
+
+``connect(port, doll)`` (``dessin view --port P --doll F``) and
+``connect_sim(doll)`` (``dessin view --sim``: the built-in simulated doll)
+return a :class:`DollViewLink`:
+- ``read_pose()``: the latest pose, never waiting for the bus: a reader
+  thread reads the doll about 50 times a second (one Sync Read) and places
+  it in the detected scene (doll_scene.py);
+- ``send(pose)``: moves the doll to ``pose`` with safe motion
+  (motion.py) on a worker thread, nearest the present servo angles; the
+  doll then holds it. A fault turns torque off and is kept in ``error``;
+- ``close()``: torque off, the port closed (and the simulator stopped).
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+
+from dessin.doll import scene as doll_scene
+from dessin.doll.bus import DollFault, open_doll_bus
+from dessin.doll.description import load_doll
+from dessin.doll.link import DollLink
+from dessin.doll.motion import configure, move
+from dessin.model.pose import Pose
+
+READ_PERIOD_S = 0.02
+
+
+class DollViewLink:
+    def __init__(self, bus, doll, sim=None):
+        self.bus, self.doll, self.sim = bus, doll, sim
+        self.link = DollLink(bus, doll)
+        self.scene = doll_scene.resolve(None)
+        self.lock = threading.Lock()  # one transaction at a time on the bus
+        self.error: str | None = None
+        self.moving = False
+        with self.lock:
+            self.link.torque(False)
+            configure(self.link)
+            self._latest = self._read()
+        self._stop = threading.Event()
+        self._reader = threading.Thread(target=self._read_loop, name="doll-reader", daemon=True)
+        self._reader.start()
+
+    def _read(self) -> Pose:
+        reading = self.link.read()
+        return doll_scene.place(self.link.joints(reading.angles), self.scene, self.doll.model, name="the doll")
+
+    def _read_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                with self.lock:
+                    self._latest = self._read()
+            except DollFault as e:
+                self._fail(e)
+            self._stop.wait(READ_PERIOD_S)
+
+    def _fail(self, e: Exception) -> None:
+        self.error = str(e)
+        print(f"dessin: doll: {e}; torque is off", file=sys.stderr, flush=True)
+        self.link.torque_off_best_effort()
+
+    def read_pose(self) -> Pose:
+        return self._latest
+
+    def send(self, pose: Pose) -> None:
+        if self.moving:
+            return
+        self.moving = True
+        threading.Thread(target=self._move, args=(pose,), name="doll-move", daemon=True).start()
+
+    def _move(self, pose: Pose) -> None:
+        try:
+            with self.lock:
+                present = self.link.read().angles
+                target = self.link.map.servos_from_joints(pose.joints, reference=present)
+                result = move(self.link, target)
+            if not result.ok:
+                raise DollFault("did not arrive (blocked?): " + "; ".join(result.not_arrived))
+        except DollFault as e:
+            self._fail(e)
+        finally:
+            self.moving = False
+
+    def wait_idle(self, timeout: float = 30.0) -> bool:
+        end = time.monotonic() + timeout
+        while self.moving and time.monotonic() < end:
+            time.sleep(0.01)
+        return not self.moving
+
+    def close(self) -> None:
+        self._stop.set()
+        self._reader.join(timeout=2)
+        self.wait_idle(10)
+        with self.lock:
+            self.link.torque_off_best_effort()
+        self.bus.close()
+        if self.sim is not None:
+            self.sim.close()
+
+
+def connect(port: str, doll: str | None) -> DollViewLink:
+    d = load_doll(doll)
+    return DollViewLink(open_doll_bus(port, d), d)
+
+
+def connect_sim(doll: str | None) -> DollViewLink:
+    from dessin.doll.simulated import SimDoll
+
+    d = load_doll(doll)
+    sim = SimDoll(d).start()
+    try:
+        return DollViewLink(open_doll_bus(sim.port, d), d, sim)
+    except BaseException:
+        sim.close()
+        raise

@@ -1,0 +1,65 @@
+"""The effort legend of a picture: a colour bar from relaxed to full strength.
+
+Drawn into the finished pixels (after OpenGL), in the lower left corner:
+the word "effort", the ramp of :func:`dessin.model.strength.effort_color` and the
+ticks 0, 50 % and 100 % of each joint's strength. The glyphs are a 5x7
+bitmap font in ``data/font5x7.txt``, scaled by whole pixels.
+"""
+
+from __future__ import annotations
+
+import functools
+from importlib import resources
+
+import numpy as np
+
+from dessin.model.strength import effort_color
+
+INK = np.array([40, 40, 46], dtype=np.uint8)
+
+
+@functools.cache
+def _font() -> dict[str, np.ndarray]:
+    lines = [ln for ln in resources.files("dessin").joinpath("data/font5x7.txt").read_text().splitlines() if not ln.startswith("#") or set(ln) <= {"#", "."}]
+    glyphs, k = {}, 0
+    while k + 7 < len(lines):
+        ch = lines[k]
+        glyphs[ch] = np.array([[c == "#" for c in row] for row in lines[k + 1 : k + 8]])
+        k += 8
+    return glyphs
+
+
+def _text(img: np.ndarray, text: str, x: int, y: int, scale: int) -> None:
+    font = _font()
+    for ch in text:
+        g = font.get(ch)
+        if g is not None:
+            big = np.kron(g, np.ones((scale, scale), dtype=bool))
+            h, w = big.shape
+            region = img[y : y + h, x : x + w]
+            region[big[: region.shape[0], : region.shape[1]]] = INK
+        x += 6 * scale
+
+
+def draw_legend(image: np.ndarray) -> np.ndarray:
+    """A copy of ``image`` ((H, W, 3) uint8) with the effort legend in its lower left corner."""
+    img = image.copy()
+    h, w = img.shape[:2]
+    s = max(1, round(h / 360))  # glyph pixel size
+    bar_w, bar_h = 60 * s, 6 * s
+    x0, y0 = 10 * s, h - 30 * s
+    if x0 + bar_w + 20 * s > w or y0 < 12 * s:
+        return img  # too small a picture for a legend
+    _text(img, "effort", x0, y0 - 10 * s, s)
+    ramp = (effort_color(np.linspace(0.0, 1.0, bar_w)) * 255).astype(np.uint8)
+    img[y0 : y0 + bar_h, x0 : x0 + bar_w] = ramp[None]
+    img[y0 - 1, x0 - 1 : x0 + bar_w + 1] = INK
+    img[y0 + bar_h, x0 - 1 : x0 + bar_w + 1] = INK
+    img[y0 - 1 : y0 + bar_h + 1, x0 - 1] = INK
+    img[y0 - 1 : y0 + bar_h + 1, x0 + bar_w] = INK
+    for frac, label in ((0.0, "0"), (0.5, "50%"), (1.0, "100%")):
+        tx = x0 + int(frac * (bar_w - 1))
+        img[y0 + bar_h : y0 + bar_h + 2 * s, tx] = INK
+        width = len(label) * 6 * s - s
+        _text(img, label, min(max(tx - width // 2, 0), w - width), y0 + bar_h + 3 * s, s)
+    return img

@@ -1,0 +1,239 @@
+"""The suggestion that follows the user: re-optimised in the background.
+
+:class:`LiveSuggester` takes the latest input pose from the window
+(:meth:`submit`, never blocking) and keeps a suggestion for it. A worker
+thread waits for a pose that differs from the last one it solved (by more
+than ``tolerance`` in any joint angle, radians, or in the root position, m)
+and has stayed still for ``settle`` seconds (the user paused), then runs the
+optimizer in a separate *process* (so the window's frames are
+not starved of the interpreter lock), warm-started from the previous
+suggestion (DESIGN: "re-optimized from the last solution"). :meth:`request`
+(the window's O key) asks for a fresh, cold-started solve of the current pose.
+
+The statics of what is shown, for the arrows and colours: the suggestion's
+come with it from the solver process; the input's, while nothing is
+suggested yet, are computed in the worker thread a few times a second.
+
+``optimize`` is injectable (any ``f(pose, warm_start) -> Pose``, picklable
+when a process pool is used); the default is
+``dessin.optimize.methods.optimize(pose, method="fast", warm_start=...)``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as futures
+import multiprocessing
+import os
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from dessin.optimize.objective import PoseStatics, pose_statics
+from dessin.model.pose import Pose
+
+
+INPUT_STATICS_PERIOD_S = 0.3  # how often the input's statics are refreshed before any suggestion
+LIVE_LOCAL_MAXITER = 60  # a warm-started update's L-BFGS-B budget: a fresh suggestion every few seconds
+
+
+def default_optimize(pose: Pose, warm_start: Pose | None, local_maxiter: int | None = None) -> Pose:
+    """The fast method at the live view's budget.
+
+    ``local_maxiter`` given: one local search of that many iterations, no
+    restart (tests use a tiny one). Otherwise a warm-started update (the
+    user is posing) gets ``LIVE_LOCAL_MAXITER``, and a cold start (first
+    pose, the O key) the method's full settings.
+    """
+    from dessin.optimize.methods import FastSettings, optimize
+
+    if local_maxiter is not None:
+        settings = FastSettings(local_maxiter=local_maxiter, restart=False)
+    elif warm_start is not None:
+        settings = FastSettings(local_maxiter=LIVE_LOCAL_MAXITER)
+    else:
+        settings = None
+    return optimize(pose, method="fast", warm_start=warm_start, fast_settings=settings)
+
+
+@dataclass
+class Snapshot:
+    input: Pose | None  # the input the suggestion belongs to
+    suggestion: Pose | None
+    statics: PoseStatics | None  # of the suggestion (else of the latest input)
+    statics_of_input: Pose | None  # the input pose whose statics are shown when there is no suggestion
+    busy: bool
+    seconds: float | None  # the last solve's duration
+    solves: int
+    error: str | None
+
+
+def changed(a: Pose | None, b: Pose | None, tolerance: float) -> bool:
+    if a is None or b is None:
+        return a is not b
+    return bool(
+        np.max(np.abs(a.joints - b.joints)) > tolerance
+        or np.max(np.abs(a.root_position - b.root_position)) > tolerance * 0.1
+        or np.max(np.abs(a.root_rotation - b.root_rotation)) > tolerance
+    )
+
+
+class LiveSuggester:
+    def __init__(
+        self,
+        optimize=default_optimize,
+        *,
+        tolerance: float = np.deg2rad(1.0),
+        settle: float = 0.3,
+        auto: bool = True,
+        use_process: bool = True,
+    ):
+        self.optimize = optimize
+        self.settle = settle
+        self.tolerance = tolerance
+        self.auto = auto
+        self._lock = threading.Lock()
+        self._wake = threading.Condition(self._lock)
+        self._latest: Pose | None = None
+        self._fresh = False
+        self._stop = False
+        self._snap = Snapshot(None, None, None, None, False, None, 0, None)
+        # A lower priority for the solver process keeps the window's frames first in line on a
+        # small machine (measured: 29 -> see the benchmark, with two cores shared).
+        self._pool = (
+            futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_be_nice)
+            if use_process
+            else None
+        )
+        self._thread = threading.Thread(target=self._run, name="dessin-suggest", daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------ window side
+
+    def submit(self, pose: Pose) -> None:
+        """The latest input pose (cheap; the worker picks it up when free)."""
+        with self._wake:
+            if pose is not self._latest:
+                self._latest = pose
+                self._wake.notify()
+
+    def request(self) -> None:
+        """Solve the latest pose now, from scratch (the O key)."""
+        with self._wake:
+            self._fresh = True
+            self._wake.notify()
+
+    def snapshot(self) -> Snapshot:
+        with self._lock:
+            return self._snap
+
+    def wait_idle(self, timeout: float) -> bool:
+        """Block until no solve is pending (tests, --frames runs)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                pending = self._fresh or (self.auto and changed(self._snap.input, self._latest, self.tolerance))
+                if not pending and not self._snap.busy:
+                    return True
+            time.sleep(0.02)
+        return False
+
+    def close(self) -> None:
+        with self._wake:
+            self._stop = True
+            self._wake.notify()
+        if self._pool is not None:
+            # A solve may be minutes from done: stop its process rather than wait for it.
+            for proc in list(getattr(self._pool, "_processes", {}).values()):
+                proc.terminate()
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._thread.join(timeout=2.0)
+
+    # ------------------------------------------------------------ worker side
+
+    def _set(self, **kw) -> None:
+        with self._lock:
+            self._snap = Snapshot(**{**self._snap.__dict__, **kw})
+
+    def _run(self) -> None:
+        handled = None  # the last input object the worker looked at
+        last_input_statics = -1e9
+        still_since, previous = time.monotonic(), None  # when the input last moved
+        while True:
+            with self._wake:
+                while not self._stop and not self._fresh and self._latest is handled:
+                    self._wake.wait(timeout=self.settle)  # wake up to notice the pose has settled
+                    if self._latest is handled and self._due(self._snap.input, handled, still_since):
+                        break
+                if self._stop:
+                    return
+                pose, fresh, self._fresh = self._latest, self._fresh, False
+            handled = pose
+            if pose is None:
+                continue
+            now = time.monotonic()
+            if changed(previous, pose, self.tolerance):
+                still_since, previous = now, pose
+            snap = self.snapshot()
+            if snap.suggestion is None and now - last_input_statics > INPUT_STATICS_PERIOD_S:
+                # Nothing suggested yet: show the input's own statics (a few times a second:
+                # the force solve holds the interpreter lock the window needs too).
+                self._set(statics=_safe_statics(pose, pose), statics_of_input=pose)
+                last_input_statics = time.monotonic()
+            if fresh:
+                self._solve(pose, None)
+            elif self._due(snap.input, pose, still_since):
+                self._solve(pose, snap.suggestion)
+            time.sleep(0.1)  # at most ~10 looks a second: leave the interpreter to the window
+
+    def _due(self, solved: Pose | None, pose: Pose | None, still_since: float) -> bool:
+        """An automatic solve is due when the input differs from the last solved one and has
+        been still for ``settle`` seconds (no chasing a limb while the user moves it)."""
+        return (
+            self.auto
+            and pose is not None
+            and changed(solved, pose, self.tolerance)
+            and time.monotonic() - still_since >= self.settle
+        )
+
+    def _solve(self, pose: Pose, warm: Pose | None) -> None:
+        self._set(busy=True)
+        t0 = time.perf_counter()
+        try:
+            if self._pool is not None:
+                result, statics = self._pool.submit(_solve_job, self.optimize, pose, warm).result()
+            else:
+                result, statics = _solve_job(self.optimize, pose, warm)
+        except Exception as e:  # noqa: BLE001 - shown in the window title, the loop goes on
+            self._set(busy=False, error=f"{type(e).__name__}: {e}", input=pose)
+            return
+        self._set(
+            input=pose,
+            suggestion=result,
+            statics=statics,
+            busy=False,
+            seconds=time.perf_counter() - t0,
+            solves=self.snapshot().solves + 1,
+            error=None,
+        )
+
+
+def _solve_job(optimize, pose: Pose, warm: Pose | None):
+    """One solve and the statics of its result, in the solver process (off the window's lock)."""
+    result = optimize(pose, warm)
+    return result, _safe_statics(pose, result)
+
+
+def _be_nice() -> None:
+    try:
+        os.nice(10)
+    except OSError:
+        pass
+
+
+def _safe_statics(pose: Pose, shown: Pose) -> PoseStatics | None:
+    try:
+        return pose_statics(pose, shown)
+    except Exception:  # noqa: BLE001 - a view without arrows is better than no view
+        return None

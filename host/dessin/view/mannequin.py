@@ -1,0 +1,163 @@
+"""The mannequin: the drawable shape of the body model.
+
+Built once from the body model's drawing geometry (``length``, ``radius``,
+``axis`` per body, body.toml) and the dimensionless drawing modifiers of
+``data/mannequin.toml``; then posed for any frames by moving each vertex with
+its body (one batched product, no regeneration). Vertices are stored in their
+body's frame (origin at the joint centre, axes parallel to the world in the
+zero pose). Left-side entries of the drawing file are mirrored to the right
+through the sagittal (XZ) plane, like the body file.
+
+Every vertex knows its body, its *part* (a segment, a joint ball or an extra
+shape, numbered for the outline renderer's edge detection) and, for joint
+balls, its joint (for the effort colour).
+"""
+
+from __future__ import annotations
+
+import functools
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from dessin.view import mesh as shapes
+from dessin.model.body import BodyModel, default_model
+from dessin.model.kinematics import Frames
+
+SEGMENT, BALL, EXTRA = 0, 1, 2  # vertex kinds
+_MIRROR = np.array([1.0, -1.0, 1.0])
+
+
+@functools.cache
+def drawing_data() -> dict:
+    text = resources.files("dessin").joinpath("data/mannequin.toml").read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+def _left_of(name: str) -> tuple[str, bool]:
+    """The drawing file's entry name for ``name`` and whether it is mirrored."""
+    if name.endswith("_r"):
+        return name[:-2] + "_l", True
+    return name, False
+
+
+@dataclass(frozen=True, eq=False)
+class Mannequin:
+    local: shapes.Mesh  # every shape in its body's frame
+    body: np.ndarray  # (N,) body index of each vertex
+    part: np.ndarray  # (N,) part number of each vertex (segments, balls, extras)
+    kind: np.ndarray  # (N,) SEGMENT, BALL or EXTRA
+    joint: np.ndarray  # (N,) joint index for BALL vertices, -1 otherwise
+    part_names: tuple[str, ...]
+
+    def posed(self, frames: Frames, index: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """World positions and normals ``(N, 3)`` for pose ``index`` of ``frames``."""
+        rot, org = frames.rotation[index], frames.origin[index]
+        pos = np.empty_like(self.local.positions)
+        nrm = np.empty_like(self.local.normals)
+        for b, (lo, hi) in enumerate(self.body_slices):  # vertices are grouped by body
+            r = rot[b].T
+            pos[lo:hi] = self.local.positions[lo:hi] @ r + org[b]
+            nrm[lo:hi] = self.local.normals[lo:hi] @ r
+        return pos, nrm
+
+    @functools.cached_property
+    def body_slices(self) -> list[tuple[int, int]]:
+        ends = np.searchsorted(self.body, np.arange(self.body.max() + 2))
+        return [(int(ends[b]), int(ends[b + 1])) for b in range(len(ends) - 1)]
+
+    def body_mesh(self, body: int) -> shapes.Mesh:
+        """The shapes of one body, in its frame (for the GLB export)."""
+        keep = self.body == body
+        new_index = np.cumsum(keep) - 1
+        faces = self.local.indices[np.all(keep[self.local.indices], axis=1)]
+        return shapes.Mesh(self.local.positions[keep], self.local.normals[keep], new_index[faces])
+
+
+def _segment(model: BodyModel, i: int, spec: dict, res: dict) -> shapes.Mesh:
+    length, radius = model.length[i], model.radius[i]
+    axis = model.axis[i] / np.linalg.norm(model.axis[i])
+    _, mirrored = _left_of(model.body_names[i])
+    shift = np.asarray(spec["offset_r"], dtype=float) * radius * (_MIRROR if mirrored else 1.0)
+    return shapes.ovoid(
+        shift + spec["from"] * length * axis,
+        shift + spec["to"] * length * axis,
+        spec["radius_scale"] * radius,
+        roundness=spec["roundness"],
+        taper=spec["taper"],
+        section=spec["section"],
+        **res,
+    )
+
+
+def _extra(model: BodyModel, i: int, spec: dict, mirrored: bool, res: dict) -> shapes.Mesh:
+    radius = model.radius[i]
+    m = _MIRROR if mirrored else 1.0
+    return shapes.ovoid(
+        np.asarray(spec["start_r"]) * radius * m,
+        np.asarray(spec["end_r"]) * radius * m,
+        spec.get("radius_scale", 0.2) * radius,
+        roundness=spec.get("roundness", 2.0),
+        **res,
+    )
+
+
+def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "picture") -> Mannequin:
+    """The mannequin of ``model`` at a level of detail of the drawing file (``picture``, ``live``)."""
+    data = data or drawing_data()
+    defaults = data["defaults"]
+    around, along = data.get("levels", {}).get(level, (defaults["around"], defaults["along"]))
+    res = {"around": int(around), "along": int(along)}
+    meshes, bodies, kinds, joints, names = [], [], [], [], []
+
+    def add(m, body, kind, joint, name):
+        meshes.append(m)
+        bodies.append(body)
+        kinds.append(kind)
+        joints.append(joint)
+        names.append(name)
+
+    for i, name in enumerate(model.body_names):
+        left, _ = _left_of(name)
+        spec = dict(defaults, **data.get("body", {}).get(left, {}))
+        add(_segment(model, i, spec, res), i, SEGMENT, -1, name)
+
+    for j, jname in enumerate(model.joint_names):
+        child = j + 1
+        left, _ = _left_of(jname)
+        spec = data.get("joint", {}).get(left, {})
+        r = defaults["joint_ball"] * spec.get("ball", 1.0) * model.radius[child]
+        if r <= 0:
+            continue
+        at = np.asarray(spec.get("at_r", (0.0, 0.0, 0.0)), dtype=float) * model.radius[child]
+        if _left_of(jname)[1]:
+            at = at * _MIRROR
+        ball = shapes.sphere(at, r, section=spec.get("section", (1.0, 1.0, 1.0)), around=res["around"], along=res["along"] // 2 * 2)
+        add(ball, child, BALL, j, f"joint:{jname}")
+
+    for e in data.get("extra", []):
+        for name in {e["body"], e["body"][:-2] + "_r"} if e["body"].endswith("_l") else {e["body"]}:
+            i = model.body_index(name)
+            add(_extra(model, i, e, name.endswith("_r"), res), i, EXTRA, -1, f"{name}:{e['name']}")
+
+    merged, source = shapes.merge(meshes)
+    body = np.asarray(bodies)[source]
+    order = np.argsort(body, kind="stable")  # group vertices by body for posing
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(len(order))
+    local = shapes.Mesh(merged.positions[order], merged.normals[order], inverse[merged.indices])
+    return Mannequin(
+        local=local,
+        body=body[order],
+        part=source[order],
+        kind=np.asarray(kinds)[source][order],
+        joint=np.asarray(joints)[source][order],
+        part_names=tuple(names),
+    )
+
+
+@functools.cache
+def default_mannequin(level: str = "picture") -> Mannequin:
+    return build_mannequin(default_model(), level=level)
