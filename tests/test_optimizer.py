@@ -54,8 +54,9 @@ def test_paper_lowers_objective_one_candidate_at_a_time():
 
 
 def test_both_methods_are_deterministic_for_a_seed(fast2):
-    again = optimize(load_pose("pose2"), "fast", "friction", seed=0)
-    assert np.array_equal(again.joints, fast2.joints) and np.array_equal(again.root_position, fast2.root_position)
+    for seed in (0, 3):  # the fast method has no randomness: every seed gives the same pose
+        again = optimize(load_pose("pose2"), "fast", "friction", seed=seed)
+        assert np.array_equal(again.joints, fast2.joints) and np.array_equal(again.root_position, fast2.root_position)
     a = optimize(load_pose("pose5"), "paper", "paper", seed=7, paper_settings=SMALL)
     b = optimize(load_pose("pose5"), "paper", "paper", seed=7, paper_settings=SMALL)
     c = optimize(load_pose("pose5"), "paper", "paper", seed=8, paper_settings=SMALL)
@@ -148,12 +149,12 @@ def test_search_space_argument_searches_only_that_space():
 
     pose = load_pose("pose3")
     space = SearchSpace(pose, MODEL, free_axes=axes_mask({"shoulder_l": "zxy", "elbow_l": "y"}, MODEL), free_root=False)
-    out = optimize(pose, search_space=space, budget="quick")
+    out = optimize(pose, search_space=space)
     moved = np.any(np.abs(out.joints - pose.joints) > 1e-12, axis=1)
     assert set(np.flatnonzero(moved)) <= {MODEL.joint_index("shoulder_l"), MODEL.joint_index("elbow_l")}
     assert moved.any() and np.array_equal(out.root_position, pose.root_position)
     r = out.report
-    assert r["search_space"] == "joints" and r["budget"] == "quick" and r["restarts"] == 0
+    assert r["search_space"] == "joints" and r["nlp_status"] == "Solve_Succeeded"
     assert r["objective_after"] < r["objective_before"]
 
 

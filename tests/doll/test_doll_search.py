@@ -15,7 +15,7 @@ def test_suggestion_is_reachable_within_limits_and_better():
     p = load_pose("pose3")
     q0 = smap.servos_from_joints(p.joints)
     captured = doll_scene.place(smap.joints_from_servos(q0), doll_scene.resolve("pose3"))
-    out, q = suggest(captured, smap, q0, budget="quick")
+    out, q = suggest(captured, smap, q0)
     assert np.all(q >= doll.limits[:, 0] - 1e-12) and np.all(q <= doll.limits[:, 1] + 1e-12)
     # Exactly the doll's pose for those servo angles (no projection needed).
     assert np.allclose(smap.joints_from_servos(q, reference=out.joints), out.joints, atol=1e-9)

@@ -36,7 +36,7 @@ def _torque_all_off(sim):
 
 
 def _start_run(tmp_path, sim, *extra):
-    p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--budget", "quick", "--scene", "standing", *extra)
+    p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--scene", "standing", *extra)
     err.wait_for("press the button")
     return p, out, err
 

@@ -13,7 +13,7 @@ from procs import read_history, run_process
 def test_run_once_moves_the_doll_to_the_suggestion(tmp_path, sim):
     doll = load_doll()
     assert sim.send("pose pose3")["posed"] == doll.ids
-    p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--budget", "quick", "--scene", "pose3")
+    p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--scene", "pose3")
     err.wait_for("press the button")
     assert sim.send("press")["event"] == "pressed"
     err.wait_for("holding the suggested pose", timeout=120)

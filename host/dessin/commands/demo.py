@@ -25,12 +25,11 @@ from dessin import atomic
 from dessin.doll import scene as doll_scene
 from dessin.doll.bus import DollFault, open_doll_bus
 from dessin.doll.description import load_doll
-from dessin.doll.search import BUDGETS
 from dessin.doll.history import History
 from dessin.doll.link import DollLink
 from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import DEFAULT_BUDGET, Session
+from dessin.doll.session import Session
 from dessin.doll.simulated import SimDoll
 
 EXIT_FAULT = 3
@@ -39,7 +38,6 @@ EXIT_FAULT = 3
 def register(sub) -> None:
     p = sub.add_parser("demo", help="the whole loop on the built-in simulated doll: pose, press, suggestion, move")
     p.add_argument("--scenario", default="pose3", help="the paper scenario the hand poses the doll into (default pose3)")
-    p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort (default {DEFAULT_BUDGET})")
     p.add_argument("--method", default="fast", choices=("fast", "paper"))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="demo-output", help="folder for poses, history, report and pictures (default demo-output/)")
@@ -102,7 +100,7 @@ def run(args) -> int:
         t_connect = time.perf_counter() - t
         hand = Hand(sim)
         link = DollLink(bus, doll)
-        session = Session(link, history, scene, method=args.method, seed=args.seed, budget=args.budget, log=hand.log)
+        session = Session(link, history, scene, method=args.method, seed=args.seed, log=hand.log)
         try:
             reports = session.run(once=True)
         except DollFault as e:
@@ -121,7 +119,7 @@ def run(args) -> int:
     for line in report.lines():
         print(line)
     r = report.suggested.report
-    print(f"optimizer: {r.get('method')} ({args.budget}) in the doll's own {len(doll.servos)} servo angles + the root, {r.get('evaluations')} evaluations")
+    print(f"optimizer: {r.get('method')} in the doll's own {len(doll.servos)} servo angles + the root, {r.get('evaluations')} evaluations")
     print(f"pose read-back over the pty: {reads:.0f} Hz")
     pictures = _pictures(out)
     summary = {

@@ -18,11 +18,10 @@ from dessin.doll.bus import Bus, DollFault, model_name, open_doll_bus, scan, fin
 from dessin.doll.description import load_doll
 from dessin.errors import UserError
 from dessin.doll.scene import resolve
-from dessin.doll.search import BUDGETS
 from dessin.doll.history import History
 from dessin.doll.link import DollLink
 from dessin.doll.motion import configure, move
-from dessin.doll.session import DEFAULT_BUDGET, Session
+from dessin.doll.session import Session
 
 EXIT_FAULT = 3
 
@@ -40,7 +39,6 @@ def register(sub) -> None:
     p.add_argument("--scene", help="standing, sitting, desk, or a pose file whose contacts/targets/loads to use (default: detect floor contacts)")
     p.add_argument("--method", default="fast", choices=("fast", "paper"))
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort: quick (one local solve, no restarts) or full (default {DEFAULT_BUDGET})")
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
     p.set_defaults(func=run)
 
@@ -89,7 +87,7 @@ def run(args) -> int:
     bus = open_doll_bus(args.port, doll)
     try:
         link = DollLink(bus, doll)
-        session = Session(link, history, scene, method=args.method, seed=args.seed, budget=args.budget)
+        session = Session(link, history, scene, method=args.method, seed=args.seed)
         try:
             session.run(once=args.once, on_report=_print_report)
         except DollFault as e:

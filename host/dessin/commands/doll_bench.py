@@ -25,12 +25,11 @@ from dessin import atomic
 from dessin.doll import scene as doll_scene
 from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll
-from dessin.doll.search import BUDGETS
 from dessin.doll.history import History
 from dessin.doll.link import DollLink
 from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import DEFAULT_BUDGET, Session
+from dessin.doll.session import Session
 from dessin.doll.simulated import SimDoll
 
 PRESS_TO_MOTION_TARGET_S = 1.0
@@ -41,12 +40,11 @@ def register(sub) -> None:
     p = sub.add_parser("bench-doll", help="benchmark the doll loop: press to first motion, pose read-back rate")
     p.add_argument("--json", metavar="FILE", default="bench-doll.json", help="where to write the results (default bench-doll.json)")
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="default: all shipped")
-    p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort (default {DEFAULT_BUDGET})")
     p.add_argument("--seconds", type=float, default=3.0, help="read-back measurement time")
     p.set_defaults(func=run)
 
 
-def press_to_motion(name: str, budget: str, history_path) -> dict:
+def press_to_motion(name: str, history_path) -> dict:
     doll = load_doll()
     with SimDoll(doll) as sim:
         sim.pose(load_pose(name).joints)
@@ -62,7 +60,7 @@ def press_to_motion(name: str, budget: str, history_path) -> dict:
                     sim.bus.press_button()
                 threading.Thread(target=press, daemon=True).start()
 
-        session = Session(link, History(history_path), doll_scene.resolve(name), budget=budget, log=log)
+        session = Session(link, History(history_path), doll_scene.resolve(name), log=log)
         try:
             report = session.run(once=True)[0]
         finally:
@@ -114,7 +112,7 @@ def run(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             print(f"  {name} ...", file=sys.stderr, flush=True)
-            rows.append(press_to_motion(name, args.budget, Path(tmp) / "history.jsonl"))
+            rows.append(press_to_motion(name, Path(tmp) / "history.jsonl"))
     rb = read_back(args.seconds)
     times = [r["press_to_first_motion_s"] for r in rows if r["press_to_first_motion_s"] is not None]
     median = statistics.median(times) if times else float("nan")
@@ -130,7 +128,7 @@ def run(args) -> int:
     print(f"median press -> first motion: {median * 1000:.0f} ms (target < {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
     print(f"pose read-back over the pty ({rb['devices']} devices, two processes): {rb['hz']:.0f} Hz "
           f"(target >= {READ_BACK_TARGET_HZ:.0f} Hz: {'met' if ok2 else 'NOT met'})")
-    result = {"budget": args.budget, "scenarios": rows, "median_press_to_first_motion_s": median,
+    result = {"scenarios": rows, "median_press_to_first_motion_s": median,
               "press_to_first_motion_target_s": PRESS_TO_MOTION_TARGET_S, "read_back": rb,
               "read_back_target_hz": READ_BACK_TARGET_HZ}
     atomic.write_json(args.json, result)

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dessin.optimize.methods import BUDGETS, optimize  # noqa: F401 - BUDGETS: the doll commands' --budget choices
+from dessin.optimize.methods import optimize
 from dessin.model.pose import Pose
 from dessin.optimize.search_space import ROOT_BOX_M
 from dessin.doll.servo_angles import ServoMap
@@ -73,17 +73,16 @@ class DollSearchSpace:
 
 
 def suggest(pose: Pose, smap: ServoMap, reference_angles, *, method: str = "fast", contact_model: str = "friction",
-            seed: int = 0, warm_start: Pose | None = None, budget: str = "full") -> tuple[Pose, np.ndarray]:
+            seed: int = 0, warm_start: Pose | None = None) -> tuple[Pose, np.ndarray]:
     """A suggestion for ``pose`` in the doll's own degrees of freedom.
 
     ``reference_angles``: the present servo angles (rad, bus order); the
-    result's servo angles stay in their turn. ``budget``: as
-    :func:`dessin.optimize.methods.optimize` ("quick": the interactive default).
+    result's servo angles stay in their turn.
     Returns the suggested pose, with the optimizer's report (plus
     ``search_space: "doll"`` and ``servo_angles_rad``), and its servo angles.
     """
     start = warm_start if warm_start is not None else pose
     space = DollSearchSpace(start, smap, reference_angles)
-    out = optimize(pose, method, contact_model, seed, warm_start=warm_start, search_space=space, budget=budget,
+    out = optimize(pose, method, contact_model, seed, warm_start=warm_start, search_space=space,
                    model=smap.doll.model)
     return out, np.array(out.report["servo_angles_rad"])

@@ -29,9 +29,6 @@ from dessin.doll.motion import MoveResult, NotArrived, configure, move
 from dessin.model.pose import Pose
 
 PRESS_POLL_S = 0.005
-# The loop's optimizer budget: "quick" (one local solve) suggests as well as "full"
-# on the six scenarios at a third of the wait (README, doll section: bench-doll numbers).
-DEFAULT_BUDGET = "quick"
 WARM_START_DEG = 10.0
 
 
@@ -75,13 +72,12 @@ class CycleReport:
 
 class Session:
     def __init__(self, link: DollLink, history: History, scene: scenes.Scene, *, method: str = "fast",
-                 seed: int = 0, budget: str = DEFAULT_BUDGET, log=None, enter_key=None):
+                 seed: int = 0, log=None, enter_key=None):
         self.link = link
         self.history = history
         self.scene = scene
         self.method = method
         self.seed = seed
-        self.budget = budget
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self.enter_key = enter_key or (lambda: sys.stdin.readline())
         self.last_press = None
@@ -136,8 +132,7 @@ class Session:
         link.led(LED_BUSY)
         t = time.perf_counter()
         warm = self.warm_start(captured)
-        suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, budget=self.budget,
-                                    warm_start=warm)
+        suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, warm_start=warm)
         self.last_suggested = suggested
         suggested.name = "suggested for the doll"
         report.suggested = suggested

@@ -37,7 +37,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import nnls as scipy_nnls
 
 
 @dataclass
@@ -217,6 +216,8 @@ def nnls(
     if start is not None and np.any(start):
         x, done = _check(prob, np.broadcast_to(np.asarray(start, dtype=bool), (b, n)), tol)
     for i in np.flatnonzero(~done):
+        from scipy.optimize import nnls as scipy_nnls  # only this path needs SciPy (0.3 s of imports)
+
         x[i] = scipy_nnls(*stacked(i), maxiter=10 * n)[0]
     return x, np.ones(b, dtype=bool)
 

@@ -90,6 +90,7 @@ class Statics:
     total_mass: float  # kg, body plus loads
     converged: np.ndarray = field(default=None)  # (B,) solver status (friction model)
     support: np.ndarray | None = None  # (B, K * sides) pyramid edges in use (friction model): a warm start
+    magnitudes: np.ndarray | None = None  # (B, K * sides) N, the edge magnitudes (friction model): the NLP's start
 
     @property
     def batch(self) -> int:
@@ -270,7 +271,7 @@ def solve_statics(
     else:
         points = constraints.points_world(frames) - here
     converged = np.ones(b, dtype=bool)
-    support = None
+    support = magnitudes = None
     if k == 0:
         forces = np.zeros((b, 0, 3))
     elif plan.contact_model == "paper":
@@ -279,10 +280,11 @@ def solve_statics(
     else:
         # Only joints with a contact in their subtree have torques the forces change.
         rows = plan.rows
-        forces, converged, support = _friction_forces(
+        forces, converged, magnitudes = _friction_forces(
             plan.generators, axes[:, rows], centres[:, rows], plan.rows_inside, points, com,
             (tau_g + tau_hat)[:, rows], e_g, weight_w[rows], settings, warm_start,
         )
+        support = magnitudes > 0.0
 
     torque = tau_g + subtree_torques(axes, centres, plan.inside, points, forces)
     resid = e_g + np.concatenate([forces.sum(axis=1), _cross(points - com[:, None], forces).sum(axis=1)], axis=1)
@@ -310,11 +312,12 @@ def solve_statics(
         total_mass=total_mass,
         converged=converged,
         support=support,
+        magnitudes=magnitudes,
     )
 
 
 def _friction_forces(gen, axes, centres, inside, points, com, tau0, e0, joint_weight, settings, start):
-    """NNLS over pyramid edge magnitudes -> forces (B, K, 3), converged (B,), support (B, K*S).
+    """NNLS over pyramid edge magnitudes -> forces (B, K, 3), converged (B,), magnitudes (B, K*S).
 
     The columns are the effects of a unit force along edge s at point k:
     on the torques, ``-a_j . ((x_k - o_j) x g_ks) = -(a_j . (x_k x g_ks) - (a_j x o_j) . g_ks)``
@@ -350,4 +353,4 @@ def _friction_forces(gen, axes, centres, inside, points, com, tau0, e0, joint_we
         h, g, ea, -e0, settings.k_equilibrium, start=start, stacked=stacked if settings.solver == "hybrid" else None
     )
     forces = np.einsum("bks,ksi->bki", lam.reshape(b, k, s), gen)
-    return forces, converged, lam > 0.0
+    return forces, converged, lam

@@ -1,0 +1,396 @@
+"""The fast method: T + D + Q as one nonlinear program, solved by IPOPT with exact derivatives.
+
+Variables: the pose (root position and the free joint angles, or the doll's
+servo angles), the magnitudes ``lambda >= 0`` of the friction-pyramid edges
+of every touching contact point, and the six equilibrium residuals ``r``,
+tied to the forces by six equality constraints (putting ``k |r|^2`` of the
+forces straight into the objective is badly conditioned). The objective is
+:class:`~dessin.optimize.objective.Problem`'s with the friction contact
+model, term for term (:mod:`dessin.optimize.symbolic`): at a solution the
+forces are the force problem's own minimiser (the same convex problem, the
+pose held), so its T + D + Q is ``Problem.evaluate``'s. The NLP's objective
+also carries that problem's ridge tie-breaker ``ridge |lambda|^2`` (1e-6 per
+N^2: about 1e-4 of the objective), which T leaves out; :func:`solve` reports
+the objective without it.
+
+Built once per process and layout (:func:`solver_for`); everything that
+differs between poses is a parameter (:func:`parameters`). Start: the
+given pose, its forces from the force problem's solution there. A warm
+start from the pose this process solved last also reuses that solution's
+forces and multipliers (primal and dual), with IPOPT's warm-start options.
+
+Outcomes: IPOPT's return status goes into the report; whatever the status,
+the result is the best of the solver's last iterate and the start,
+evaluated by ``Problem.evaluate`` (so never worse than the start).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from dessin.model.body import BodyModel
+from dessin.model.rotation import matrix_from_euler_zxy, rot_axis
+from dessin.optimize.symbolic import Layout, build_expressions, decision_size
+from dessin.physics.constraints import body_points, load_point
+
+# IPOPT settings. No time limit: the result must not depend on the machine's load.
+MAX_ITER = 500
+TOL = 1e-8
+WARM_MU_INIT = 1e-6  # a warm start begins near the old solution's barrier
+IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL, "mu_strategy": "adaptive"}
+WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_start_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+# One graph per pose layout (its touching points, targets, loads), not one holding every
+# candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
+# universal graph builds in ~1.6 s instead of ~0.2 s and solves ~1.7x slower.
+UNIVERSAL_LAYOUT = False
+
+
+def applicable(problem) -> bool:
+    """Whether the NLP states ``problem`` exactly: the friction model, with T's residual
+    weight the force problem's own (the default); else :mod:`dessin.optimize.methods`
+    falls back to its sampled path."""
+    w = problem.weights
+    return problem.contact_model == "friction" and w["k_residual"] == w["k_equilibrium"]
+
+
+# ---------------------------------------------------------------- layouts
+
+
+@dataclass(frozen=True)
+class Slots:
+    """Where a problem's touching points, targets and loads sit in a layout: (K,), (P,), (L,) indices."""
+
+    point: np.ndarray
+    target: np.ndarray
+    load: np.ndarray
+
+
+def _key(b, local) -> tuple:
+    return int(b), tuple(float(v) for v in local)
+
+
+def body_layout(problem, sides: int, chains=None, n_servos: int = 0) -> tuple[Layout, Slots]:
+    """Every candidate point of each contact's body (per contact), the problem's targets and loads.
+
+    Which of a body's points touch, and everything numeric, are parameters: poses
+    with contacts on the same bodies (a nudged limb, another standing pose) share
+    the graph.
+    """
+    model, sc = problem.model, problem.constraints
+    slots, first = [], []
+    for c in range(sc.n_contacts):
+        first.append(len(slots))
+        name = model.body_names[sc.contact_body[c]]
+        slots += [_key(sc.contact_body[c], p) for p in body_points(model, name)[1]]
+    point = np.array([first[c] + body_points(model, model.body_names[sc.contact_body[c]])[0].index(n)
+                      for c, n in zip(sc.point_contact, sc.point_name)], dtype=int)
+    loads = tuple(_key(b, p) for b, p in zip(sc.load_body, sc.load_local))
+    layout = Layout(tuple(slots), tuple(int(b) for b in sc.target_body), loads, sides, chains, n_servos)
+    return layout, Slots(point, np.arange(len(sc.target_body)), np.arange(len(sc.load_body)))
+
+
+def universal_layout(problem, sides: int, chains=None, n_servos: int = 0) -> tuple[Layout, Slots] | None:
+    """Every body's candidate points, a target and a load slot on every body (None when a
+    problem has two contacts on one body: one slot per point cannot carry both)."""
+    model, sc = problem.model, problem.constraints
+    slots = [_key(b, p) for b, name in enumerate(model.body_names) for p in body_points(model, name)[1]]
+    index = {k: i for i, k in enumerate(slots)}
+    keys = [_key(b, p) for b, p in zip(sc.point_body, sc.point_local)]
+    if len(set(keys)) < len(keys) or len(set(sc.load_body.tolist())) < len(sc.load_body):
+        return None
+    loads = tuple(_key(b, load_point(model, name)) for b, name in enumerate(model.body_names))
+    layout = Layout(tuple(slots), tuple(range(model.n_bodies)), loads, sides, chains, n_servos)
+    return layout, Slots(np.array([index[k] for k in keys], dtype=int), sc.target_body.copy(), sc.load_body.copy())
+
+
+def _chains(space):
+    """The doll's servo chains, when the decision vector is its servo angles."""
+    smap = getattr(space, "smap", None)  # dessin.doll.search.DollSearchSpace
+    if smap is None:
+        return None, 0
+    return tuple((int(j), axes, tuple(int(i) for i in idx)) for j, axes, idx in smap.chains), int(smap.n)
+
+
+def layout_for(problem, space, universal: bool = UNIVERSAL_LAYOUT) -> tuple[Layout, Slots]:
+    chains, n_servos = _chains(space)
+    sides = int(problem.weights["pyramid_sides"])
+    if universal:
+        out = universal_layout(problem, sides, chains, n_servos)
+        if out is not None:
+            return out
+    return body_layout(problem, sides, chains, n_servos)
+
+
+# ---------------------------------------------------------------- the solver, once per layout
+
+
+@dataclass
+class Built:
+    layout: Layout
+    P: object  # symbolic.Params
+    nq: int  # pose variables
+    nlam: int
+    nlp: dict  # the SX problem, for the warm solver built on first use
+    cold: object  # casadi nlpsol
+    warm: object | None
+    terms: object  # casadi Function z, p -> the objective's terms (torque, contact, slide, target, pose, ridge)
+    build_seconds: float
+
+
+_BUILT: dict[tuple, Built] = {}
+_LOCK = threading.Lock()
+_LAST: dict[tuple, dict] = {}  # layout key -> the last solution (for warm starts)
+
+
+def solver_for(model: BodyModel, layout: Layout) -> Built:
+    """The IPOPT solvers of ``layout`` (cold and warm options), built on first use in this process."""
+    key = (id(model), layout)
+    with _LOCK:
+        hit = _BUILT.get(key)
+        if hit is None:
+            hit = _BUILT[key] = _build(model, layout)
+        return hit
+
+
+def _build(model: BodyModel, layout: Layout) -> Built:
+    import casadi as ca
+
+    t0 = time.perf_counter()
+    z, par, terms, residual, P = build_expressions(model, layout)
+    r = ca.SX.sym("r", 6)
+    w = ca.vertcat(z, r)
+    f = terms["torque"] + terms["contact"] + terms["slide"] + terms["target"] + terms["pose"] + terms["ridge"]
+    f += par[P.index["k_equilibrium"]] * ca.sumsqr(r)
+    nlp = {"x": w, "p": par, "f": f, "g": r - residual}
+    base = {"print_time": False, "ipopt": dict(IPOPT_OPTIONS)}
+    cold = ca.nlpsol("dessin_cold", "ipopt", nlp, base)
+    names = list(terms)
+    term_fn = ca.Function("terms", [z, par], [terms[n] for n in names], ["z", "p"], names)
+    nq = decision_size(model, layout)
+    return Built(layout, P, nq, len(layout.slots) * layout.sides, nlp, cold, None, term_fn, time.perf_counter() - t0)
+
+
+def _warm_solver(built: Built):
+    """The solver with IPOPT's warm-start options (a second build: only the live loops need it)."""
+    import casadi as ca
+
+    with _LOCK:
+        if built.warm is None:
+            opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS}}
+            built.warm = ca.nlpsol("dessin_warm", "ipopt", built.nlp, opts)
+        return built.warm
+
+
+# ---------------------------------------------------------------- numbers of one problem
+
+
+def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch=None, turns=None) -> np.ndarray:
+    """The parameter vector of ``problem`` for ``built``'s layout (``at``: where its parts go)."""
+    lay, P = built.layout, built.P
+    w = problem.weights
+    sc = problem.constraints
+    p = np.zeros(P.size)
+
+    def put(name, value):
+        p[P.index[name]] = np.ravel(value)
+
+    put("root_rotation", matrix_from_euler_zxy(problem.root_rotation))  # row-major
+    put("base_joints", base_joints)
+    put("theta0", problem.theta0)
+    put("joint_weight", w["joint_weight"])
+    put("w_pose", w["w_pose"])
+    put("k_equilibrium", w["k_equilibrium"])
+    put("ridge", w["ridge"])
+    put("inv_scale", 1.0 / w["displacement_scale"])
+    put("w_slide", w["w_slide"])
+    k, s = len(lay.slots), lay.sides
+    slot = at.point
+    gens = np.zeros((k, s, 3))
+    normal, plane, x_in, cw = np.zeros((k, 3)), np.zeros(k), np.zeros((k, 3)), np.zeros(k)
+    if sc.n_points:
+        gens[slot] = problem.plan.generators
+        normal[slot] = sc.contact_normal[sc.point_contact]
+        plane[slot] = sc.point_offset
+        x_in[slot] = sc.point_input
+        count = np.bincount(sc.point_contact, minlength=sc.n_contacts)
+        cw[slot] = problem._contact_a[sc.point_contact] / count[sc.point_contact]
+    put("generators", gens)
+    put("normal", normal)
+    put("plane", plane)
+    put("point_input", x_in)
+    put("contact_weight", cw)
+    tpos, tw = np.zeros((len(lay.targets), 3)), np.zeros((len(lay.targets), 3))
+    for t, i in enumerate(at.target):
+        tpos[i] = sc.target_position[t]
+        tw[i] += problem._target_a[t] * sc.target_axes[t]
+    put("target_position", tpos)
+    put("target_weight", tw)
+    masses = np.zeros(len(lay.loads))
+    for li, i in enumerate(at.load):
+        masses[i] += sc.load_mass[li]
+    put("load_mass", masses)
+    if lay.chains is not None:
+        put("branch", branch)
+        put("turns", turns)
+    return p
+
+
+# ---------------------------------------------------------------- decision vectors
+
+
+class Decision:
+    """The search space's vector <-> the NLP's pose variables, with their bounds.
+
+    The NLP always has the root and every unlocked angle (or every servo);
+    what the space holds still is a variable with equal bounds (IPOPT takes
+    it as a constant).
+    """
+
+    def __init__(self, space, model: BodyModel, x0: np.ndarray):
+        self.space = space
+        self.model = model
+        self.chains = _chains(space)[0]
+        free_root = space.n_root == 3
+        base_root = np.asarray(space.base_root, dtype=float)
+        if self.chains is None:
+            self.base_joints = np.asarray(space.base_joints, dtype=float)
+            self.unlocked = np.flatnonzero((~model.locked).ravel())
+            pos = {flat: i for i, flat in enumerate(self.unlocked)}
+            self.angle_slot = np.array([pos[f] for f in space.angle_index], dtype=int)
+            n_angles = self.unlocked.size
+            base_angles = self.base_joints.ravel()[self.unlocked]
+            lo, hi = base_angles.copy(), base_angles.copy()
+            lo[self.angle_slot] = space.lower[space.n_root:]
+            hi[self.angle_slot] = space.upper[space.n_root:]
+        else:
+            self.base_joints = np.zeros((model.n_joints, 3))
+            self.angle_slot = np.arange(space.size - space.n_root)
+            n_angles = self.angle_slot.size
+            lo, hi = space.lower[space.n_root:], space.upper[space.n_root:]
+        rlo = space.lower[:3] if free_root else base_root
+        rhi = space.upper[:3] if free_root else base_root
+        self.lower = np.concatenate([rlo, lo])
+        self.upper = np.concatenate([rhi, hi])
+        self.base_root = base_root
+        self.n_angles = n_angles
+        self.template = self.to_nlp(x0)
+
+    def to_nlp(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        sp = self.space
+        root = x[:3] if sp.n_root == 3 else self.base_root
+        if self.chains is None:
+            angles = self.base_joints.ravel()[self.unlocked].copy()
+        else:
+            angles = np.zeros(self.n_angles)
+        angles[self.angle_slot] = x[sp.n_root:]
+        return np.concatenate([root, angles])
+
+    def from_nlp(self, q) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        parts = [q[:3]] if self.space.n_root == 3 else []
+        return self.space.clip(np.concatenate(parts + [q[3:][self.angle_slot]]))
+
+
+def _euler_branch(r: np.ndarray, target: np.ndarray) -> tuple[float, np.ndarray]:
+    """The branch (+1 principal, -1 the other) and whole turns that put the symbolic
+    ZXY extraction of ``r`` on ``target`` (the space's own decoding)."""
+    best = None
+    for s in (1.0, -1.0):
+        x = (1 - s) / 2 * np.pi + s * np.arcsin(np.clip(r[2, 1], -1, 1))
+        z = np.arctan2(-s * r[0, 1], s * r[1, 1])
+        y = np.arctan2(-s * r[2, 0], s * r[2, 2])
+        raw = np.array([z, x, y])
+        turns = 2 * np.pi * np.round((target - raw) / (2 * np.pi))
+        err = np.abs(raw + turns - target).max()
+        if best is None or err < best[0]:
+            best = (err, s, turns)
+    return best[1], best[2]
+
+
+def _doll_branches(decision: Decision, x0) -> tuple[np.ndarray, np.ndarray]:
+    sp = decision.space
+    _, joints = sp.decode(x0)
+    q = np.asarray(x0, dtype=float)[sp.n_root:]
+    branch, turns = [], []
+    for j, axes, idx in decision.chains:
+        r = np.eye(3)
+        for ax, i in zip(axes, idx):
+            r = r @ rot_axis(ax, q[i])
+        s, t = _euler_branch(r, joints[0, j])
+        branch.append(s)
+        turns.append(t)
+    return np.array(branch), np.array(turns).ravel()
+
+
+# ---------------------------------------------------------------- solving
+
+
+def solve(problem, space, x0: np.ndarray, *, warm: bool = False, universal: bool = UNIVERSAL_LAYOUT) -> dict:
+    """Minimise ``problem``'s T + D + Q over ``space`` from ``x0`` (a vector of ``space``).
+
+    Returns ``{"x", "f", "kept_start", "status", "success", "iterations",
+    "nlp_objective", "build_seconds", "evaluations", "warm_dual", "layout"}``:
+    ``x`` the better of IPOPT's last iterate and ``x0`` by ``Problem.evaluate``
+    (``f``; ``kept_start`` when that is ``x0``), ``nlp_objective`` the NLP's
+    own T + D + Q at its iterate (its ridge tie-breaker left out).
+    """
+    model = problem.model
+    layout, at = layout_for(problem, space, universal)
+    fresh = (id(model), layout) not in _BUILT
+    built = solver_for(model, layout)
+    decision = Decision(space, model, x0)
+    branch = turns = None
+    if decision.chains is not None:
+        branch, turns = _doll_branches(decision, x0)
+    p = parameters(built, at, problem, decision.base_joints, branch, turns)
+    slot = at.point
+
+    q0 = decision.to_nlp(x0)
+    ev0 = problem.evaluate(*space.decode(x0))
+    f0 = float(ev0.total[0])
+    lam0 = np.zeros(built.nlam)
+    ubl = np.zeros(built.nlam)
+    s = layout.sides
+    cols = (slot[:, None] * s + np.arange(s)).ravel()
+    ubl[cols] = np.inf
+    if ev0.statics.magnitudes is not None and cols.size:
+        lam0[cols] = ev0.statics.magnitudes[0]
+    r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
+    lbx = np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6, -np.inf)])
+    ubx = np.concatenate([decision.upper, ubl, np.full(6, np.inf)])
+    w0 = np.concatenate([np.clip(q0, decision.lower, decision.upper), lam0, r0])
+
+    key = (id(model), layout)
+    last = _LAST.get(key)
+    args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
+    dual = False
+    solver = built.cold
+    if warm and last is not None and last["q"].shape == q0.shape and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
+        # the start is the last solution: its forces and multipliers too
+        args["x0"] = np.concatenate([np.clip(q0, decision.lower, decision.upper), last["lam"], last["r"]])
+        args["lam_x0"], args["lam_g0"] = last["lam_x"], last["lam_g"]
+        solver, dual = _warm_solver(built), True
+    result = solver(**args)
+    stats = solver.stats()
+    w = np.asarray(result["x"]).ravel()
+    q, lam, r = w[: built.nq], w[built.nq: built.nq + built.nlam], w[built.nq + built.nlam:]
+    _LAST[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(),
+                  "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
+    t = built.terms(w[: built.nq + built.nlam], p)
+    nlp_obj = float(result["f"]) - float(t[-1])  # without the ridge
+    x = decision.from_nlp(q)
+    f = float(problem.evaluate(*space.decode(x)).total[0])
+    kept = not np.isfinite(f) or f > f0
+    if kept:
+        x, f = np.asarray(x0, dtype=float), f0
+    return {
+        "x": x, "f": f, "kept_start": kept, "status": stats["return_status"], "success": bool(stats["success"]),
+        "iterations": int(stats["iter_count"]), "nlp_objective": nlp_obj, "build_seconds": built.build_seconds if fresh else 0.0,
+        "evaluations": int(stats["n_call_nlp_f"]), "warm_dual": dual, "layout": "universal" if len(layout.targets) == model.n_bodies and universal else "bodies",
+    }

@@ -1,0 +1,119 @@
+"""The fast method's nonlinear program: the objective unchanged, the physics kept, every outcome handled."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dessin.model.body import default_model
+from dessin.model.pose import load_pose, scenario_names
+from dessin.optimize import nlp
+from dessin.optimize.methods import FastSettings, PaperSettings, optimize
+from dessin.optimize.objective import Problem
+from dessin.optimize.search_space import SearchSpace
+
+MODEL = default_model()
+
+
+@pytest.fixture(scope="module")
+def suggestions():
+    return {name: optimize(load_pose(name)) for name in scenario_names()}
+
+
+def test_nlp_value_at_its_solution_is_problem_evaluate(suggestions):
+    for name, out in suggestions.items():
+        r = out.report
+        assert r["nlp_status"] == "Solve_Succeeded", name
+        # the NLP's own T + D + Q (its forces are variables) against the nested force solve
+        assert r["nlp_objective"] == pytest.approx(r["objective_after"], rel=1e-6), name
+
+
+def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost(suggestions):
+    out = suggestions["pose3"]
+    pose = load_pose("pose3")
+    problem = Problem(pose)
+    space = SearchSpace(pose, MODEL)
+    x = space.encode_pose(out)
+    layout, at = nlp.layout_for(problem, space)
+    built = nlp.solver_for(MODEL, layout)
+    last = nlp._LAST[(id(MODEL), layout)]
+    decision = nlp.Decision(space, MODEL, x)
+    p = nlp.parameters(built, at, problem, decision.base_joints)
+    torque_nlp = float(built.terms(np.concatenate([last["q"], last["lam"]]), p)[0])
+    ev = problem.evaluate(*space.decode(x))
+    assert torque_nlp == pytest.approx(float(ev.T_torque[0]), rel=1e-5)
+
+
+def test_every_suggestion_passes_the_physical_checks(suggestions):
+    for name, out in suggestions.items():
+        pose = load_pose(name)
+        problem = Problem(pose)
+        ev = problem.evaluate(out.root_position, out.joints)
+        st = ev.statics
+        assert out.report["contact_drift_m"] <= 0.01, name
+        f = st.forces[0]
+        normal = problem.constraints.contact_normal[st.point_contact]
+        mu = problem.constraints.contact_friction[st.point_contact]
+        fn = np.einsum("ki,ki->k", f, normal)
+        ft = np.linalg.norm(f - fn[:, None] * normal, axis=1)
+        assert np.all(fn >= -1e-6), name  # no pulling
+        assert np.all(ft <= mu * fn + 1e-6), name  # inside the (linearised, inscribed) cones
+        assert np.linalg.norm(st.residual_force[0]) <= 1.0 and np.linalg.norm(st.residual_moment[0]) <= 1.0, name
+
+
+def test_never_worse_than_the_input_whatever_ipopt_says(suggestions, monkeypatch):
+    # From a suggestion (a near-optimal input), no iteration allowed and the start pushed
+    # 0.1 into the bounds' interior: IPOPT hands back a worse point at its iteration limit
+    # (measured: 1010 against the input's 273). The report says so; the input comes back.
+    monkeypatch.setattr(nlp, "_BUILT", {})
+    monkeypatch.setattr(nlp, "_LAST", {})
+    monkeypatch.setattr(nlp, "IPOPT_OPTIONS", {**nlp.IPOPT_OPTIONS, "max_iter": 0, "bound_push": 0.1, "bound_frac": 0.5})
+    out = optimize(suggestions["pose3"])
+    r = out.report
+    assert r["nlp_status"] == "Maximum_Iterations_Exceeded" and not r["nlp_success"]
+    assert r["kept_input"] and r["objective_after"] == r["objective_before"]
+
+
+def test_a_warm_start_from_the_last_solution_reuses_its_multipliers(suggestions):
+    from dessin.optimize.benchmark import edited
+
+    pose = load_pose("pose6")
+    first = optimize(pose)
+    changed = edited(pose)
+    warm = optimize(changed, warm_start=first)
+    cold = optimize(changed)
+    assert warm.report["warm_dual"] and not cold.report["warm_dual"]
+    assert warm.report["iterations"] < cold.report["iterations"]
+    assert warm.report["objective_after"] <= cold.report["objective_after"] * (1 + 1e-6)
+
+
+def test_the_paper_contact_model_takes_the_sampled_path():
+    settings = FastSettings(local_maxiter=3, paper_model_restart=PaperSettings(maxiter=2))
+    out = optimize(load_pose("pose5"), contact_model="paper", fast_settings=settings)
+    r = out.report
+    assert "nlp_status" not in r and r["restarts"] == 1
+    assert r["objective_after"] < r["objective_before"]
+
+
+def test_a_residual_weight_the_nlp_cannot_state_takes_the_sampled_path():
+    pose = load_pose("pose1")
+    pose.options = {"k_residual": 10.0}
+    assert not nlp.applicable(Problem(pose))
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["scenarios"]])
+def test_commands_that_do_not_optimize_never_import_casadi(argv):
+    code = ("import sys; from dessin.cli import main\n"
+            "try:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+            "print('casadi' in sys.modules, file=sys.stderr)")
+    p = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=60)
+    assert p.stderr.strip().splitlines()[-1] == "False"
+
+
+def test_the_optimize_command_does_import_it(tmp_path):
+    code = ("import sys; from dessin.cli import main\n"
+            f"main(['optimize', 'pose1', '-o', {str(tmp_path / 'o.json')!r}])\n"
+            "print('casadi' in sys.modules, file=sys.stderr)")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.stderr.strip().splitlines()[-1] == "True"
