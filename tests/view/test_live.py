@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import os
 import time
 
@@ -46,7 +45,7 @@ def test_file_source_follows_edits_and_survives_a_half_written_file(tmp_path):
 
 
 def test_suggester_solves_in_the_background_then_warm_starts():
-    optimize = functools.partial(default_optimize, local_maxiter=4)
+    optimize = default_optimize
     sug = LiveSuggester(optimize, use_process=False)
     try:
         pose = standing(elbow_l=(0, 0, -50), shoulder_r=(0, 0, -40))

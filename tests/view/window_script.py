@@ -8,7 +8,6 @@ asks for a fresh solve (O) and waits for it, saves the last frame and quits (Esc
 
 from __future__ import annotations
 
-import functools
 import json
 import sys
 import time
@@ -23,7 +22,7 @@ from view.conftest import standing  # noqa: E402
 
 
 def main(out: Path) -> None:
-    suggester = LiveSuggester(functools.partial(default_optimize, local_maxiter=3))
+    suggester = LiveSuggester(default_optimize)
     source = DemoSource(standing(elbow_l=(0, 0, -30)), speed=0.0)  # frozen: one suggestion is enough
     sent = []
     viewer = Viewer(source, suggester=suggester, on_send=sent.append, size=(640, 400), vsync=False)

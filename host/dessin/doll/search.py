@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dessin.optimize.methods import optimize
+from dessin.optimize.methods import optimize, prepare
 from dessin.model.pose import Pose
 from dessin.optimize.search_space import ROOT_BOX_M
 from dessin.doll.servo_angles import ServoMap
@@ -86,3 +86,8 @@ def suggest(pose: Pose, smap: ServoMap, reference_angles, *, method: str = "fast
     out = optimize(pose, method, contact_model, seed, warm_start=warm_start, search_space=space,
                    model=smap.doll.model)
     return out, np.array(out.report["servo_angles_rad"])
+
+
+def prepare_for(pose: Pose, smap: ServoMap, reference_angles) -> None:
+    """Build the optimizer for poses like ``pose`` in the doll's space (:func:`dessin.optimize.methods.prepare`)."""
+    prepare(pose, search_space=DollSearchSpace(pose, smap, reference_angles), model=smap.doll.model)

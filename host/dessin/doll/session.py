@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.doll import scene as scenes
-from dessin.doll.search import suggest
+from dessin.doll.search import prepare_for, suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.motion import MoveResult, NotArrived, configure, move
@@ -119,6 +119,12 @@ class Session:
         pose = scenes.place(joints, self.scene, self.link.doll.model, name="captured from the doll")
         return pose, reading.angles
 
+    def prepare(self) -> None:
+        """Build the optimizer for poses like the one the doll is in now (the same bodies
+        touching), before the first prompt: the press then waits only for the solve."""
+        pose, angles = self.capture()
+        prepare_for(pose, self.link.map, angles)
+
     def cycle(self, report: CycleReport, t_press: float) -> CycleReport:
         link = self.link
         report.scene = self.scene.source
@@ -159,6 +165,8 @@ class Session:
             configure(link)
             link.led(LED_IDLE)
             self.arm()
+            if self.method == "fast":
+                self.prepare()
             while True:
                 self.log("pose the doll, then press the button" + (" (Enter)" if link.doll.button_id is None else ""))
                 t_press = self.wait_press()

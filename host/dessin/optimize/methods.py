@@ -288,6 +288,19 @@ def optimize(
     return out
 
 
+def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space | None = None,
+            model: BodyModel | None = None) -> None:
+    """Build the fast method's solvers for poses like ``pose`` (its contact, target and load
+    bodies) ahead of time, e.g. while the doll loop waits for the button: the first
+    :func:`optimize` then only solves."""
+    from dessin.optimize import nlp
+
+    model = model or default_model()
+    problem = make_problem(pose, model, contact_model)
+    if nlp.applicable(problem):
+        nlp.prepare(problem, search_space or SearchSpace(pose, model))
+
+
 def _optimize(pose, start, space, method, contact_model, seed, warm, model, settings) -> Pose:
     from dessin.optimize import nlp
 

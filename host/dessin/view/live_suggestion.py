@@ -4,10 +4,12 @@
 (:meth:`submit`, never blocking) and keeps a suggestion for it. A worker
 thread waits for a pose that differs from the last one it solved (by more
 than ``tolerance`` in any joint angle, radians, or in the root position, m)
-and has stayed still for ``settle`` seconds (the user paused), then runs the
+and has stayed still for ``settle`` seconds (default 0: the suggestion follows
+the pose while it moves, a warm re-solve takes milliseconds), then runs the
 optimizer in a separate *process* (so the window's frames are
 not starved of the interpreter lock), warm-started from the previous
-suggestion (DESIGN: "re-optimized from the last solution"). :meth:`request`
+suggestion (DESIGN: "re-optimized from the last solution"; the solver process
+keeps that solution's forces and multipliers, so the re-solve is warm in both). :meth:`request`
 (the window's O key) asks for a fresh, cold-started solve of the current pose.
 
 The statics of what is shown, for the arrows and colours: the suggestion's
@@ -35,26 +37,14 @@ from dessin.model.pose import Pose
 
 
 INPUT_STATICS_PERIOD_S = 0.3  # how often the input's statics are refreshed before any suggestion
-LIVE_LOCAL_MAXITER = 60  # a warm-started update's L-BFGS-B budget: a fresh suggestion every few seconds
+LOOK_PERIOD_S = 1 / 60  # the worker looks for a new pose at most this often: twice the 30 Hz it must follow
 
 
-def default_optimize(pose: Pose, warm_start: Pose | None, local_maxiter: int | None = None) -> Pose:
-    """The fast method at the live view's budget.
+def default_optimize(pose: Pose, warm_start: Pose | None) -> Pose:
+    """The fast method, warm-started from the previous suggestion when there is one."""
+    from dessin.optimize.methods import optimize
 
-    ``local_maxiter`` given: one local search of that many iterations, no
-    restart (tests use a tiny one). Otherwise a warm-started update (the
-    user is posing) gets ``LIVE_LOCAL_MAXITER``, and a cold start (first
-    pose, the O key) the method's full settings.
-    """
-    from dessin.optimize.methods import FastSettings, optimize
-
-    if local_maxiter is not None:
-        settings = FastSettings(local_maxiter=local_maxiter, restart=False)
-    elif warm_start is not None:
-        settings = FastSettings(local_maxiter=LIVE_LOCAL_MAXITER)
-    else:
-        settings = None
-    return optimize(pose, method="fast", warm_start=warm_start, fast_settings=settings)
+    return optimize(pose, method="fast", warm_start=warm_start)
 
 
 @dataclass
@@ -85,7 +75,7 @@ class LiveSuggester:
         optimize=default_optimize,
         *,
         tolerance: float = np.deg2rad(1.0),
-        settle: float = 0.3,
+        settle: float = 0.0,
         auto: bool = True,
         use_process: bool = True,
     ):
@@ -163,7 +153,7 @@ class LiveSuggester:
         while True:
             with self._wake:
                 while not self._stop and not self._fresh and self._latest is handled:
-                    self._wake.wait(timeout=self.settle)  # wake up to notice the pose has settled
+                    self._wake.wait(timeout=max(self.settle, 0.05))  # wake up to notice the pose has settled
                     if self._latest is handled and self._due(self._snap.input, handled, still_since):
                         break
                 if self._stop:
@@ -185,11 +175,11 @@ class LiveSuggester:
                 self._solve(pose, None)
             elif self._due(snap.input, pose, still_since):
                 self._solve(pose, snap.suggestion)
-            time.sleep(0.1)  # at most ~10 looks a second: leave the interpreter to the window
+            time.sleep(LOOK_PERIOD_S)  # leave the interpreter to the window between looks
 
     def _due(self, solved: Pose | None, pose: Pose | None, still_since: float) -> bool:
         """An automatic solve is due when the input differs from the last solved one and has
-        been still for ``settle`` seconds (no chasing a limb while the user moves it)."""
+        been still for ``settle`` seconds (0: follow the pose as it moves)."""
         return (
             self.auto
             and pose is not None
