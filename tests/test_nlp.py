@@ -12,6 +12,7 @@ from dessin.optimize import nlp
 from dessin.optimize.methods import FastSettings, PaperSettings, optimize
 from dessin.optimize.objective import Problem
 from dessin.optimize.search_space import SearchSpace
+from dessin.optimize.suggestion import physical_checks, physically_ok
 
 MODEL = default_model()
 
@@ -38,7 +39,7 @@ def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost(suggestions):
     layout, at = nlp.layout_for(problem, space)
     built = nlp.solver_for(MODEL, layout)
     last = nlp._LAST[(id(MODEL), layout)]
-    decision = nlp.Decision(space, MODEL, x)
+    decision = nlp.Decision(space, MODEL)
     p = nlp.parameters(built, at, problem, decision.base_joints)
     torque_nlp = float(built.terms(np.concatenate([last["q"], last["lam"]]), p)[0])
     ev = problem.evaluate(*space.decode(x))
@@ -47,19 +48,8 @@ def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost(suggestions):
 
 def test_every_suggestion_passes_the_physical_checks(suggestions):
     for name, out in suggestions.items():
-        pose = load_pose(name)
-        problem = Problem(pose)
-        ev = problem.evaluate(out.root_position, out.joints)
-        st = ev.statics
-        assert out.report["contact_drift_m"] <= 0.01, name
-        f = st.forces[0]
-        normal = problem.constraints.contact_normal[st.point_contact]
-        mu = problem.constraints.contact_friction[st.point_contact]
-        fn = np.einsum("ki,ki->k", f, normal)
-        ft = np.linalg.norm(f - fn[:, None] * normal, axis=1)
-        assert np.all(fn >= -1e-6), name  # no pulling
-        assert np.all(ft <= mu * fn + 1e-6), name  # inside the (linearised, inscribed) cones
-        assert np.linalg.norm(st.residual_force[0]) <= 1.0 and np.linalg.norm(st.residual_moment[0]) <= 1.0, name
+        checks = physical_checks(Problem(load_pose(name)), out)
+        assert physically_ok(checks), (name, checks)
 
 
 def test_never_worse_than_the_input_whatever_ipopt_says(suggestions, monkeypatch):

@@ -123,13 +123,15 @@ def test_cli_bad_input(tmp_path, capsys):
 
 def test_bench_quick_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--scenarios", "pose3", "--json", str(out)]) == 0
+    assert main(["bench", "--quick", "--scenarios", "pose3", "--seeds", "0", "1", "--json", str(out)]) == 0
     table = capsys.readouterr().out
     assert "paper/fast time ratio" in table and "pose3" in table
     doc = json.loads(out.read_text())
     rec = doc["scenarios"][0]
-    assert {"paper", "fast", "warm", "ratio_paper_over_fast"} <= set(rec)
-    assert rec["warm"]["warm_start"] is True
+    assert {"paper", "fast", "warm", "ratio_paper_over_fast", "universal", "physical"} <= set(rec)
+    assert [p["seed"] for p in rec["paper"]] == [0, 1] and len(rec["fast_seconds"]) == 2
+    assert rec["warm"]["warm_start"] is True and rec["warm"]["warm_dual"] is True
+    assert rec["universal"]["objective"] == pytest.approx(rec["fast"]["objective_after"], rel=1e-6)
 
 
 @pytest.mark.parametrize("name", ["pose1", "pose3"])

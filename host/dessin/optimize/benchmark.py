@@ -1,26 +1,45 @@
 """The optimizer benchmark: both methods on the shipped scenarios, side by side in one process.
 
-Per scenario: the paper's CMA-ES and the fast method from the input pose, then
-a warm re-optimisation: the input with one joint turned by 5 degrees (the
-user's next small edit), started from the fast suggestion. Times are wall
-clock (``time.perf_counter``) inside one process, so their ratio compares the
-methods on the same machine under the same load.
+Per scenario:
+- ``paper``: the paper's CMA-ES from the input pose, once per seed (default
+  five seeds); its lowest objective is the bar the fast method must reach;
+- ``fast``: the NLP from the input pose, once per seed (it must give the same
+  pose for every seed), its solver built beforehand (``build_s``: that build,
+  once per process and layout; a one-shot process pays it, see :func:`one_shot`);
+- ``warm``: the input with one joint turned by 5 degrees (the user's next
+  small edit), warm-started from the fast suggestion (primal and dual);
+- ``universal``: the same solve in the one graph that holds every candidate
+  contact point (the layout not chosen, for the record);
+- the physical checks of the fast suggestion (:func:`dessin.optimize.suggestion.physical_checks`).
+
+Times are wall clock (``time.perf_counter``) inside one process, so their
+ratio compares the methods on the same machine under the same load.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
 import numpy as np
 
 from dessin.model.body import default_model
 from dessin.model.kinematics import forward
-from dessin.optimize.methods import optimize, settings_for
 from dessin.model.pose import Pose, load_pose, scenario_names
+from dessin.optimize.methods import optimize, prepare, settings_for
+from dessin.optimize.suggestion import physical_checks, physically_ok
 
 EDIT_JOINT = "shoulder_r"  # the joint the warm re-optimisation turns
 EDIT_AXIS = 2  # y: flexion/extension
 EDIT_DEG = 5.0
+SEEDS = (0, 1, 2, 3, 4)
+TARGETS = {"fast_median_s": 0.060, "fast_worst_s": 0.150, "ratio_min": 400.0, "warm_median_s": 0.015,
+           "one_shot_ratio": 50.0}
 
 
 def edited(pose: Pose, model=None) -> Pose:
@@ -49,55 +68,111 @@ def _row(pose: Pose, out: Pose) -> dict:
     return r
 
 
-def run(scenarios=None, *, contact_model="friction", seed=0, quick=False, progress=None) -> dict:
+def _universal_seconds(pose: Pose, contact_model: str) -> dict:
+    """The fast solve in the universal layout (build excluded): time and objective."""
+    from dessin.optimize import nlp
+    from dessin.optimize.methods import make_problem
+    from dessin.optimize.search_space import SearchSpace
+
+    model = default_model()
+    problem = make_problem(pose, model, contact_model)
+    space = SearchSpace(pose, model)
+    t = time.perf_counter()
+    nlp.prepare(problem, space, universal=True)
+    build = time.perf_counter() - t
+    problem = make_problem(pose, model, contact_model)
+    t = time.perf_counter()
+    out = nlp.solve(problem, space, space.encode_pose(pose), universal=True)
+    return {"seconds": time.perf_counter() - t, "build_s": build, "objective": out["nlp_objective"], "iterations": out["iterations"]}
+
+
+def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, progress=None) -> dict:
     """Run the benchmark; returns the JSON-able results (see ``table``)."""
     names = list(scenarios or scenario_names())
     paper_budget = "quick" if quick else "full"
     paper = settings_for("paper", paper_budget)
+    say = progress or (lambda m: None)
     results = []
     for name in names:
         pose = load_pose(name)
         rec = {"scenario": name, "title": pose.name}
-        if progress:
-            progress(f"{name}: paper ...")
-        rec["paper"] = _row(pose, optimize(pose, "paper", contact_model, seed, budget=paper_budget))
-        if progress:
-            progress(f"{name}: fast ...")
-        fast = optimize(pose, "fast", contact_model, seed)
+        say(f"{name}: paper, seeds {', '.join(map(str, seeds))} ...")
+        rec["paper"] = [_row(pose, optimize(pose, "paper", contact_model, s, budget=paper_budget)) for s in seeds]
+        say(f"{name}: fast ...")
+        t = time.perf_counter()
+        prepare(pose, contact_model)
+        build = time.perf_counter() - t
+        runs = [optimize(pose, "fast", contact_model, s) for s in seeds]
+        fast = runs[0]
         rec["fast"] = _row(pose, fast)
+        rec["fast"]["build_s"] = build
+        rec["fast_seconds"] = [r.report["seconds"] for r in runs]
+        rec["fast_objectives"] = [r.report["objective_after"] for r in runs]
+        rec["fast_identical_for_seeds"] = all(
+            np.array_equal(r.joints, fast.joints) and np.array_equal(r.root_position, fast.root_position) for r in runs)
         changed = edited(pose)
-        rec["warm"] = _row(changed, optimize(changed, "fast", contact_model, seed, warm_start=fast))
-        rec["ratio_paper_over_fast"] = rec["paper"]["seconds"] / rec["fast"]["seconds"]
-        rec["cpu_ratio_paper_over_fast"] = rec["paper"]["cpu_seconds"] / max(rec["fast"]["cpu_seconds"], 1e-9)
-        rec["fast_not_worse"] = rec["fast"]["objective_after"] <= rec["paper"]["objective_after"]
+        rec["warm"] = _row(changed, optimize(changed, "fast", contact_model, warm_start=fast))
+        if contact_model == "friction":
+            rec["universal"] = _universal_seconds(pose, contact_model)
+            from dessin.optimize.methods import make_problem
+
+            rec["physical"] = physical_checks(make_problem(pose, default_model(), contact_model), fast)
+            rec["physical_ok"] = physically_ok(rec["physical"])
+        paper_s = statistics.median(p["seconds"] for p in rec["paper"])
+        fast_s = statistics.median(rec["fast_seconds"])
+        rec["ratio_paper_over_fast"] = paper_s / fast_s
+        rec["paper_lowest"] = min(p["objective_after"] for p in rec["paper"])
+        rec["fast_at_or_below_lowest"] = fast.report["objective_after"] <= rec["paper_lowest"]
         results.append(rec)
-        if progress:
-            progress(table_one(rec))
-    fast_s = [r["fast"]["seconds"] for r in results]
+        say(table_one(rec))
+    fast_s = [statistics.median(r["fast_seconds"]) for r in results]
     warm_s = [r["warm"]["seconds"] for r in results]
+    summary = {
+        "fast_median_s": statistics.median(fast_s),
+        "fast_worst_s": max(fast_s),
+        "warm_median_s": statistics.median(warm_s),
+        "warm_max_s": max(warm_s),
+        "ratio_min": min(r["ratio_paper_over_fast"] for r in results),
+        "ratio_median": statistics.median(r["ratio_paper_over_fast"] for r in results),
+        "fast_at_or_below_lowest_everywhere": all(r["fast_at_or_below_lowest"] for r in results),
+        "fast_identical_for_seeds_everywhere": all(r["fast_identical_for_seeds"] for r in results),
+        "physical_ok_everywhere": all(r.get("physical_ok", True) for r in results),
+        "build_median_s": statistics.median(r["fast"]["build_s"] for r in results),
+    }
+    if all("universal" in r for r in results):
+        summary["universal_median_s"] = statistics.median(r["universal"]["seconds"] for r in results)
+        summary["universal_worst_s"] = max(r["universal"]["seconds"] for r in results)
+        summary["universal_build_s"] = max(r["universal"]["build_s"] for r in results)
     return {
         "contact_model": contact_model,
-        "seed": seed,
+        "seeds": list(seeds),
         "quick": quick,
         "paper_maxiter": paper.maxiter,
+        "load_average": list(os.getloadavg()),
         "warm_edit": {"joint": EDIT_JOINT, "axis": "zxy"[EDIT_AXIS], "degrees": EDIT_DEG},
         "scenarios": results,
-        "summary": {
-            "fast_median_s": statistics.median(fast_s),
-            "warm_median_s": statistics.median(warm_s),
-            "warm_max_s": max(warm_s),
-            "ratio_min": min(r["ratio_paper_over_fast"] for r in results),
-            "ratio_median": statistics.median(r["ratio_paper_over_fast"] for r in results),
-            "cpu_ratio_min": min(r.get("cpu_ratio_paper_over_fast", float("nan")) for r in results),
-            "fast_median_cpu_s": statistics.median(r["fast"].get("cpu_seconds", float("nan")) for r in results),
-            "warm_median_cpu_s": statistics.median(r["warm"].get("cpu_seconds", float("nan")) for r in results),
-            "fast_not_worse_everywhere": all(r["fast_not_worse"] for r in results),
-        },
+        "summary": summary,
     }
 
 
+def one_shot(scenario: str = "pose3", *, repeats: int = 3, paper_maxiter: int | None = None) -> dict:
+    """``dessin optimize SCENARIO -o OUT.json`` timed as whole processes (start, imports,
+    build, solve, write): the fast method ``repeats`` times (median), then ``--method paper`` once."""
+    def timed(*extra) -> float:
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "dessin", "optimize", scenario, "-o", str(Path(tmp) / "out.json"), *extra],
+                           check=True, capture_output=True)
+            return time.perf_counter() - t
+
+    fast = [timed() for _ in range(repeats)]
+    paper = timed("--method", "paper", *(["--maxiter", str(paper_maxiter)] if paper_maxiter else []))
+    return {"scenario": scenario, "fast_s": fast, "fast_median_s": statistics.median(fast), "paper_s": paper,
+            "ratio": paper / statistics.median(fast), "paper_maxiter": paper_maxiter}
+
+
 HEADER = (
-    f"{'method':6s} {'seconds':>9s} {'cpu s':>7s} {'evals':>8s} {'held':>7s} {'T':>10s} {'D':>9s} {'Q':>9s} {'T+D+Q':>10s} "
+    f"{'method':9s} {'seconds':>9s} {'iter':>5s} {'T':>10s} {'D':>9s} {'Q':>9s} {'T+D+Q':>10s} "
     f"{'torque-%':>8s} {'drift mm':>8s} {'target mm':>9s} {'feet m':>7s} {'feasible':>8s}"
 )
 
@@ -105,44 +180,80 @@ HEADER = (
 def _line(label: str, r: dict) -> str:
     t = r["terms_after"]
     feas = r.get("feasible_after")
+    it = r.get("iterations", 0)
     return (
-        f"{label:6s} {r['seconds']:9.3f} {r.get('cpu_seconds', float('nan')):7.3f} {r['evaluations']:8d} "
-        f"{r.get('fixed_force_evaluations', 0):7d} {t['T']:10.3f} {t['D']:9.3f} {t['Q']:9.3f} "
+        f"{label:9s} {r['seconds']:9.3f} {it:5d} {t['T']:10.3f} {t['D']:9.3f} {t['Q']:9.3f} "
         f"{r['objective_after']:10.3f} {r['torque_reduction_pct']:8.1f} {1000 * r['contact_drift_m']:8.2f} "
         f"{1000 * r['target_error_m']:9.2f} {r['feet_distance_after_m']:7.3f} {str(feas) if feas is not None else '-':>8s}"
     )
 
 
 def table_one(rec: dict) -> str:
-    p = rec["paper"]
-    tb = p["terms_before"]
+    p0 = rec["paper"][0]
+    tb = p0["terms_before"]
     lines = [
         f"== {rec['scenario']}: {rec['title']}",
         HEADER,
-        f"{'input':6s} {'':9s} {'':7s} {'':8s} {'':7s} {tb['T']:10.3f} {tb['D']:9.3f} {tb['Q']:9.3f} {p['objective_before']:10.3f} "
-        f"{'':8s} {'':8s} {'':9s} {p['feet_distance_before_m']:7.3f} {str(p.get('feasible_before', '-')):>8s}",
-        _line("paper", p),
-        _line("fast", rec["fast"]),
-        _line("warm", rec["warm"]) + f"   (input with {EDIT_JOINT} y {EDIT_DEG:+.0f} deg, from the fast result)",
-        f"paper/fast time ratio {rec['ratio_paper_over_fast']:.1f}x (CPU "
-        f"{rec['paper'].get('cpu_seconds', 0) / max(rec['fast'].get('cpu_seconds', 1), 1e-9):.1f}x); "
-        f"fast objective <= paper: {rec['fast_not_worse']}",
+        f"{'input':9s} {'':9s} {'':5s} {tb['T']:10.3f} {tb['D']:9.3f} {tb['Q']:9.3f} {p0['objective_before']:10.3f} "
+        f"{'':8s} {'':8s} {'':9s} {p0['feet_distance_before_m']:7.3f} {str(p0.get('feasible_before', '-')):>8s}",
     ]
+    lines += [_line(f"paper s{p['seed']}", p) for p in rec["paper"]]
+    f = rec["fast"]
+    lines.append(_line("fast", f) + f"   {f.get('nlp_status', '')}; seconds over seeds "
+                 + " ".join(f"{s * 1000:.0f}" for s in rec["fast_seconds"]) + f" ms; build {f['build_s']:.2f} s")
+    lines.append(_line("warm", rec["warm"]) + f"   (input with {EDIT_JOINT} y {EDIT_DEG:+.0f} deg, from the fast result)")
+    if "universal" in rec:
+        u = rec["universal"]
+        lines.append(f"universal layout: {u['seconds']:.3f} s, {u['iterations']} iterations, objective {u['objective']:.3f} "
+                     f"(build {u['build_s']:.2f} s)")
+    if "physical" in rec:
+        c = rec["physical"]
+        lines.append(f"physical checks: drift {1000 * c['drift_m']:.2f} mm, pull {c['pull_n']:.2g} N, cone excess "
+                     f"{c['cone_excess_n']:.2g} N, residual {c['residual_force_n']:.2g} N / {c['residual_moment_nm']:.2g} N m: "
+                     f"{'ok' if rec['physical_ok'] else 'FAILED'}")
+    lines.append(
+        f"paper/fast time ratio {rec['ratio_paper_over_fast']:.0f}x (medians); fast {f['objective_after']:.3f} <= lowest paper "
+        f"{rec['paper_lowest']:.3f}: {rec['fast_at_or_below_lowest']}; same pose for seeds {rec['fast_identical_for_seeds']}"
+    )
     return "\n".join(lines)
 
 
+def _verdict(value: float, target: float, *, at_least: bool = False) -> str:
+    ok = value >= target if at_least else value <= target
+    return "met" if ok else "NOT met"
+
+
 def table(results: dict) -> str:
-    """The whole benchmark as text. Columns: wall and CPU seconds; evals: candidates whose
-    statics were solved; held: candidates evaluated with the contact forces held (the fast
-    method's gradients, dessin.physics.envelope); the terms after; joint-torque reduction; contact
-    drift and target error (mm); the distance between the ankles (m); feasibility."""
+    """The whole benchmark as text. Columns: wall seconds; IPOPT iterations (fast) or
+    CMA-ES generations (paper); the terms after; joint-torque reduction; contact drift and
+    target error (mm); the distance between the ankles (m); feasibility."""
     s = results["summary"]
     parts = [table_one(r) for r in results["scenarios"]]
-    parts.append(
-        f"== summary ({results['contact_model']}, seed {results['seed']}, paper maxiter {results['paper_maxiter']})\n"
-        f"fast median {s['fast_median_s']:.3f} s (CPU {s.get('fast_median_cpu_s', float('nan')):.3f} s); "
-        f"warm median {s['warm_median_s']:.3f} s (CPU {s.get('warm_median_cpu_s', float('nan')):.3f} s, max {s['warm_max_s']:.3f} s); "
-        f"paper/fast ratio min {s['ratio_min']:.1f}x, median {s['ratio_median']:.1f}x; "
-        f"fast objective <= paper everywhere: {s['fast_not_worse_everywhere']}"
-    )
+    lines = [
+        f"== summary ({results['contact_model']}, seeds {results['seeds']}, paper maxiter {results['paper_maxiter']}, "
+        f"load average {' '.join(f'{v:.2f}' for v in results['load_average'])} at the end)",
+        f"fast solve median {s['fast_median_s'] * 1000:.0f} ms (target <= {TARGETS['fast_median_s'] * 1000:.0f}: "
+        f"{_verdict(s['fast_median_s'], TARGETS['fast_median_s'])}), worst {s['fast_worst_s'] * 1000:.0f} ms "
+        f"(target <= {TARGETS['fast_worst_s'] * 1000:.0f}: {_verdict(s['fast_worst_s'], TARGETS['fast_worst_s'])}); "
+        f"build once per layout, median {s['build_median_s']:.2f} s",
+        f"paper/fast ratio min {s['ratio_min']:.0f}x (target >= {TARGETS['ratio_min']:.0f}: "
+        f"{_verdict(s['ratio_min'], TARGETS['ratio_min'], at_least=True)}), median {s['ratio_median']:.0f}x",
+        f"warm re-solve after {EDIT_DEG:.0f} degrees: median {s['warm_median_s'] * 1000:.1f} ms (target <= "
+        f"{TARGETS['warm_median_s'] * 1000:.0f}: {_verdict(s['warm_median_s'], TARGETS['warm_median_s'])}), max {s['warm_max_s'] * 1000:.1f} ms",
+        f"fast objective at or below the lowest paper seed everywhere: {s['fast_at_or_below_lowest_everywhere']}; "
+        f"same pose for every seed: {s['fast_identical_for_seeds_everywhere']}; physical checks: {s['physical_ok_everywhere']}",
+    ]
+    if "universal_median_s" in s:
+        lines.append(f"universal layout (not chosen): solve median {s['universal_median_s'] * 1000:.0f} ms, worst "
+                     f"{s['universal_worst_s'] * 1000:.0f} ms, build {s['universal_build_s']:.2f} s")
+    if "one_shot" in results:
+        o = results["one_shot"]
+        lines.append(f"one-shot `dessin optimize {o['scenario']} -o out.json` as a process: fast {o['fast_median_s']:.2f} s, "
+                     f"paper {o['paper_s']:.1f} s: {o['ratio']:.0f}x (target >= {TARGETS['one_shot_ratio']:.0f}: "
+                     f"{_verdict(o['ratio'], TARGETS['one_shot_ratio'], at_least=True)})")
+    if "live" in results:
+        v = results["live"]
+        lines.append(f"live view: {v['solves_per_s']:.1f} re-optimizations per second while the pose changes "
+                     f"(target >= 30: {_verdict(v['solves_per_s'], 30, at_least=True)}), solve median {v['solve_median_s'] * 1000:.0f} ms")
+    parts.append("\n".join(lines))
     return "\n\n".join(parts)

@@ -197,15 +197,15 @@ def run_sampled(objective: Objective, x0: np.ndarray, seed: int, *, warm: bool, 
 
 
 def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool):
-    """The NLP (:mod:`dessin.optimize.nlp`) from ``x0``. Returns (x, f, info)."""
+    """The NLP (:mod:`dessin.optimize.nlp`) from ``x0``. Returns (x, None, info): its objective
+    is judged by the caller, with the input's."""
     from dessin.optimize import nlp
 
-    out = nlp.solve(problem, space, x0, warm=warm)
+    out = nlp.solve(problem, space, x0, warm=warm, start=None if warm else problem.initial)
     info = {"nlp_status": out["status"], "nlp_success": out["success"], "iterations": out["iterations"],
             "nlp_objective": out["nlp_objective"], "nlp_build_seconds": out["build_seconds"],
-            "nlp_layout": out["layout"], "warm_dual": out["warm_dual"], "nlp_evaluations": out["evaluations"],
-            "kept_start": out["kept_start"]}
-    return out["x"], out["f"], info
+            "nlp_layout": out["layout"], "warm_dual": out["warm_dual"], "nlp_evaluations": out["evaluations"]}
+    return out["x"], None, info
 
 
 # ---------------------------------------------------------------- the API
@@ -303,6 +303,7 @@ def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space 
 
 def _optimize(pose, start, space, method, contact_model, seed, warm, model, settings) -> Pose:
     from dessin.optimize import nlp
+    from dessin.optimize.suggestion import measures
 
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -310,33 +311,31 @@ def _optimize(pose, start, space, method, contact_model, seed, warm, model, sett
     objective = Objective(problem, space)
     x0 = space.encode_pose(start)
     if method == "paper":
-        x, f, info = run_paper(objective, x0, seed, settings)
+        x, _, info = run_paper(objective, x0, seed, settings)
     elif nlp.applicable(problem):
-        x, f, info = run_nlp(problem, space, x0, warm=warm)
+        x, _, info = run_nlp(problem, space, x0, warm=warm)
     else:
-        x, f, info = run_sampled(objective, x0, seed, warm=warm, settings=settings)
-    kept_input = bool(info.pop("kept_start", False)) and not warm
-    if warm:  # never worse than the input (cold starts begin there, so the solver already ensures it)
-        x_in = space.encode_pose(pose)
-        if f > float(objective(x_in[None])[0]):
-            x, kept_input = x_in, True
-    seconds = time.perf_counter() - t0
-    cpu_seconds = time.process_time() - c0
-
-    from dessin.optimize.suggestion import measures
-
+        x, _, info = run_sampled(objective, x0, seed, warm=warm, settings=settings)
     out = space.pose(x, pose)
+    measured = measures(problem, pose, out, model)
+    # The fast method is never worse than the input, whatever the solver said (NaN too);
+    # the paper method reports what its CMA-ES found, as the paper does.
+    kept_input = method == "fast" and not measured["objective_after"] <= measured["objective_before"]
+    if kept_input:
+        x = space.encode_pose(pose)
+        out = space.pose(x, pose)
+        measured = measures(problem, pose, out, model)
     out.report = {
         "method": method,
         "contact_model": contact_model,
         "seed": seed,
-        "seconds": seconds,
-        "cpu_seconds": cpu_seconds,
+        "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,
         "evaluations": objective.evaluations + info.pop("nlp_evaluations", 0),
         "batch_calls": objective.calls,
         "warm_start": warm,
         "kept_input": kept_input,
-        **measures(problem, pose, out, model),
+        **measured,
         **info,
         **space.describe(x),
     }

@@ -20,8 +20,8 @@ start from the pose this process solved last also reuses that solution's
 forces and multipliers (primal and dual), with IPOPT's warm-start options.
 
 Outcomes: IPOPT's return status goes into the report; whatever the status,
-the result is the best of the solver's last iterate and the start,
-evaluated by ``Problem.evaluate`` (so never worse than the start).
+:mod:`dessin.optimize.methods` keeps the solver's last iterate only if
+``Problem.evaluate`` finds it no worse than the input.
 """
 
 from __future__ import annotations
@@ -261,7 +261,7 @@ class Decision:
     it as a constant).
     """
 
-    def __init__(self, space, model: BodyModel, x0: np.ndarray):
+    def __init__(self, space, model: BodyModel):
         self.space = space
         self.model = model
         self.chains = _chains(space)[0]
@@ -288,7 +288,6 @@ class Decision:
         self.upper = np.concatenate([rhi, hi])
         self.base_root = base_root
         self.n_angles = n_angles
-        self.template = self.to_nlp(x0)
 
     def to_nlp(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -341,66 +340,57 @@ def _doll_branches(decision: Decision, x0) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- solving
 
 
-def solve(problem, space, x0: np.ndarray, *, warm: bool = False, universal: bool = UNIVERSAL_LAYOUT) -> dict:
+def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, universal: bool = UNIVERSAL_LAYOUT) -> dict:
     """Minimise ``problem``'s T + D + Q over ``space`` from ``x0`` (a vector of ``space``).
 
-    Returns ``{"x", "f", "kept_start", "status", "success", "iterations",
-    "nlp_objective", "build_seconds", "evaluations", "warm_dual", "layout"}``:
-    ``x`` the better of IPOPT's last iterate and ``x0`` by ``Problem.evaluate``
-    (``f``; ``kept_start`` when that is ``x0``), ``nlp_objective`` the NLP's
-    own T + D + Q at its iterate (its ridge tie-breaker left out).
+    ``start``: ``problem``'s Evaluation at ``x0`` when the caller has it (its forces
+    start the NLP's); ``warm``: when ``x0`` is the last solution of this layout, its
+    forces and multipliers start the NLP too (``warm_dual``). Returns ``{"x",
+    "status", "success", "iterations", "nlp_objective", "build_seconds",
+    "evaluations", "warm_dual", "layout"}``: ``x`` IPOPT's last iterate, whatever
+    its status (the caller compares it with the input), ``nlp_objective`` the NLP's
+    own T + D + Q there (its ridge tie-breaker left out).
     """
     model = problem.model
     layout, at = layout_for(problem, space, universal)
-    fresh = (id(model), layout) not in _BUILT
+    key = (id(model), layout)
+    fresh = key not in _BUILT
     built = solver_for(model, layout)
-    decision = Decision(space, model, x0)
+    decision = Decision(space, model)
     branch = turns = None
     if decision.chains is not None:
         branch, turns = _doll_branches(decision, x0)
     p = parameters(built, at, problem, decision.base_joints, branch, turns)
-    slot = at.point
-
-    q0 = decision.to_nlp(x0)
-    ev0 = problem.evaluate(*space.decode(x0))
-    f0 = float(ev0.total[0])
-    lam0 = np.zeros(built.nlam)
+    q0 = np.clip(decision.to_nlp(x0), decision.lower, decision.upper)
     ubl = np.zeros(built.nlam)
-    s = layout.sides
-    cols = (slot[:, None] * s + np.arange(s)).ravel()
+    cols = (at.point[:, None] * layout.sides + np.arange(layout.sides)).ravel()
     ubl[cols] = np.inf
-    if ev0.statics.magnitudes is not None and cols.size:
-        lam0[cols] = ev0.statics.magnitudes[0]
-    r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
-    lbx = np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6, -np.inf)])
-    ubx = np.concatenate([decision.upper, ubl, np.full(6, np.inf)])
-    w0 = np.concatenate([np.clip(q0, decision.lower, decision.upper), lam0, r0])
-
-    key = (id(model), layout)
+    args = {"p": p, "lbg": 0.0, "ubg": 0.0,
+            "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6, -np.inf)]),
+            "ubx": np.concatenate([decision.upper, ubl, np.full(6, np.inf)])}
     last = _LAST.get(key)
-    args = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": 0.0, "ubg": 0.0}
-    dual = False
-    solver = built.cold
-    if warm and last is not None and last["q"].shape == q0.shape and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
-        # the start is the last solution: its forces and multipliers too
-        args["x0"] = np.concatenate([np.clip(q0, decision.lower, decision.upper), last["lam"], last["r"]])
-        args["lam_x0"], args["lam_g0"] = last["lam_x"], last["lam_g"]
-        solver, dual = _warm_solver(built), True
+    dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
+    if dual:  # the start is the last solution: its forces and multipliers too
+        args.update(x0=np.concatenate([q0, last["lam"], last["r"]]), lam_x0=last["lam_x"], lam_g0=last["lam_g"])
+        solver = _warm_solver(built)
+    else:  # the forces of the force problem at the start
+        ev0 = start if start is not None else problem.evaluate(*space.decode(x0))
+        lam0 = np.zeros(built.nlam)
+        if cols.size:
+            lam0[cols] = ev0.statics.magnitudes[0]
+        r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
+        args["x0"] = np.concatenate([q0, lam0, r0])
+        solver = built.cold
     result = solver(**args)
     stats = solver.stats()
     w = np.asarray(result["x"]).ravel()
     q, lam, r = w[: built.nq], w[built.nq: built.nq + built.nlam], w[built.nq + built.nlam:]
     _LAST[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(),
                   "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
-    t = built.terms(w[: built.nq + built.nlam], p)
-    nlp_obj = float(result["f"]) - float(t[-1])  # without the ridge
-    x = decision.from_nlp(q)
-    f = float(problem.evaluate(*space.decode(x)).total[0])
-    kept = not np.isfinite(f) or f > f0
-    if kept:
-        x, f = np.asarray(x0, dtype=float), f0
+    ridge = float(built.terms(w[: built.nq + built.nlam], p)[-1])
     return {
-        "x": x, "f": f, "kept_start": kept, "status": stats["return_status"], "success": bool(stats["success"]),
-        "iterations": int(stats["iter_count"]), "nlp_objective": nlp_obj, "build_seconds": built.build_seconds if fresh else 0.0,
-        "evaluations": int(stats["n_call_nlp_f"]), "warm_dual": dual, "layout": "universal" if len(layout.targets) == model.n_bodies and universal else "bodies",
+        "x": decision.from_nlp(q), "status": stats["return_status"], "success": bool(stats["success"]),
+        "iterations": int(stats["iter_count"]), "nlp_objective": float(result["f"]) - ridge,
+        "build_seconds": built.build_seconds if fresh else 0.0, "evaluations": int(stats["n_call_nlp_f"]),
+        "warm_dual": bool(dual), "layout": "universal" if universal and len(layout.targets) == model.n_bodies else "bodies",
     }

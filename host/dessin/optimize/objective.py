@@ -216,7 +216,7 @@ class Problem:
         # best candidate of the previous call (first: the input pose); nearby
         # candidates mostly share it. Speed only: the optimum is unique.
         self._warm = None
-        self.evaluate(*self.x0)
+        self.initial = self.evaluate(*self.x0)  # the input's own evaluation, for the optimizer's start
 
     @property
     def x0(self) -> tuple[np.ndarray, np.ndarray]:

@@ -87,3 +87,32 @@ def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
         out["feasible_before"] = bool(np.asarray(feasible)[0])
         out["feasible_after"] = bool(np.asarray(feasible)[1])
     return out
+
+
+def physical_checks(problem, pose: Pose) -> dict:
+    """The suggestion's statics under ``problem``'s contacts, as numbers to hold to a limit:
+    ``drift_m`` (largest contact point distance from its plane), ``pull_n`` (most negative
+    normal force), ``cone_excess_n`` (largest tangential force beyond mu times the normal
+    force), ``residual_force_n`` and ``residual_moment_nm`` (what the contacts leave unbalanced)."""
+    ev = problem.evaluate(pose.root_position, pose.joints)
+    st, sc = ev.statics, problem.constraints
+    f = st.forces[0]
+    normal = sc.contact_normal[st.point_contact] if len(f) else np.zeros((0, 3))
+    mu = sc.contact_friction[st.point_contact] if len(f) else np.zeros(0)
+    fn = np.einsum("ki,ki->k", f, normal)
+    ft = np.linalg.norm(f - fn[:, None] * normal, axis=1)
+    return {
+        "drift_m": float(ev.contact_drift[0].max()) if ev.contact_drift.shape[1] else 0.0,
+        "pull_n": float(max(0.0, -fn.min())) if len(fn) else 0.0,
+        "cone_excess_n": float(max(0.0, (ft - mu * fn).max())) if len(fn) else 0.0,
+        "residual_force_n": float(np.linalg.norm(st.residual_force[0])),
+        "residual_moment_nm": float(np.linalg.norm(st.residual_moment[0])),
+    }
+
+
+# The limits every suggestion is held to (README, "Suggesting poses")
+PHYSICAL_LIMITS = {"drift_m": 0.01, "pull_n": 1e-6, "cone_excess_n": 1e-6, "residual_force_n": 1.0, "residual_moment_nm": 1.0}
+
+
+def physically_ok(checks: dict) -> bool:
+    return all(checks[k] <= v for k, v in PHYSICAL_LIMITS.items())
