@@ -36,6 +36,7 @@ import numpy as np
 
 from dessin.model.body import BodyModel, default_model
 from dessin.model.pose import Pose
+from dessin.optimize.nlp import MAX_ITER as NLP_MAX_ITER
 from dessin.optimize.search_space import SearchSpace, Space
 
 from threadpoolctl import threadpool_limits
@@ -60,8 +61,13 @@ class PaperSettings:
 
 @dataclass(frozen=True)
 class FastSettings:
-    """The fast method's sampled path (where the NLP does not apply, see the module doc)."""
+    """The fast method's knobs: the NLP's warm-start iteration limit, and the sampled path
+    (where the NLP does not apply, see the module doc)."""
 
+    # A warm start from the last solution stops after this many IPOPT iterations and reports
+    # Maximum_Iterations_Exceeded if it had to (the live view's steps: it keeps re-solving,
+    # warm, until a step converges). Default: IPOPT's own limit, i.e. to convergence.
+    warm_max_iter: int = NLP_MAX_ITER
     fd_step: float = 1e-6  # central difference step, radians / metres
     local_maxiter: int = 60  # L-BFGS-B iterations
     local_ftol: float = 1e-10  # L-BFGS-B relative decrease
@@ -196,12 +202,12 @@ def run_sampled(objective: Objective, x0: np.ndarray, seed: int, *, warm: bool, 
     return x, f, info
 
 
-def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool):
+def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool, max_iter: int = NLP_MAX_ITER):
     """The NLP (:mod:`dessin.optimize.nlp`) from ``x0``. Returns (x, None, info): its objective
     is judged by the caller, with the input's."""
     from dessin.optimize import nlp
 
-    out = nlp.solve(problem, space, x0, warm=warm, start=None if warm else problem.initial)
+    out = nlp.solve(problem, space, x0, warm=warm, start=None if warm else problem.initial, warm_max_iter=max_iter)
     info = {"nlp_status": out["status"], "nlp_success": out["success"], "iterations": out["iterations"],
             "nlp_objective": out["nlp_objective"], "nlp_build_seconds": out["build_seconds"],
             "nlp_layout": out["layout"], "warm_dual": out["warm_dual"], "nlp_evaluations": out["evaluations"]}
@@ -211,10 +217,16 @@ def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool):
 # ---------------------------------------------------------------- the API
 
 
-def make_problem(pose: Pose, model: BodyModel, contact_model: str):
+def make_problem(pose: Pose, model: BodyModel, contact_model: str, support=None):
     from dessin.optimize.objective import Problem  # the statics engineer's module
 
-    return Problem(pose, model=model, contact_model=contact_model)
+    return Problem(pose, model=model, contact_model=contact_model, support=support)
+
+
+# The loaded pyramid edges of the last warm-started input: the next one's force solve starts
+# there (the live view's inputs follow each other closely). Cold starts never use it, so that
+# their result does not depend on what was solved before.
+_LAST_INPUT_SUPPORT: list = [None]
 
 
 def settings_for(method: str, budget: str, paper_settings: PaperSettings | None = None,
@@ -307,13 +319,15 @@ def _optimize(pose, start, space, method, contact_model, seed, warm, model, sett
 
     t0 = time.perf_counter()
     c0 = time.process_time()
-    problem = make_problem(pose, model, contact_model)
+    problem = make_problem(pose, model, contact_model, _LAST_INPUT_SUPPORT[0] if warm else None)
+    if problem.initial.statics.support is not None:
+        _LAST_INPUT_SUPPORT[0] = problem.initial.statics.support[0]
     objective = Objective(problem, space)
     x0 = space.encode_pose(start)
     if method == "paper":
         x, _, info = run_paper(objective, x0, seed, settings)
     elif nlp.applicable(problem):
-        x, _, info = run_nlp(problem, space, x0, warm=warm)
+        x, _, info = run_nlp(problem, space, x0, warm=warm, max_iter=settings.warm_max_iter)
     else:
         x, _, info = run_sampled(objective, x0, seed, warm=warm, settings=settings)
     out = space.pose(x, pose)

@@ -139,9 +139,9 @@ class Built:
     P: object  # symbolic.Params
     nq: int  # pose variables
     nlam: int
-    nlp: dict  # the SX problem, for the warm solver built on first use
+    nlp: dict  # the SX problem, for the other solvers built on first use
     cold: object  # casadi nlpsol
-    warm: object | None
+    warm: dict  # max_iter -> nlpsol with IPOPT's warm-start options
     terms: object  # casadi Function z, p -> the objective's terms (torque, contact, slide, target, pose, ridge)
     build_seconds: float
 
@@ -176,18 +176,19 @@ def _build(model: BodyModel, layout: Layout) -> Built:
     names = list(terms)
     term_fn = ca.Function("terms", [z, par], [terms[n] for n in names], ["z", "p"], names)
     nq = decision_size(model, layout)
-    return Built(layout, P, nq, len(layout.slots) * layout.sides, nlp, cold, None, term_fn, time.perf_counter() - t0)
+    return Built(layout, P, nq, len(layout.slots) * layout.sides, nlp, cold, {}, term_fn, time.perf_counter() - t0)
 
 
-def _warm_solver(built: Built):
-    """The solver with IPOPT's warm-start options (a second build: only the live loops need it)."""
+def _warm_solver(built: Built, max_iter: int = MAX_ITER):
+    """The solver with IPOPT's warm-start options and an iteration limit (options are fixed
+    when a solver is made, so each limit is one more build; only the live loops need them)."""
     import casadi as ca
 
     with _LOCK:
-        if built.warm is None:
-            opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS}}
-            built.warm = ca.nlpsol("dessin_warm", "ipopt", built.nlp, opts)
-        return built.warm
+        if max_iter not in built.warm:
+            opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS, "max_iter": int(max_iter)}}
+            built.warm[max_iter] = ca.nlpsol("dessin_warm", "ipopt", built.nlp, opts)
+        return built.warm[max_iter]
 
 
 def prepare(problem, space, universal: bool = UNIVERSAL_LAYOUT) -> None:
@@ -340,12 +341,14 @@ def _doll_branches(decision: Decision, x0) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- solving
 
 
-def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, universal: bool = UNIVERSAL_LAYOUT) -> dict:
+def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, warm_max_iter: int = MAX_ITER,
+          universal: bool = UNIVERSAL_LAYOUT) -> dict:
     """Minimise ``problem``'s T + D + Q over ``space`` from ``x0`` (a vector of ``space``).
 
     ``start``: ``problem``'s Evaluation at ``x0`` when the caller has it (its forces
     start the NLP's); ``warm``: when ``x0`` is the last solution of this layout, its
-    forces and multipliers start the NLP too (``warm_dual``). Returns ``{"x",
+    forces and multipliers start the NLP too (``warm_dual``), and IPOPT stops after
+    ``warm_max_iter`` iterations (the live view's steps, see ``FastSettings``). Returns ``{"x",
     "status", "success", "iterations", "nlp_objective", "build_seconds",
     "evaluations", "warm_dual", "layout"}``: ``x`` IPOPT's last iterate, whatever
     its status (the caller compares it with the input), ``nlp_objective`` the NLP's
@@ -372,7 +375,7 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, uni
     dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
     if dual:  # the start is the last solution: its forces and multipliers too
         args.update(x0=np.concatenate([q0, last["lam"], last["r"]]), lam_x0=last["lam_x"], lam_g0=last["lam_g"])
-        solver = _warm_solver(built)
+        solver = _warm_solver(built, warm_max_iter)
     else:  # the forces of the force problem at the start
         ev0 = start if start is not None else problem.evaluate(*space.decode(x0))
         lam0 = np.zeros(built.nlam)
@@ -388,6 +391,7 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, uni
     _LAST[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(),
                   "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
     ridge = float(built.terms(w[: built.nq + built.nlam], p)[-1])
+    problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
     return {
         "x": decision.from_nlp(q), "status": stats["return_status"], "success": bool(stats["success"]),
         "iterations": int(stats["iter_count"]), "nlp_objective": float(result["f"]) - ridge,

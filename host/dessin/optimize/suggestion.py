@@ -55,11 +55,37 @@ def geometry(model: BodyModel, before: Pose, after: Pose) -> dict:
     return {"contact_drift_m": drift, "contact_slide_m": slide, "target_error_m": target}
 
 
+def _pair(problem, before: Pose, after: Pose):
+    """``(evaluation, i_before, i_after)``: ``before`` and ``after`` in one evaluation, or only
+    ``after`` beside the problem's own evaluation of its input when ``before`` is that input."""
+    initial = getattr(problem, "initial", None)
+    if initial is not None and before is problem.pose:
+        ev = problem.evaluate(after.root_position[None], after.joints[None])
+        return _Stacked(initial, ev), 0, 1
+    ev = problem.evaluate(np.stack([before.root_position, after.root_position]), np.stack([before.joints, after.joints]))
+    return ev, 0, 1
+
+
+class _Stacked:
+    """Two single-candidate evaluations read as one of two (only what :func:`measures` reads)."""
+
+    def __init__(self, a, b):
+        self.total = np.concatenate([a.total, b.total])
+        self.T, self.D, self.Q = (np.concatenate([getattr(a, k), getattr(b, k)]) for k in "TDQ")
+        self.contact_drift = np.concatenate([a.contact_drift, b.contact_drift])
+        self.target_error = np.concatenate([a.target_error, b.target_error])
+        self.statics = _StackedStatics(a.statics, b.statics)
+
+
+class _StackedStatics:
+    def __init__(self, a, b):
+        for k in ("residual_force", "residual_moment", "feasible"):
+            setattr(self, k, np.concatenate([getattr(a, k), getattr(b, k)]))
+
+
 def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
     """The report's numbers for ``after`` as a suggestion for ``before`` (``problem`` built on ``before``)."""
-    root = np.stack([before.root_position, after.root_position])
-    joints = np.stack([before.joints, after.joints])
-    ev = problem.evaluate(root, joints)
+    ev, _, _ = _pair(problem, before, after)
     tb, ta = _terms(ev, 0), _terms(ev, 1)
     feasible = getattr(getattr(ev, "statics", None), "feasible", None)
     out = {

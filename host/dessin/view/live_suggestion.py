@@ -38,13 +38,20 @@ from dessin.model.pose import Pose
 
 INPUT_STATICS_PERIOD_S = 0.3  # how often the input's statics are refreshed before any suggestion
 LOOK_PERIOD_S = 1 / 60  # the worker looks for a new pose at most this often: twice the 30 Hz it must follow
+# A warm re-solve stops after this many IPOPT iterations, so the suggestion follows a moving
+# pose at 30 Hz or more (dessin bench --live-seconds); an unfinished step is continued, warm,
+# until one converges (at most LIVE_MAX_STEPS in a row).
+LIVE_MAX_ITER = 8
+LIVE_MAX_STEPS = 50
+UNFINISHED = "Maximum_Iterations_Exceeded"
 
 
 def default_optimize(pose: Pose, warm_start: Pose | None) -> Pose:
-    """The fast method, warm-started from the previous suggestion when there is one."""
-    from dessin.optimize.methods import optimize
+    """The fast method: from the previous suggestion in steps of LIVE_MAX_ITER iterations
+    when there is one, else to convergence."""
+    from dessin.optimize.methods import FastSettings, optimize
 
-    return optimize(pose, method="fast", warm_start=warm_start)
+    return optimize(pose, method="fast", warm_start=warm_start, fast_settings=FastSettings(warm_max_iter=LIVE_MAX_ITER))
 
 
 @dataclass
@@ -89,6 +96,7 @@ class LiveSuggester:
         self._fresh = False
         self._stop = False
         self._snap = Snapshot(None, None, None, None, False, None, 0, None)
+        self._steps = 0  # unfinished warm steps in a row on the same input
         # A lower priority for the solver process keeps the window's frames first in line on a
         # small machine (measured: 29 -> see the benchmark, with two cores shared).
         self._pool = (
@@ -123,7 +131,8 @@ class LiveSuggester:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self._lock:
-                pending = self._fresh or (self.auto and changed(self._snap.input, self._latest, self.tolerance))
+                pending = self._fresh or (self.auto and (changed(self._snap.input, self._latest, self.tolerance)
+                                                         or self._unfinished(self._snap)))
                 if not pending and not self._snap.busy:
                     return True
             time.sleep(0.02)
@@ -179,13 +188,18 @@ class LiveSuggester:
 
     def _due(self, solved: Pose | None, pose: Pose | None, still_since: float) -> bool:
         """An automatic solve is due when the input differs from the last solved one and has
-        been still for ``settle`` seconds (0: follow the pose as it moves)."""
+        been still for ``settle`` seconds (0: follow the pose as it moves), or when the last
+        step stopped at its iteration limit."""
         return (
             self.auto
             and pose is not None
-            and changed(solved, pose, self.tolerance)
+            and (changed(solved, pose, self.tolerance) or self._unfinished(self._snap))
             and time.monotonic() - still_since >= self.settle
         )
+
+    def _unfinished(self, snap: Snapshot) -> bool:
+        report = snap.suggestion.report if snap.suggestion is not None else {}
+        return report.get("nlp_status") == UNFINISHED and self._steps < LIVE_MAX_STEPS
 
     def _solve(self, pose: Pose, warm: Pose | None) -> None:
         self._set(busy=True)
@@ -198,6 +212,8 @@ class LiveSuggester:
         except Exception as e:  # noqa: BLE001 - shown in the window title, the loop goes on
             self._set(busy=False, error=f"{type(e).__name__}: {e}", input=pose)
             return
+        same = self.snapshot().input is pose
+        self._steps = self._steps + 1 if same and (result.report or {}).get("nlp_status") == UNFINISHED else 0
         self._set(
             input=pose,
             suggestion=result,
