@@ -132,6 +132,11 @@ def test_bench_quick_writes_json(tmp_path, capsys):
     assert [p["seed"] for p in rec["paper"]] == [0, 1] and len(rec["fast_seconds"]) == 2
     assert rec["warm"]["warm_start"] is True and rec["warm"]["warm_dual"] is True
     assert rec["universal"]["objective"] == pytest.approx(rec["fast"]["objective_after"], rel=1e-6)
+    both = tmp_path / "both.json"  # runs split over processes, combined
+    assert main(["bench", "--combine", str(out), str(out), "--json", str(both)]) == 0
+    doc2 = json.loads(both.read_text())
+    assert len(doc2["scenarios"]) == 2 and doc2["summary"]["ratio_min"] == doc["summary"]["ratio_min"]
+    assert main(["bench", "--combine", str(tmp_path / "none.json")]) == 2
 
 
 @pytest.mark.parametrize("name", ["pose1", "pose3"])

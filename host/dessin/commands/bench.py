@@ -26,6 +26,8 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, nargs="+", default=list(benchmark.SEEDS), metavar="N",
                    help="the paper method's seeds (the fast method runs each too: it must not change)")
     p.add_argument("--one-shot", action="store_true", help="also time `dessin optimize pose3` as whole processes, fast and paper")
+    p.add_argument("--combine", nargs="+", metavar="JSON",
+                   help="instead of running the scenarios, combine the JSON of earlier runs (e.g. split over processes)")
     p.add_argument("--live-seconds", type=float, default=0.0, metavar="S",
                    help="also measure the live view's re-optimization rate for S seconds while the pose changes")
     p.set_defaults(func=run)
@@ -77,6 +79,19 @@ def live_rate(seconds: float) -> dict:
             "solve_median_s": statistics.median(times) if times else float("nan")}
 
 
+def _read(path: str) -> dict:
+    import json
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = json.load(f)
+    except (OSError, ValueError) as e:
+        raise UserError(f"cannot read a benchmark result: {getattr(e, 'strerror', None) or e}", where=path) from None
+    if not isinstance(doc, dict) or "scenarios" not in doc:
+        raise UserError("not a `dessin bench --json` result (no 'scenarios')", where=path)
+    return doc
+
+
 def run(args) -> int:
     if args.json:
         atomic.check_writable(args.json)
@@ -84,13 +99,16 @@ def run(args) -> int:
     for name in args.scenarios or []:
         if name not in known:
             raise UserError(f"unknown scenario {name!r}; scenarios: {', '.join(known)}", where="--scenarios")
-    results = benchmark.run(
-        args.scenarios, contact_model=args.contact_model, seeds=tuple(args.seeds), quick=args.quick,
-        progress=lambda m: print(m, file=sys.stderr, flush=True) if not m.startswith("==") else None,
-    )
+    if args.combine:
+        results = benchmark.combine([_read(path) for path in args.combine])
+    else:
+        results = benchmark.run(
+            args.scenarios, contact_model=args.contact_model, seeds=tuple(args.seeds), quick=args.quick,
+            progress=lambda m: print(m, file=sys.stderr, flush=True) if not m.startswith("==") else None,
+        )
     if args.one_shot:
         print("one-shot processes ...", file=sys.stderr, flush=True)
-        results["one_shot"] = benchmark.one_shot(paper_maxiter=QUICK_PAPER_MAXITER if args.quick else None)
+        results["one_shot"] = benchmark.one_shot(paper_maxiter=QUICK_PAPER_MAXITER if results["quick"] else None)
     if args.live_seconds > 0:
         print("live view ...", file=sys.stderr, flush=True)
         results["live"] = live_rate(args.live_seconds)

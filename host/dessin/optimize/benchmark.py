@@ -125,6 +125,20 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         rec["fast_at_or_below_lowest"] = fast.report["objective_after"] <= rec["paper_lowest"]
         results.append(rec)
         say(table_one(rec))
+    return {
+        "contact_model": contact_model,
+        "seeds": list(seeds),
+        "quick": quick,
+        "paper_maxiter": paper.maxiter,
+        "load_average": list(os.getloadavg()),
+        "warm_edit": {"joint": EDIT_JOINT, "axis": "zxy"[EDIT_AXIS], "degrees": EDIT_DEG},
+        "scenarios": results,
+        "summary": summarize(results),
+    }
+
+
+def summarize(results: list[dict]) -> dict:
+    """The summary over scenario records (each measured side by side in its own process)."""
     fast_s = [statistics.median(r["fast_seconds"]) for r in results]
     warm_s = [r["warm"]["seconds"] for r in results]
     summary = {
@@ -143,16 +157,21 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         summary["universal_median_s"] = statistics.median(r["universal"]["seconds"] for r in results)
         summary["universal_worst_s"] = max(r["universal"]["seconds"] for r in results)
         summary["universal_build_s"] = max(r["universal"]["build_s"] for r in results)
-    return {
-        "contact_model": contact_model,
-        "seeds": list(seeds),
-        "quick": quick,
-        "paper_maxiter": paper.maxiter,
-        "load_average": list(os.getloadavg()),
-        "warm_edit": {"joint": EDIT_JOINT, "axis": "zxy"[EDIT_AXIS], "degrees": EDIT_DEG},
-        "scenarios": results,
-        "summary": summary,
-    }
+    return summary
+
+
+def combine(parts: list[dict]) -> dict:
+    """Results of several runs (e.g. scenarios split over processes, to share a loaded
+    machine's cores) as one: their scenarios in order, the summary over all of them."""
+    first = parts[0]
+    for p in parts[1:]:
+        for key in ("contact_model", "seeds", "quick", "paper_maxiter"):
+            if p[key] != first[key]:
+                raise ValueError(f"cannot combine runs with different {key}: {first[key]!r} and {p[key]!r}")
+    scenarios = [r for p in parts for r in p["scenarios"]]
+    return {**{k: first[k] for k in ("contact_model", "seeds", "quick", "paper_maxiter", "warm_edit")},
+            "load_average": [p["load_average"] for p in parts], "combined_runs": len(parts),
+            "scenarios": scenarios, "summary": summarize(scenarios)}
 
 
 def one_shot(scenario: str = "pose3", *, repeats: int = 3, paper_maxiter: int | None = None) -> dict:
@@ -218,6 +237,11 @@ def table_one(rec: dict) -> str:
     return "\n".join(lines)
 
 
+def _loads(load) -> str:
+    runs = load if load and isinstance(load[0], list) else [load]
+    return "; ".join(" ".join(f"{v:.2f}" for v in run) for run in runs)
+
+
 def _verdict(value: float, target: float, *, at_least: bool = False) -> str:
     ok = value >= target if at_least else value <= target
     return "met" if ok else "NOT met"
@@ -231,7 +255,7 @@ def table(results: dict) -> str:
     parts = [table_one(r) for r in results["scenarios"]]
     lines = [
         f"== summary ({results['contact_model']}, seeds {results['seeds']}, paper maxiter {results['paper_maxiter']}, "
-        f"load average {' '.join(f'{v:.2f}' for v in results['load_average'])} at the end)",
+        f"load average at the end {_loads(results['load_average'])})",
         f"fast solve median {s['fast_median_s'] * 1000:.0f} ms (target <= {TARGETS['fast_median_s'] * 1000:.0f}: "
         f"{_verdict(s['fast_median_s'], TARGETS['fast_median_s'])}), worst {s['fast_worst_s'] * 1000:.0f} ms "
         f"(target <= {TARGETS['fast_worst_s'] * 1000:.0f}: {_verdict(s['fast_worst_s'], TARGETS['fast_worst_s'])}); "
