@@ -6,7 +6,7 @@
    reading in which a servo has left its start. Between them: the board's
    debounce, the host seeing the new Press Count, the read, the optimizer,
    and the safe-motion set-up (Goal = Present, torque on, profile, goals).
-   Target: median under 1 s over the six scenarios.
+   Target: median 0.25 s or less over the six scenarios.
 2. Pose read-back rate: `dessin sim` as its own process, the host reading
    every servo and the board in one Sync Read and converting to ZXY, as
    many times as it can for ``--seconds``. Target: 50 Hz or more.
@@ -32,7 +32,7 @@ from dessin.model.pose import load_pose, scenario_names
 from dessin.doll.session import Session
 from dessin.doll.simulated import SimDoll
 
-PRESS_TO_MOTION_TARGET_S = 1.0
+PRESS_TO_MOTION_TARGET_S = 0.25  # issue 9: the NLP leaves the wait to the motion set-up
 READ_BACK_TARGET_HZ = 50.0
 
 
@@ -122,10 +122,10 @@ def run(args) -> int:
         print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {s['read'] * 1000:5.0f} ms "
               f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:8.1f} {r['worst_arrival_error_deg']:6.2f} deg "
               f"{r['worst_hold_current_ma']:4.0f} mA")
-    ok1 = median < PRESS_TO_MOTION_TARGET_S
+    ok1 = median <= PRESS_TO_MOTION_TARGET_S
     ok2 = rb["hz"] >= READ_BACK_TARGET_HZ
     print(f"hold: the worst servo's Present Current holding the suggestion (Goal Current cap {rows[0]['goal_current_cap_ma']:.0f} mA)")
-    print(f"median press -> first motion: {median * 1000:.0f} ms (target < {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
+    print(f"median press -> first motion: {median * 1000:.0f} ms (target <= {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
     print(f"pose read-back over the pty ({rb['devices']} devices, two processes): {rb['hz']:.0f} Hz "
           f"(target >= {READ_BACK_TARGET_HZ:.0f} Hz: {'met' if ok2 else 'NOT met'})")
     result = {"scenarios": rows, "median_press_to_first_motion_s": median,
