@@ -53,12 +53,12 @@ Command line: ``python -m dxlsim --servos 26 --button 100 --rdt 0 [--link PATH]`
 ``python -m dxlsim.bench`` measures it.  More in sim/README.md.
 """
 
-from dxlsim.bus import Bus, Reply, read_doll
+from dxlsim.bus import Bus, Reply, baud_code, read_doll
 from dxlsim.device import Device, RawDevice
 from dxlsim.faults import Faults
 from dxlsim.packet import Packet, Rejected, StreamParser, encode, encode_status
 from dxlsim.pty_transport import PtyServer
 from dxlsim.servo import Response, Servo, TorqueOnError
 
-__all__ = ["Bus", "Reply", "read_doll", "Device", "RawDevice", "Faults", "Packet", "Rejected",
+__all__ = ["Bus", "Reply", "baud_code", "read_doll", "Device", "RawDevice", "Faults", "Packet", "Rejected",
            "StreamParser", "encode", "encode_status", "PtyServer", "Response", "Servo", "TorqueOnError"]

@@ -1,10 +1,11 @@
 """``python -m dxlsim [--doll FILE | --servos N [--button ID]] [--link PATH]``: a simulated bus
-on a pty, driven by the JSON-lines control channel on stdin/stdout (see dxlsim.control)."""
+on a pty, driven by plain-text commands on stdin with one JSON reply a line on stdout (see dxlsim.control)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from dxlsim.bus import Bus, make_button_board
 from dxlsim.control import ControlChannel
@@ -24,6 +25,8 @@ def main(argv=None) -> int:
     ap.add_argument("--enforce-baud", action="store_true",
                     help="devices hear the client only at their own Baud Rate")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random faults")
+    ap.add_argument("--factory", action="store_true",
+                    help="devices as shipped (servos ID 1, 57600 bps) and off the bus until `plug`; implies --enforce-baud")
     args = ap.parse_args(argv)
     eeprom = {}
     if args.rdt is not None:
@@ -32,19 +35,21 @@ def main(argv=None) -> int:
         eeprom["Baud Rate"] = args.baud
     try:
         if args.doll:
-            bus = Bus.from_doll(args.doll, seed=args.seed, eeprom=eeprom)
+            bus = Bus.from_doll(args.doll, seed=args.seed, eeprom=eeprom, factory=args.factory)
         else:
-            bus = Bus.from_models([(i, args.model) for i in range(1, args.servos + 1)], seed=args.seed, eeprom=eeprom)
+            board = None
             if args.button is not None:
-                board = make_button_board(args.button, bus.clock())
+                board = make_button_board(None if args.factory else args.button, time.monotonic())
                 if board is None:
-                    raise ValueError("no button board: dxlsim.button_board (branch fw) is not installed")
-                bus.add(board)
+                    raise ValueError("no button board: dxlsim.button_board is not installed")
+            bus = Bus.from_models([(i, args.model) for i in range(1, args.servos + 1)], board=board, seed=args.seed,
+                                  eeprom=eeprom, factory=args.factory)
     except (ValueError, RuntimeError, KeyError) as e:
         print(f"dxlsim: error: {e}", file=sys.stderr)
         return 2
     try:
-        with PtyServer(bus, link=args.link, byte_time=args.byte_time, enforce_baud=args.enforce_baud) as server:
+        with PtyServer(bus, link=args.link, byte_time=args.byte_time,
+                       enforce_baud=args.enforce_baud or args.factory) as server:
             return ControlChannel(bus, server).run()
     except KeyboardInterrupt:
         print("dxlsim: interrupted", file=sys.stderr)

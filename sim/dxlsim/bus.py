@@ -52,41 +52,71 @@ class Bus:
         self.clock = clock
         self.devices: list = []
         self.faults = Faults(seed)
+        self.doll_devices: list = []  # from_doll: every device of the doll file, in its order, plugged or not
+        self.unplugged: list = []  # devices still in the box, in the order `plug` connects them
         for dev in devices:
             self.add(dev)
 
     # ----------------------------------------------------------- building
     @classmethod
-    def from_models(cls, servos, *, board=None, eeprom: dict[str, int] | None = None, **kw) -> "Bus":
+    def from_models(cls, servos, *, board=None, eeprom: dict[str, int] | None = None, factory: bool = False,
+                    **kw) -> "Bus":
         """A bus of servos from ``[(id, model), ...]``; ``board``: an extra raw device (the button).
 
         ``eeprom``: control-table values every servo already holds, as on a
         configured doll, e.g. ``{"Return Delay Time": 0, "Baud Rate": 3}``.
+        ``factory``: the servos as shipped (ID 1, the table's defaults: 57600
+        bps, Return Delay Time 250), still off the bus: they wait in
+        ``unplugged``, in this order, for :meth:`plug` (``eeprom`` is ignored).
         """
         bus = cls(**kw)
         for dxl_id, model in servos:
-            servo = Servo(int(dxl_id), model, clock=bus.clock)
+            servo = Servo(FACTORY_ID if factory else int(dxl_id), model, clock=bus.clock, lock=bus.lock)
+            if factory:
+                bus.unplugged.append(servo)
+                continue
             for name, value in (eeprom or {}).items():
                 servo.configure(name, value)
             bus.add(servo)
         if board is not None:
-            bus.add(board)
+            (bus.unplugged.append if factory else bus.add)(board)
         return bus
 
     @classmethod
-    def from_doll(cls, path, *, button: bool = True, **kw) -> "Bus":  # kw: eeprom=, seed=, clock=
+    def from_doll(cls, path, *, button: bool = True, factory: bool = False, **kw) -> "Bus":  # kw: eeprom=, seed=, clock=
         """A bus from a doll description TOML: its ``[[servo]]`` (id, model) and ``[button]`` (id).
 
         The button is :class:`dxlsim.button_board.ButtonBoard` when that module
         is present (the firmware's C core); ``button=False`` leaves it out.
+        ``factory``: every device as shipped and still off the bus, waiting in
+        ``unplugged`` for :meth:`plug` (servos: ID 1, the control table's
+        defaults, i.e. 57600 bps and Return Delay Time 250; the board: blank
+        EEPROM, i.e. the firmware's defaults); ``eeprom`` is then ignored.
         """
         servos, button_id = read_doll(path)
-        bus = cls.from_models(servos, **kw)
+        bus = cls.from_models(servos, factory=factory, **kw)
+        bus.doll_devices = list(bus.unplugged or bus.servos)
         if button and button_id is not None:
-            board = make_button_board(button_id, bus.clock())
+            board = make_button_board(None if factory else button_id, bus.clock())
             if board is not None:
-                bus.add(board)
+                (bus.unplugged.append if factory else bus.add)(board)
+                bus.doll_devices.append(board)
         return bus
+
+    def plug(self) -> dict:
+        """Connect the next device from the box (``from_doll(factory=True)``) to the bus.
+
+        Returns ``{"event": "plugged", "slot": k, "model", "id", "left"}``:
+        ``slot`` is its place in the doll file (1 = the first ``[[servo]]``;
+        the button board comes last), ``id`` the ID it answers to now.
+        """
+        with self.lock:
+            if not self.unplugged:
+                raise RuntimeError("nothing left to plug: every device of the doll is on the bus")
+            dev = self.unplugged.pop(0)
+            self.add(dev)
+            return {"event": "plugged", "slot": self.doll_devices.index(dev) + 1,
+                    "model": getattr(dev, "model", type(dev).__name__), "id": dev.id, "left": len(self.unplugged)}
 
     def add(self, dev) -> None:
         with self.lock:
@@ -362,8 +392,18 @@ class Bus:
         return {"event": "fault", "kind": kind, "args": a}
 
 
+FACTORY_ID = 1  # every X-series servo ships as ID 1 (e-manual, ID item 7)
+
 # X-series Baud Rate codes (item 8), also used by the button board.
 BAUD_CODES = {0: 9600, 1: 57600, 2: 115200, 3: 1_000_000, 4: 2_000_000, 5: 3_000_000, 6: 4_000_000, 7: 4_500_000}
+
+
+def baud_code(baud: int) -> int:
+    """The Baud Rate code of a line speed in baud (ValueError if there is none)."""
+    for code, speed in BAUD_CODES.items():
+        if speed == baud:
+            return code
+    raise ValueError(f"{baud} baud is not a Dynamixel X-series baud rate ({', '.join(map(str, BAUD_CODES.values()))})")
 
 
 def device_baud(dev) -> int | None:
@@ -402,8 +442,9 @@ def read_doll(path) -> tuple[list[tuple[int, str]], int | None]:
     return servos, (int(button) if button is not None else None)
 
 
-def make_button_board(dxl_id: int, now_s: float = 0.0):
-    """The button board (dxlsim.button_board, the firmware's C core) with ID ``dxl_id``.
+def make_button_board(dxl_id: int | None, now_s: float = 0.0):
+    """The button board (dxlsim.button_board, the firmware's C core) with ID ``dxl_id``
+    (None: as shipped, blank EEPROM).
 
     Returns None when that module is absent (the firmware branch not merged);
     raises its FirmwareBuildError when the C core cannot be built.

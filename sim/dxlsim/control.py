@@ -1,8 +1,8 @@
-"""The JSON-lines control channel of a running simulator (what ``dessin sim`` speaks).
+"""The control channel of a running simulator (what ``dessin sim`` speaks).
 
 First line out: ``{"event": "ready", "port": "/dev/pts/N"}`` (plus ``"link"``
-when a symlink was made).  Then one command a line in, one JSON object a
-line out:
+when a symlink was made).  Then one plain-text command a line in (words
+split as a shell does: ``hand 3 45``), one JSON object a line out:
 
 | command | reply |
 |---|---|
@@ -13,6 +13,7 @@ line out:
 | ``ticks ID TICKS`` | the hand bends servo ID until Present Position reads TICKS |
 | ``load ID NM`` | load torque on servo ID |
 | ``block ID TICKS`` / ``block ID none`` | an obstacle at Present Position TICKS / removed |
+| ``plug`` | the next device of a factory bus onto the bus: ``{"event": "plugged", "slot", "model", "id", "left"}`` |
 | ``quit`` | ``{"event": "bye"}``, and the channel ends (as it does when input closes) |
 
 A command that fails answers ``{"event": "error", "command": NAME, "message": ...}``
@@ -40,7 +41,7 @@ class ControlChannel:
         self.out = out if out is not None else sys.stdout
         self.commands: dict[str, Handler] = {
             "state": self._state, "press": self._press, "fault": self._fault, "hand": self._hand,
-            "ticks": self._ticks, "load": self._load, "block": self._block,
+            "ticks": self._ticks, "load": self._load, "block": self._block, "plug": self._plug,
         }
         self.state_hooks: list[Callable[[dict], None]] = []
 
@@ -108,6 +109,11 @@ class ControlChannel:
         if not args:
             raise ValueError("usage: fault KIND [ARGS] (kinds: corrupt, drop, delay, missing, model, duplicate, hwerror, clear)")
         return self.bus.fault(args[0], *args[1:])
+
+    def _plug(self, args: list[str]) -> dict:
+        if args:
+            raise ValueError("usage: plug (connects the next device of the doll; no arguments)")
+        return self.bus.plug()
 
     def _servo_arg(self, args: list[str], usage: str):
         if len(args) != 2:

@@ -183,3 +183,21 @@ def test_scan_finds_devices_that_answer_late():
         with Bus(sim.port, DOLL.baud_rate, retries=2) as bus:
             found = scan(bus, range(0, 111))
     assert sorted(found) == sorted(DOLL.ids + [DOLL.button_id])
+
+
+
+def test_sim_factory_starts_every_servo_off_the_bus_and_plugs_them_as_shipped(tmp_path):
+    from dessin.doll.bus import Bus, scan
+    s = Sim(tmp_path, "--factory")
+    try:
+        with Bus(s.port, 57600, retries=0) as bus:
+            assert scan(bus, range(0, 3)) == {}  # still in the box
+            assert s.send("plug") == {"event": "plugged", "slot": 1, "model": "XL330-M288", "id": 1, "left": 26}
+            assert scan(bus, range(0, 3)) == {1: 1200}  # as shipped: ID 1 at 57600
+        with Bus(s.port, DOLL.baud_rate, retries=0) as bus:
+            assert scan(bus, range(0, 3)) == {}  # and deaf at the doll's 1 Mbps
+        state = s.send("state")
+        assert [d["id"] for d in state["servos"]] == [1]
+        assert set(state["pose"]["joints"]) >= {"abdomen", "knee_l"}  # the hand poses unplugged servos too
+    finally:
+        s.close()

@@ -1,7 +1,9 @@
-"""``dessin sim [--doll FILE] [--link PATH]``: the simulated doll on a pty.
+"""``dessin sim [--doll FILE] [--link PATH] [--factory]``: the simulated doll on a pty.
 
-Prints ``{"event": "ready", "port": "/dev/pts/N"}``, then serves the JSON-lines
-control channel of :mod:`dxlsim.control` on stdin/stdout, plus:
+Prints ``{"event": "ready", "port": "/dev/pts/N"}``, then reads plain-text
+commands on stdin, one a line (``press``, ``pose pose3``, ``plug``, ...: the
+control channel of :mod:`dxlsim.control`), and answers each with one JSON
+object a line on stdout. ``dessin sim`` adds:
 - ``pose FILE.json`` (a pose file or scenario name): the hand poses the doll
   (torque-off joints only) -> ``{"event": "posed", "posed": [ids], "held": [ids]}``;
 - ``state`` gains ``"pose"``: the doll's pose as a pose file's ``joints``
@@ -9,7 +11,11 @@ control channel of :mod:`dxlsim.control` on stdin/stdout, plus:
   ``"loads_nm"``: each servo's load torque now, by ID;
 - ``load ID NM`` puts NM newton-metres on servo ID on top of gravity (the
   simulated doll loads every servo with the statics of its pose).
-Runs until stdin closes or ``quit``.
+With ``--factory`` every servo starts as shipped (ID 1, 57600 bps, Return
+Delay Time 250, the factory control table) and the button board with a
+blank EEPROM, all off the bus: each ``plug`` connects the next one in the
+doll file's order (what `dessin setup` walks). Runs until stdin closes or
+``quit``.
 """
 
 from __future__ import annotations
@@ -21,11 +27,17 @@ from dessin.doll.simulated import SimDoll
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sim", help="run the simulated doll on a pty (JSON-lines control on stdin)")
+    p = sub.add_parser("sim", help="run the simulated doll on a pty (text commands on stdin, JSON replies on stdout)",
+                       description="The simulated doll on a pty. Prints a JSON ready line, then reads plain-text "
+                                   "commands on stdin, one a line (state, press, pose FILE, plug, hand ID DEG, "
+                                   "ticks ID TICKS, load ID NM, block ID TICKS|none, fault KIND ARGS, quit; "
+                                   "see sim/README.md), and answers each with one JSON object a line.")
     p.add_argument("--doll", help="doll description (default: the shipped reference doll)")
     p.add_argument("--link", help="also make this symlink to the pty")
     p.add_argument("--seed", type=int, default=0, help="seed of the random faults")
     p.add_argument("--byte-time", action="store_true", help="pace replies at the client's baud rate")
+    p.add_argument("--factory", action="store_true",
+                   help="servos as shipped (ID 1, 57600 bps) and off the bus; `plug` connects the next one")
     p.set_defaults(func=run)
 
 
@@ -58,7 +70,7 @@ def run(args) -> int:
     from dxlsim.control import ControlChannel
 
     doll = load_doll(args.doll)
-    with SimDoll(doll, link=args.link, seed=args.seed, byte_time=args.byte_time) as sim:
+    with SimDoll(doll, link=args.link, seed=args.seed, byte_time=args.byte_time, factory=args.factory) as sim:
         channel = ControlChannel(sim.bus, sim.server)
         add_pose_commands(channel, sim)
         return channel.run()

@@ -39,19 +39,28 @@ GRAVITY_PERIOD_S = 0.04  # how often the loads follow the pose (a moving doll's 
 
 
 class SimDoll:
-    def __init__(self, doll: Doll | None = None, *, link: str | None = None, seed: int = 0, byte_time: bool = False):
+    """``factory``: the servos and the board as shipped, off the bus until plugged
+    (:meth:`dxlsim.Bus.plug`); otherwise as `dessin setup` and `dessin calibrate`
+    leave them: the doll's IDs at its baud rate, the calibrated Position Limits.
+    Devices hear the host only at their own Baud Rate, as on a real bus."""
+
+    def __init__(self, doll: Doll | None = None, *, link: str | None = None, seed: int = 0, byte_time: bool = False,
+                 factory: bool = False):
         dxlsim = _dxlsim()
         self.doll = doll or load_doll()
         self.map = ServoMap(self.doll)
         self.ticks = Ticks(self.doll)
         try:
-            self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed)
+            self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed, factory=factory,
+                                            eeprom={"Baud Rate": dxlsim.baud_code(self.doll.baud_rate)})
         except Exception as e:  # the firmware library may fail to build
             raise UserError(f"cannot start the simulated doll: {e}") from None
-        self._program_position_limits()
-        if self.doll.button_id is not None and not any(getattr(d, "id", None) == self.doll.button_id for d in self.bus.raw_devices):
+        self.slots = self.bus.doll_devices[:len(self.doll.servos)]  # the servo in each joint slot, bus order
+        if not factory:
+            self._program_position_limits()
+        if self.doll.button_id is not None and len(self.bus.doll_devices) == len(self.doll.servos):
             raise UserError("the simulated button board (sim/dxlsim/button_board.py) is not available")
-        self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time)
+        self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time, enforce_baud=True)
         self.gravity = DollGravity(self.doll, self.map)
         self.extra_load: dict[int, float] = {}  # N m added to gravity on a servo (a finger, a test)
         self._stop = threading.Event()
@@ -59,9 +68,8 @@ class SimDoll:
 
     def _program_position_limits(self) -> None:
         """EEPROM Min/Max Position Limit as `dessin calibrate` leaves them on a physical doll."""
-        for s, lim in zip(self.doll.servos, file_position_limits(self.doll)):
+        for servo, lim in zip(self.slots, file_position_limits(self.doll)):
             if lim is not None:
-                servo = self.bus.servo(s.id)
                 servo.configure("Min Position Limit", lim[0])
                 servo.configure("Max Position Limit", lim[1])
 
@@ -88,8 +96,8 @@ class SimDoll:
         return torque + np.array([self.extra_load.get(s.id, 0.0) for s in self.doll.servos])
 
     def apply_loads(self, ticks=None) -> None:
-        for s, nm in zip(self.doll.servos, self.loads(ticks)):
-            self.bus.servo(s.id).set_load_torque(float(nm))
+        for servo, nm in zip(self.slots, self.loads(ticks)):
+            servo.set_load_torque(float(nm))
 
     def set_extra_load(self, servo_id: int, nm: float) -> None:
         if servo_id not in self.doll.ids:
@@ -115,8 +123,8 @@ class SimDoll:
         return self.bus.servo(servo_id)
 
     def present_ticks(self) -> np.ndarray:
-        by_id = {s["id"]: s for s in self.bus.snapshot()}
-        return np.array([by_id[s.id]["present"] for s in self.doll.servos], dtype=np.int64)
+        with self.bus.lock:
+            return np.array([servo.snapshot()["present"] for servo in self.slots], dtype=np.int64)
 
     def angles(self) -> np.ndarray:
         return self.ticks.angles(self.present_ticks())
@@ -135,8 +143,7 @@ class SimDoll:
         ticks = self.ticks.goal_ticks(q, present)
         posed, held = [], []
         with self.bus.lock:
-            for s, t in zip(self.doll.servos, ticks):
-                servo = self.bus.servo(s.id)
+            for s, servo, t in zip(self.doll.servos, self.slots, ticks):
                 if servo.torque_on:
                     held.append(s.id)
                     continue

@@ -1,0 +1,54 @@
+"""`--factory`: every device as shipped and off the bus until `plug`, met through the real SDK."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, PacketHandler, PortHandler
+
+from tests.sim.test_control import Channel
+
+DOLL = Path(__file__).resolve().parents[2] / "host" / "dessin" / "data" / "dolls" / "reference.toml"
+FACTORY_BAUD, DOLL_BAUD = 57600, 1_000_000
+
+
+def test_factory_servos_wait_off_the_bus_and_plug_in_as_shipped(tmp_path):
+    ch = Channel("--doll", str(DOLL), "--factory")
+    port = PortHandler(ch.ready["port"])
+    ph = PacketHandler(2.0)
+    try:
+        assert port.openPort() and port.setBaudRate(FACTORY_BAUD)
+        assert ph.broadcastPing(port)[1] == COMM_RX_TIMEOUT  # nothing on the bus yet
+        assert ch("plug") == {"event": "plugged", "slot": 1, "model": "XL330-M288", "id": 1, "left": 26}
+        assert ph.ping(port, 1)[:2] == (1200, COMM_SUCCESS)
+        assert ph.read1ByteTxRx(port, 1, 9)[:2] == (250, COMM_SUCCESS)  # Return Delay Time: 500 us
+        assert ph.read1ByteTxRx(port, 1, 8)[:2] == (1, COMM_SUCCESS)  # Baud Rate code 1: 57600
+        assert port.setBaudRate(DOLL_BAUD) and ph.ping(port, 1)[1] == COMM_RX_TIMEOUT  # deaf at 1 Mbps
+        # What `dessin setup` does: the new ID, then 1 Mbps (the reply still comes at 57600).
+        assert port.setBaudRate(FACTORY_BAUD)
+        assert ph.write1ByteTxRx(port, 1, 7, 4)[:2] == (COMM_SUCCESS, 0)
+        assert ph.write1ByteTxRx(port, 4, 8, 3)[:2] == (COMM_SUCCESS, 0)
+        assert ch("plug")["slot"] == 2  # the next one comes as ID 1 at 57600 too
+        assert ph.ping(port, 1)[1] == COMM_SUCCESS and ph.ping(port, 4)[1] == COMM_RX_TIMEOUT
+        assert port.setBaudRate(DOLL_BAUD) and ph.ping(port, 4)[1] == COMM_SUCCESS
+        for left in range(24, -1, -1):
+            reply = ch("plug")
+            assert reply["left"] == left
+        assert reply == {"event": "plugged", "slot": 27, "model": "button-board", "id": 100, "left": 0}
+        assert ph.ping(port, 100)[:2] == (5100, COMM_SUCCESS)  # the board's factory state: ID 100, 1 Mbps
+        refused = ch("plug")
+        assert refused["event"] == "error" and "nothing left to plug" in refused["message"]
+    finally:
+        port.closePort()
+        ch("quit")
+        ch.proc.wait(timeout=5)
+
+
+def test_without_factory_there_is_nothing_to_plug():
+    ch = Channel("--servos", "2")
+    try:
+        assert ch("plug")["event"] == "error"
+        assert [s["id"] for s in ch("state")["servos"]] == [1, 2]
+    finally:
+        ch("quit")
+        ch.proc.wait(timeout=5)
