@@ -68,3 +68,17 @@ def test_scene_from_name_and_pose_file_keeps_the_doll_angles():
     assert "scene sitting: contacts pelvis, foot_l, foot_r" == doll_scene.describe(sitting, doll_scene.resolve("sitting"))
     with pytest.raises(UserError, match="not a shipped scene"):
         doll_scene.resolve("swimming")
+
+
+def test_a_torn_line_costs_only_itself(tmp_path):
+    path = tmp_path / "h.jsonl"
+    h = History(path)
+    for k in range(10):
+        h.append("captured", Pose.zero(), n=k)
+    text = path.read_bytes()
+    path.write_bytes(text[: text.rindex(b"\n", 0, len(text) - 1) + 1 + 30])  # the crash tore the 10th record
+    h.append("suggested", Pose.zero(), n=10)
+    with pytest.warns(UserWarning, match="line 10 is not a history record"):
+        entries = h.entries()
+    assert [e.extra["n"] for e in entries] == list(range(9)) + [10]
+    assert len(entries) == 10

@@ -7,7 +7,8 @@ pinned in DESIGN.md::
 
 Each record is appended, flushed and fsynced before the call returns, so a
 crash or a Ctrl-C loses nothing already recorded. Reading tolerates a torn
-last line (a crash mid-write) and says so.
+line (a crash mid-write) and says so; the next append starts on a fresh
+line, so a torn line costs only itself.
 """
 
 from __future__ import annotations
@@ -58,7 +59,9 @@ class History:
         record.update(extra)
         line = json.dumps(record, separators=(",", ":")) + "\n"
         with self._open() as f:
-            f.write(line)
+            if _ends_torn(f):
+                line = "\n" + line  # glued onto a torn line, this record would be lost with it
+            f.write(line.encode("utf-8"))
             f.flush()
             os.fsync(f.fileno())
 
@@ -70,7 +73,7 @@ class History:
     def _open(self):
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            return open(self.path, "a", encoding="utf-8")
+            return open(self.path, "ab+")
         except OSError as e:
             raise UserError(f"cannot write the history: {e.strerror or e}; pass --history FILE", where=str(self.path)) from None
 
@@ -99,3 +102,12 @@ class History:
             if e.index == index:
                 return e
         raise UserError(f"no history entry {index}; `dessin history` lists them", where=str(self.path))
+
+
+def _ends_torn(f) -> bool:
+    """Whether the file (open "ab+") ends inside a line: a crash tore its last record."""
+    size = f.seek(0, os.SEEK_END)
+    if size == 0:
+        return False
+    f.seek(size - 1)
+    return f.read(1) != b"\n"
