@@ -118,6 +118,28 @@ def test_reads_are_never_stale(tmp_path):
         bus.close()
 
 
+def test_reads_are_never_stale_under_late_replies():
+    """30 % of replies come 60 ms late, after their request timed out: 200 reads, the pose
+    changed before each, every one returns the pose of its own time (the bus settles the line)."""
+    doll = load_doll(DATA / "mixed_doll.toml")  # 3 servos: 200 reads in seconds, not minutes
+    with SimDoll(doll, seed=5) as sim:
+        bus = open_doll_bus(sim.port, doll)
+        link = DollLink(bus, doll)
+        sim.bus.fault("delay", 0.06, 0.3, 5)
+        rng = np.random.default_rng(5)
+        stale = []
+        for k in range(200):
+            ticks = rng.integers(1500, 2600, len(doll.servos))
+            for s, t in zip(doll.servos, ticks):
+                sim.servo(s.id).set_present_ticks(int(t))
+            got = link.read().ticks
+            if not np.array_equal(got, ticks):
+                stale.append(k)
+        assert bus.stats["retries"] > 50  # replies did miss their timeouts
+        assert stale == []
+        bus.close()
+
+
 def test_port_autodetection_without_a_u2d2():
     with pytest.raises(UserError, match="no U2D2 found \\(USB 0403:6014\\)"):
         find_port(None)

@@ -12,7 +12,18 @@ drops each reply's error byte, so this module drives the same SDK calls
 returns was answered to a request sent during that call, IDs that did not
 answer are asked again (alone or in smaller groups) a bounded number of
 times, and a servo that still does not answer is an error, never an old
-value. The error bytes are kept: an Alert bit (a latched hardware error)
+value.
+
+A reply that missed its request's timeout may still arrive later, during
+the next transaction, and look exactly like that transaction's answer (same
+instruction, ID and length). The bus is first in, first out (a servo answers
+only after it heard the request, and the U2D2 delivers bytes in order), so
+after any transaction that ended with a reply missing, the next one first
+*settles* the line: it sends a marker (a read of an odd length nothing else
+reads, different each time) and discards every packet until the marker's
+reply comes back. Whatever arrives after that answers a request sent after
+the marker: a packet older than its request cannot pass for fresh. Replies
+are also matched by ID and length. The error bytes are kept: an Alert bit (a latched hardware error)
 is decoded by reading Hardware Error Status and named with the servo's joint.
 
 Errors: :class:`~dessin.errors.UserError` for set-up problems the user fixes
@@ -37,7 +48,12 @@ from dessin.doll.description import Doll
 from dessin.errors import UserError
 
 ALERT_BIT = 0x80
-LATE_REPLY_GRACE_S = 0.03  # quiet time that ends the wait for stragglers before a read after a retry
+LATE_REPLY_GRACE_S = 0.03  # quiet time that ends the wait for stragglers when no marker device is known
+MARKER_SIZES = (5, 6, 7, 9, 10)  # bytes the settling marker reads at address 0: lengths no other read uses
+MAX_ROUND_STRETCH = 4  # the first two retried rounds wait this many times the SDK's timeout for slow replies
+MARKER_TRIES = 5  # marker round trips before settling falls back to a timed drain
+MARKER_WAIT_S = 3.0  # at most this long behind a stream of older replies for one marker
+MARKER_QUIET_S = 0.15  # a line quiet this long after a marker went out has lost it: send another
 
 
 class DollFault(Exception):
@@ -145,7 +161,9 @@ class Bus:
         self.port = sdk.PortHandler(port)
         self.ph = sdk.Protocol2PacketHandler()
         self.stats = {"reads": 0, "retries": 0, "writes": 0}
-        self._late_replies_possible = False
+        self._in_doubt = False  # a reply may still be on its way: settle before the next transaction
+        self._marker_id: int | None = None  # a device that answered: the settling marker asks it
+        self._markers_sent = 0
         try:
             ok = self.port.openPort()
         except Exception as e:  # pyserial raises SerialException / OSError
@@ -164,7 +182,7 @@ class Bus:
             self.port.clearPort()
         except Exception:
             pass
-        self._late_replies_possible = True
+        self._in_doubt = True
 
     def close(self) -> None:
         try:
@@ -182,21 +200,73 @@ class Bus:
         if not self.port.setBaudRate(baud_rate):
             raise UserError(f"{self.port_name}: cannot set {baud_rate} baud")
         self.baud_rate = baud_rate
+        self._marker_id = None  # who answers at one rate says nothing about another
+        self._in_doubt = True
+
+    # --- freshness ---
+
+    def _heard(self, dxl_id: int) -> None:
+        if dxl_id < sdk.BROADCAST_ID:
+            self._marker_id = dxl_id
+
+    def settle(self) -> None:
+        """Before a transaction: if an earlier reply may still be on its way, let it
+        arrive and discard it (the marker, see the module's docstring)."""
+        if not self._in_doubt:
+            return
+        if self._marker_id is None or not self._marker_round_trip(self._marker_id):
+            self._marker_id = None
+            self._drain()
+        self._in_doubt = False
+
+    def _marker_round_trip(self, dxl_id: int) -> bool:
+        """Send marker reads to ``dxl_id`` until one's reply is back; everything before it is dropped."""
+        for _ in range(MARKER_TRIES):
+            size = MARKER_SIZES[self._markers_sent % len(MARKER_SIZES)]
+            self._markers_sent += 1
+            tx = [0] * 14
+            tx[sdk.PKT_ID] = dxl_id
+            tx[sdk.PKT_LENGTH_L], tx[sdk.PKT_LENGTH_H] = 7, 0
+            tx[sdk.PKT_INSTRUCTION] = sdk.INST_READ
+            tx[sdk.PKT_PARAMETER0:sdk.PKT_PARAMETER0 + 4] = [0, 0, size, 0]
+            if self.ph.txPacket(self.port, tx) != sdk.COMM_SUCCESS:
+                continue
+            self.port.setPacketTimeoutMillis(MARKER_QUIET_S * 1000)
+            give_up = time.monotonic() + MARKER_WAIT_S
+            while time.monotonic() < give_up:
+                packet, result = self.ph.rxPacket(self.port, False)
+                if result == sdk.COMM_SUCCESS:
+                    length = sdk.DXL_MAKEWORD(packet[sdk.PKT_LENGTH_L], packet[sdk.PKT_LENGTH_H])
+                    if packet[sdk.PKT_ID] == dxl_id and length == size + 4:
+                        return True
+                    # Older replies still streaming in: the marker is behind them, wait on.
+                    self.port.packet_start_time = self.port.getCurrentTime()
+                elif result == sdk.COMM_RX_TIMEOUT or self.port.isPacketTimeout():
+                    break
+            self.stats["retries"] += 1
+        return False
 
     # --- single-device transactions (retried) ---
 
     def ping(self, dxl_id: int, tries: int = 10) -> int | None:
         """Model number of ``dxl_id``, or None when it does not answer."""
         for _ in range(tries):
+            self.settle()
             model, result, _err = self.ph.ping(self.port, dxl_id)
             if result == sdk.COMM_SUCCESS:
+                self._heard(dxl_id)
                 return model
+            self._in_doubt = True
         return None
 
     def read(self, dxl_id: int, address: int, size: int, *, signed: bool = False) -> int:
         for attempt in range(self.retries):
+            self.settle()
             data, result, err = self.ph.readTxRx(self.port, dxl_id, address, size)
+            if result != sdk.COMM_SUCCESS:
+                self._in_doubt = True
             if result == sdk.COMM_SUCCESS and len(data) == size:
+                self._heard(dxl_id)
                 if err & 0x7F:
                     raise DollFault(f"device {dxl_id}: reading address {address}: {decode_status_error(err)}")
                 value = int.from_bytes(bytes(data), "little")
@@ -209,9 +279,13 @@ class Bus:
         data = to_bytes(value, size)
         check_unstuffed(data, f"write to device {dxl_id} at {address}")
         for _ in range(self.retries):
+            self.settle()
             result, err = self.ph.writeTxRx(self.port, dxl_id, address, size, data)
             self.stats["writes"] += 1
+            if result != sdk.COMM_SUCCESS:
+                self._in_doubt = True
             if result == sdk.COMM_SUCCESS:
+                self._heard(dxl_id)
                 if err & 0x7F:
                     raise DollFault(f"device {dxl_id}: writing {value} at address {address}: {decode_status_error(err)}")
                 return
@@ -220,7 +294,7 @@ class Bus:
 
     # --- group transactions ---
 
-    def _sync_read_once(self, address: int, size: int, ids: list[int], got: dict[int, Reply]) -> None:
+    def _sync_read_once(self, address: int, size: int, ids: list[int], got: dict[int, Reply], stretch: int = 1) -> None:
         """One Sync Read; every CRC-valid reply of a wanted ID is kept, whatever order.
 
         The SDK's own ``readRx(id)`` discards valid replies of other IDs while
@@ -231,6 +305,8 @@ class Bus:
         result = self.ph.syncReadTx(self.port, address, size, ids, len(ids), False)
         if result != sdk.COMM_SUCCESS:
             return
+        if stretch > 1:  # a retry: give replies that are merely slow the time to come
+            self.port.setPacketTimeoutMillis(self.port.packet_timeout * stretch)
         want = set(ids)
         while want:
             packet, result = self.ph.rxPacket(self.port, False)
@@ -241,6 +317,8 @@ class Bus:
                     data = packet[sdk.PKT_PARAMETER0 + 1: sdk.PKT_PARAMETER0 + 1 + size]
                     got[pid] = Reply(list(data), packet[sdk.PKT_ERROR])
                     want.discard(pid)
+                    self._heard(pid)
+                self.port.packet_start_time = self.port.getCurrentTime()  # replies still coming: wait on
             elif result == sdk.COMM_RX_TIMEOUT or self.port.isPacketTimeout():
                 return
 
@@ -261,32 +339,31 @@ class Bus:
         """Fresh replies of every ID, or :class:`DollFault` naming who did not answer.
 
         IDs that fail are asked again, in halving groups, at most ``retries``
-        rounds; the port is drained between rounds so a late reply of one
-        round cannot be taken as another's.
+        rounds, the first retries waiting longer. A late reply to an earlier
+        round of this call still answers this call; the next call settles
+        the line first (:meth:`settle`) so none can pass for its answer.
         """
         self.stats["reads"] += 1
-        if self._late_replies_possible:
-            # A reply that missed its window in an earlier call may still be
-            # on its way; it must not pass for an answer to this call.
-            self._drain()
-            self._late_replies_possible = False
+        self.settle()
         got: dict[int, Reply] = {}
         pending = list(ids)
         group = len(pending)
         for attempt in range(self.retries):
             for start in range(0, len(pending), group):
-                self._sync_read_once(address, size, pending[start:start + group], got)
+                self._sync_read_once(address, size, pending[start:start + group], got, MAX_ROUND_STRETCH if 0 < attempt <= 2 else 1)
             pending = [i for i in pending if i not in got]
             if not pending:
                 return got
-            self._late_replies_possible = True
+            # Replies this call missed may come later; a late one within this
+            # call is still an answer to it, but the next call must settle first.
+            self._in_doubt = True
             self.stats["retries"] += 1
             group = max(1, group // 2)
-            self.port.clearPort()
         raise LostDevices(f"no reply from {', '.join(map(str, pending))} at address {address} after {self.retries} tries", pending)
 
     def sync_write(self, address: int, size: int, values: dict[int, int]) -> None:
         """One Sync Write (no reply); callers that need certainty read back."""
+        self.settle()
         params: list[int] = []
         for dxl_id, value in values.items():
             params += [dxl_id] + to_bytes(value, size)
