@@ -29,6 +29,7 @@ COMMANDS = (
     "imports",
     "view",
     "doll",
+    "bringup",
     "sim",
     "demo",
     "doll_bench",

@@ -1,4 +1,4 @@
-"""The doll's commands: ``run``, ``read``, ``scan``, ``history``.
+"""The doll's commands: ``run``, ``read``, ``scan``, ``history`` (bring-up: commands/bringup.py).
 
 Exit codes: 0 done; 2 a problem the user fixes before starting (bad file, no
 port, missing or wrong servos: one line); 3 a fault while the doll ran
@@ -11,11 +11,10 @@ from __future__ import annotations
 import json
 import sys
 
-import numpy as np
 
 from dessin import atomic
 from dessin.doll.bus import Bus, DollFault, model_name, open_doll_bus, scan, find_port
-from dessin.doll.description import load_doll
+from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.doll.scene import resolve
 from dessin.doll.search import BUDGETS
@@ -30,7 +29,7 @@ EXIT_FAULT = 3
 def _doll_args(p, *, doll: bool = True) -> None:
     p.add_argument("--port", help="serial device (default: the one U2D2 plugged in)")
     if doll:
-        p.add_argument("--doll", help="doll description (default: the shipped reference doll)")
+        p.add_argument("--doll", help=DOLL_HELP)
 
 
 def register(sub) -> None:
@@ -55,13 +54,6 @@ def register(sub) -> None:
     p.add_argument("--baud", type=int, default=1_000_000)
     p.add_argument("--max-id", type=int, default=252, help="highest ID to ping")
     p.set_defaults(func=scan_cmd)
-
-    p = sub.add_parser("calibrate", help="calibrate the doll (zero pose, directions, ranges); `calibrate check` compares it with its file")
-    p.add_argument("action", nargs="?", choices=("check",), help="check: compare the doll with its file, change nothing")
-    _doll_args(p)
-    p.add_argument("-o", "--output", help="where to write the calibrated description (default: the --doll file, kept as .bak)")
-    p.add_argument("--margin", type=float, default=5.0, help="degrees between the calibrated limits and the EEPROM Position Limits")
-    p.set_defaults(func=calibrate_cmd)
 
     p = sub.add_parser("history", help="list the captured and suggested poses; --send N moves the doll back to one")
     _doll_args(p)
@@ -184,61 +176,3 @@ def _drive(args, action) -> int:
     finally:
         link.torque_off_best_effort()
         bus.close()
-
-
-def _ask(message: str) -> None:
-    print(f"{message} [Enter]", file=sys.stderr, flush=True)
-    sys.stdin.readline()
-
-
-def calibrate_cmd(args) -> int:
-    if args.action != "check":  # before the procedure, not after it
-        from dessin.doll.description import reference_doll_path
-
-        atomic.check_writable(args.output or args.doll or reference_doll_path())
-    return _drive(args, lambda link: _calibrate(link, args))
-
-
-def _calibrate(link: DollLink, args) -> int:
-    import threading
-
-    from dessin.doll import calibration
-    from dessin.doll.description import reference_doll_path
-
-    doll = link.doll
-    if args.action == "check":
-        problems = calibration.check(link)
-        for line in problems:
-            print(line)
-        print(f"{doll.path}: " + ("the doll agrees with its file" if not problems else f"{len(problems)} difference(s)"))
-        return 0 if not problems else 1
-    finished = threading.Event()
-    live = sys.stderr.isatty()
-
-    def show(lines):
-        if live:
-            sys.stderr.write("\x1b[H\x1b[2J" + "\n".join(lines) + "\n(press Enter when every joint has been through its range)\n")
-            sys.stderr.flush()
-
-    def done():
-        return finished.is_set()
-
-    def wait_enter():
-        sys.stdin.readline()
-        finished.set()
-
-    def prompt(message):
-        _ask(message)
-        if message.startswith("now move every joint"):
-            threading.Thread(target=wait_enter, daemon=True).start()
-
-    cal = calibration.calibrate(link, prompt, show, done)
-    for line in calibration.live_table(doll, np.zeros(len(cal.limits_deg)), cal.limits_deg[:, 0], cal.limits_deg[:, 1]):
-        print(line)
-    skipped = calibration.write_position_limits(link, cal, args.margin)
-    if skipped:
-        print("range wraps past 0/4095 ticks, EEPROM limits left alone (the host still clamps): " + ", ".join(skipped))
-    out = args.output or doll.path or reference_doll_path()
-    backup = calibration.save(out, calibration.render(doll, cal, args.margin))
-    print(f"wrote {out}" + (f" (previous file kept as {backup})" if backup else ""))
-    return 0

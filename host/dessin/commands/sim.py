@@ -20,7 +20,7 @@ doll file's order (what `dessin setup` walks). Runs until stdin closes or
 
 from __future__ import annotations
 
-from dessin.doll.description import load_doll
+from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.model.pose import load_pose
 from dessin.doll.simulated import SimDoll
@@ -32,7 +32,7 @@ def register(sub) -> None:
                                    "commands on stdin, one a line (state, press, pose FILE, plug, hand ID DEG, "
                                    "ticks ID TICKS, load ID NM, block ID TICKS|none, fault KIND ARGS, quit; "
                                    "see sim/README.md), and answers each with one JSON object a line.")
-    p.add_argument("--doll", help="doll description (default: the shipped reference doll)")
+    p.add_argument("--doll", help=DOLL_HELP)
     p.add_argument("--link", help="also make this symlink to the pty")
     p.add_argument("--seed", type=int, default=0, help="seed of the random faults")
     p.add_argument("--byte-time", action="store_true", help="pace replies at the client's baud rate")

@@ -6,6 +6,7 @@ import sys
 
 from dessin.view.camera import VIEWS
 from dessin.commands.render import parse_size
+from dessin.doll.description import DOLL_HELP
 from dessin.errors import UserError
 
 
@@ -13,7 +14,7 @@ def register(sub) -> None:
     p = sub.add_parser("view", help="the live 3D window (a pose file, a doll, or the simulated doll)")
     p.add_argument("pose", nargs="?", metavar="POSE", help="a pose file or shipped scenario (the start pose with --demo)")
     p.add_argument("--port", help="mirror the doll on this serial port")
-    p.add_argument("--doll", metavar="FILE", help="doll description (default: the shipped reference doll)")
+    p.add_argument("--doll", metavar="FILE", help=DOLL_HELP)
     p.add_argument("--sim", action="store_true", help="mirror the built-in simulated doll")
     p.add_argument("--demo", action="store_true", help="a virtual user slowly bends the pose's joints")
     p.add_argument("--no-suggest", action="store_true", help="show the pose only, no background optimisation")

@@ -292,6 +292,14 @@ class Bus:
             self.stats["retries"] += 1
         raise DollFault(f"device {dxl_id} does not answer (write at address {address}, {self.retries} tries)")
 
+    def reboot(self, dxl_id: int) -> None:
+        """The Reboot instruction: clears a latched hardware error (torque off, RAM reset)."""
+        self.settle()
+        result, _err = self.ph.reboot(self.port, dxl_id)
+        if result != sdk.COMM_SUCCESS:
+            self._in_doubt = True
+            raise DollFault(f"device {dxl_id} did not answer the reboot ({self.ph.getTxRxResult(result)})")
+
     # --- group transactions ---
 
     def _sync_read_once(self, address: int, size: int, ids: list[int], got: dict[int, Reply], stretch: int = 1) -> None:
@@ -360,6 +368,32 @@ class Bus:
             self.stats["retries"] += 1
             group = max(1, group // 2)
         raise LostDevices(f"no reply from {', '.join(map(str, pending))} at address {address} after {self.retries} tries", pending)
+
+    def broadcast_ping(self, wait_s: float) -> tuple[dict[int, int], bool]:
+        """``({id: model number}, garbled)`` of every device that answers a broadcast
+        Ping within ``wait_s``; ``garbled``: a reply was corrupt (two devices with one ID?)."""
+        self.settle()
+        tx = [0] * 10
+        tx[sdk.PKT_ID] = sdk.BROADCAST_ID
+        tx[sdk.PKT_LENGTH_L], tx[sdk.PKT_LENGTH_H] = 3, 0
+        tx[sdk.PKT_INSTRUCTION] = sdk.INST_PING
+        found: dict[int, int] = {}
+        garbled = False
+        if self.ph.txPacket(self.port, tx) != sdk.COMM_SUCCESS:
+            return found, garbled
+        self.port.setPacketTimeoutMillis(wait_s * 1000)
+        while True:
+            packet, result = self.ph.rxPacket(self.port, False)
+            if result == sdk.COMM_SUCCESS:
+                if sdk.DXL_MAKEWORD(packet[sdk.PKT_LENGTH_L], packet[sdk.PKT_LENGTH_H]) == 7:
+                    found[packet[sdk.PKT_ID]] = sdk.DXL_MAKEWORD(packet[sdk.PKT_PARAMETER0 + 1], packet[sdk.PKT_PARAMETER0 + 2])
+                    self._heard(packet[sdk.PKT_ID])
+            elif result == sdk.COMM_RX_CORRUPT and not self.port.isPacketTimeout():
+                garbled = True
+            else:
+                break
+        self._in_doubt = True  # a slow device may answer after the window
+        return dict(sorted(found.items())), garbled
 
     def sync_write(self, address: int, size: int, values: dict[int, int]) -> None:
         """One Sync Write (no reply); callers that need certainty read back."""

@@ -1,26 +1,32 @@
 """Calibrating a doll: zero ticks, directions, ranges; and checking a doll against its file.
 
-The procedure (``dessin calibrate``), all with torque off:
+The procedure (``dessin calibrate``), all with torque off. Each step checks
+that the user did what it asked (thresholds: data/calibration.toml) and asks
+again, at most ``attempts`` times, before the run stops with
+:class:`Aborted`, having written nothing:
 1. zero: the user holds the doll in the zero pose (DESIGN.md: standing, arms
-   at the sides, palms to the thighs); each servo's Present Position, reduced
-   to a single turn, becomes ``zero_ticks``. Reduced because Present Position
-   counts whole turns while torque is off and falls back to one turn at
-   power-up, reboot, or torque-on in position mode (NOTES.md): a turn count
-   captured now would be wrong after the next restart. ticks.py reduces
-   every reading the same way.
-2. directions: for each joint the user makes one named motion ("bend the
-   left elbow"); a servo whose reading moved the other way gets
-   ``direction = -1``. Servos the motion does not turn keep their direction.
+   at the sides, palms to the thighs); the readings must be steady (held
+   still) and plausible (near the zero the file has); each servo's Present
+   Position, reduced to a single turn, becomes ``zero_ticks``. Reduced
+   because Present Position counts whole turns while torque is off and falls
+   back to one turn at power-up, reboot, or torque-on in position mode
+   (NOTES.md): a turn count captured now would be wrong after the next
+   restart. ticks.py reduces every reading the same way.
+2. directions: for each joint the user makes named motions ("bend the left
+   elbow"); the named servo must turn by a clear margin, and no other servo
+   much; one that turned the other way gets ``direction = -1``.
 3. range: the user sweeps every joint through its range while a live table
-   shows each servo's angle, minimum and maximum; these become
-   ``limits_deg``, and Min/Max Position Limit (EEPROM, used in position
-   mode) are written with ``margin_deg`` outside them so the servo's own
-   limit never clips a goal the host allows.
-The new file is written atomically (temporary file, rename); the previous
-file is kept beside it as FILE.bak.
+   shows each servo's angle, minimum and maximum; a servo that swept at
+   least the minimum span gets these as ``limits_deg``, the others keep
+   their old limits and are named to be redone.
+Only then, after the user saw the table of new limits and confirmed, are
+Min/Max Position Limit (EEPROM, used in position mode) written with
+``margin_deg`` outside the limits (so the servo's own limit never clips a
+goal the host allows) and the file saved (:func:`save`: atomically, the
+previous file kept as FILE.bak, its comments and unknown tables kept).
 
 Every step talks to the user only through callbacks (``prompt``, ``show``,
-``done``), so the tests drive the same code with a simulated hand.
+``done``, ``tell``), so the tests drive the same code with a simulated hand.
 """
 
 from __future__ import annotations
@@ -39,27 +45,44 @@ import numpy as np
 
 from dessin import atomic
 from dessin.doll.bus import item
-from dessin.doll.description import Doll, FORMAT, TICKS_PER_TURN
+from dessin.doll.description import Doll, TICKS_PER_TURN
 from dessin.doll.link import DollLink
 from dessin.doll.ticks import RAD_PER_TICK, Ticks
 
 MARGIN_DEG = 5.0
-MOVED_DEG = 5.0  # a servo moved in the direction step when it turned this much
 SWEEP_POLL_S = 0.05
+
+
+class Aborted(Exception):
+    """The run stopped before it passed: nothing was written, the old calibration stands."""
 
 
 @functools.cache
 def motions() -> dict:
     """The named motion per joint used by the direction check (data/motions.toml)."""
-    text = resources.files("dessin").joinpath("data/motions.toml").read_text(encoding="utf-8")
-    return tomllib.loads(text)["motion"]
+    return _data("motions.toml")["motion"]
+
+
+@functools.cache
+def rules() -> dict:
+    """What each step accepts (data/calibration.toml)."""
+    return _data("calibration.toml")
+
+
+def _data(name: str) -> dict:
+    return tomllib.loads(resources.files("dessin").joinpath(f"data/{name}").read_text(encoding="utf-8"))
 
 
 @dataclass
 class Calibration:
     zero_ticks: np.ndarray  # (n,) single turn
     direction: np.ndarray  # (n,) +-1
-    limits_deg: np.ndarray  # (n, 2)
+    limits_deg: np.ndarray  # (n, 2): the swept range, or the old limits where ``swept`` is False
+    swept: np.ndarray  # (n,) bool: the servo swept at least the minimum span
+
+    def redo(self, doll: Doll) -> list[str]:
+        """The joints to sweep again (a servo of theirs did not sweep far enough)."""
+        return list(dict.fromkeys(s.joint for s, ok in zip(doll.servos, self.swept) if not ok))
 
 
 def _angles(ticks, zero, direction) -> np.ndarray:
@@ -68,29 +91,77 @@ def _angles(ticks, zero, direction) -> np.ndarray:
     return np.rad2deg((a + np.pi) % (2 * np.pi) - np.pi)
 
 
-def capture_zero(link: DollLink, prompt) -> np.ndarray:
-    prompt("hold the doll in the zero pose (standing, arms at the sides, palms to the thighs), then confirm")
-    return link.read().ticks % TICKS_PER_TURN
+def _attempts(step, tell):
+    """Run ``step()`` until it returns a result (not a list of complaints), at most ``attempts`` times."""
+    for _ in range(int(rules()["attempts"])):
+        result = step()
+        if not isinstance(result, list):
+            return result
+        for line in result:
+            tell(line)
+    raise Aborted(result[0] if result else "the step did not pass")
 
 
-def check_directions(link: DollLink, zero, prompt) -> np.ndarray:
-    """+-1 per servo from named motions (data/motions.toml); untouched servos keep theirs."""
+def capture_zero(link: DollLink, prompt, tell=print) -> np.ndarray:
+    r = rules()["zero"]
     doll = link.doll
+    file_zero = np.array([s.zero_ticks for s in doll.servos])
+
+    def step():
+        prompt("hold the doll in the zero pose (standing, arms at the sides, palms to the thighs), then confirm")
+        samples = []
+        for k in range(int(r["samples"])):
+            if k:
+                time.sleep(float(r["interval_s"]))
+            samples.append(link.read().ticks)
+        samples = np.array(samples)
+        spread = np.ptp(samples, axis=0)
+        zero = samples[-1] % TICKS_PER_TURN
+        off = np.abs(_angles(zero, file_zero, 1.0))
+        problems = [f"{s.label} moved {d} ticks while it should be held still: hold the doll still and confirm again"
+                    for s, d in zip(doll.servos, spread) if d > r["steady_ticks"]]
+        problems += [f"{s.label} reads {a:.0f} deg from the zero in {doll.path.name if doll.path else 'the file'}: "
+                     f"is the doll in the zero pose? (a horn a quarter turn off must be remounted)"
+                     for s, a in zip(doll.servos, off) if a > r["plausible_deg"]]
+        return problems or zero
+
+    return _attempts(step, tell)
+
+
+def check_directions(link: DollLink, zero, prompt, tell=print) -> np.ndarray:
+    """+-1 per servo from named motions (data/motions.toml); each named servo must turn clearly, alone."""
+    doll = link.doll
+    r = rules()["directions"]
     direction = np.array([s.direction for s in doll.servos], dtype=float)
     for joint, idx in doll.chains.items():
         for spec in motions().get(joint, []):
-            axes = [i for i in idx if doll.servos[i].axis in spec]
-            if not axes:
+            named = [i for i in idx if doll.servos[i].axis in spec]
+            if not named:
                 continue
-            before = link.read().ticks
-            prompt(f"{spec['ask']}, hold it there, then confirm")
-            after = link.read().ticks
-            prompt(f"let {joint} go back to the zero pose, then confirm")
-            for i in axes:
-                moved = _angles(after[i], before[i], 1.0)
-                if abs(moved) >= MOVED_DEG:
-                    direction[i] = 1.0 if np.sign(moved) == np.sign(spec[doll.servos[i].axis]) else -1.0
+
+            def step():
+                before = link.read().ticks
+                prompt(f"{spec['ask']}, hold it there, then confirm")
+                after = link.read().ticks
+                prompt(f"let {joint} go back to the zero pose, then confirm")
+                moved = _angles(after, before, 1.0)
+                problems = [f"{doll.servos[i].label} turned {abs(moved[i]):.1f} deg, at least {r['clear_deg']:g} needed: "
+                            f"{spec['ask']} further" for i in named if abs(moved[i]) < r["clear_deg"]]
+                problems += [f"{s.label} turned too ({abs(m):.1f} deg): {spec['ask']}, and move nothing else"
+                             for k, (s, m) in enumerate(zip(doll.servos, moved))
+                             if k not in named and abs(m) >= r["others_max_deg"]]
+                return problems or moved
+
+            moved = _attempts(step, tell)
+            for i in named:
+                direction[i] = 1.0 if np.sign(moved[i]) == np.sign(spec[doll.servos[i].axis]) else -1.0
     return direction
+
+
+def min_spans(doll: Doll) -> np.ndarray:
+    """(n,) degrees each servo's sweep must cover: the rule's span, or half the old one if smaller."""
+    old = np.rad2deg(np.ptp(doll.limits, axis=1))
+    return np.minimum(float(rules()["ranges"]["min_span_deg"]), old / 2)
 
 
 def sweep_ranges(link: DollLink, zero, direction, show, done) -> np.ndarray:
@@ -98,19 +169,31 @@ def sweep_ranges(link: DollLink, zero, direction, show, done) -> np.ndarray:
     doll = link.doll
     lo = np.full(len(doll.servos), np.inf)
     hi = np.full(len(doll.servos), -np.inf)
+    need = min_spans(doll)
     while True:
         now = _angles(link.read().ticks, zero, direction)
         lo, hi = np.minimum(lo, now), np.maximum(hi, now)
-        show(live_table(doll, now, lo, hi))
+        show(live_table(doll, now, lo, hi, need))
         if done():
             return np.stack([lo, hi], -1)
         time.sleep(SWEEP_POLL_S)
 
 
-def live_table(doll: Doll, now, lo, hi) -> list[str]:
+def live_table(doll: Doll, now, lo, hi, need=None) -> list[str]:
     lines = [f"{'servo':<26} {'now':>7} {'min':>7} {'max':>7}"]
-    for s, a, l, h in zip(doll.servos, now, lo, hi):
-        lines.append(f"{s.label:<26} {a:7.1f} {l:7.1f} {h:7.1f}")
+    for k, (s, a, l, h) in enumerate(zip(doll.servos, now, lo, hi)):
+        todo = "" if need is None or h - l >= need[k] else f"  sweep {need[k]:.0f}+ deg"
+        lines.append(f"{s.label:<26} {a:7.1f} {l:7.1f} {h:7.1f}{todo}")
+    return lines
+
+
+def limits_table(doll: Doll, cal: Calibration) -> list[str]:
+    """What the run would write, old next to new: what the user confirms."""
+    lines = [f"{'servo':<26} {'zero':>5} {'dir':>4}   {'old limits':>16}   {'new limits':>16}"]
+    for s, z, d, (lo, hi), ok in zip(doll.servos, cal.zero_ticks, cal.direction, cal.limits_deg, cal.swept):
+        old = "[{:g}, {:g}]".format(*np.round(np.rad2deg(s.limits), 1))
+        new = f"[{lo:g}, {hi:g}]" if ok else "kept: redo it"
+        lines.append(f"{s.label:<26} {int(z):5d} {int(d):+4d}   {old:>16}   {new:>16}")
     return lines
 
 
@@ -137,7 +220,8 @@ def file_position_limits(doll: Doll, margin_deg: float | None = None):
 
 
 def write_position_limits(link: DollLink, cal: Calibration, margin_deg: float = MARGIN_DEG) -> list[str]:
-    """EEPROM Min/Max Position Limit (torque off); returns the servos whose range wraps (left alone)."""
+    """EEPROM Min/Max Position Limit (torque off), one verified Sync Write each; returns the
+    servos whose range wraps (left alone)."""
     link.torque(False)
     skipped = []
     mins, maxs = {}, {}
@@ -151,55 +235,55 @@ def write_position_limits(link: DollLink, cal: Calibration, margin_deg: float = 
     return skipped
 
 
-def calibrate(link: DollLink, prompt, show, done) -> Calibration:
-    zero = capture_zero(link, prompt)
-    direction = check_directions(link, zero, prompt)
+def calibrate(link: DollLink, prompt, show, done, tell=print) -> Calibration:
+    """The three checked steps; raises :class:`Aborted` (nothing written) when one does not pass."""
+    zero = capture_zero(link, prompt, tell)
+    direction = check_directions(link, zero, prompt, tell)
     prompt("now move every joint slowly through its whole range; confirm when done")
-    limits = sweep_ranges(link, zero, direction, show, done)
-    return Calibration(zero.astype(int), direction.astype(int), np.round(limits, 1))
+    swept = np.round(sweep_ranges(link, zero, direction, show, done), 1)
+    ok = swept[:, 1] - swept[:, 0] >= min_spans(link.doll) - 1e-9
+    if not ok.any():
+        raise Aborted("no joint was moved through its range")
+    old = np.round(np.rad2deg(link.doll.limits), 1)
+    limits = np.where(ok[:, None], swept, old)
+    return Calibration(zero.astype(int), direction.astype(int), limits, ok)
 
 
 # ---------------------------------------------------------------- the file
 
 
 def render(doll: Doll, cal: Calibration, margin_deg: float = MARGIN_DEG) -> str:
-    """The doll file with the new calibration (TOML text)."""
-    raw = doll.raw
+    """The doll file with the new calibration (TOML text): the file as it was, comments and
+    tables this module does not know included, with each servo's calibration fields and the
+    ``[calibration]`` table replaced."""
+    import tomlkit
+
+    doc = tomlkit.parse(doll.path.read_text(encoding="utf-8")) if doll.path else tomlkit.document()
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    out = [
-        f"# {doll.name}: doll description, calibrated by `dessin calibrate` on {stamp}.",
-        "# Format: see dessin/data/dolls/reference.toml (the previous file is kept as .bak).",
-        "",
-        f'format = "{FORMAT}"',
-        f"name = {_toml(doll.name)}",
-    ]
-    for key, value in raw.items():
-        if key not in ("format", "name", "servo", "button", "motion", "calibration") and not isinstance(value, dict):
-            out.append(f"{key} = {_toml(value)}")
-    out += ["", "[calibration]", f'date = "{stamp}"', f"margin_deg = {margin_deg:g}", "", "[motion]"]
-    out += [f"{k} = {_toml(v)}" for k, v in doll.motion.items()]
-    if doll.button_id is not None:
-        out += ["", "[button]", f"id = {doll.button_id}"]
+    table = doc.get("calibration")
+    if table is None:
+        table = tomlkit.table()
+        doc["calibration"] = table
+    table["date"] = stamp
+    table["margin_deg"] = float(margin_deg)
+    by_id = {int(t["id"]): t for t in doc["servo"]}
     for s, z, d, (lo, hi) in zip(doll.servos, cal.zero_ticks, cal.direction, cal.limits_deg):
-        out += [
-            "", "[[servo]]", f"id = {s.id}", f'model = "{s.model}"', f'joint = "{s.joint}"', f'axis = "{s.axis}"',
-            f"order = {s.order}", f"direction = {int(d)}", f"zero_ticks = {int(z)}", f"limits_deg = [{lo:g}, {hi:g}]",
-        ]
-    return "\n".join(out) + "\n"
+        t = by_id[s.id]
+        t["direction"] = int(d)
+        t["zero_ticks"] = int(z)
+        t["limits_deg"] = [_number(lo), _number(hi)]
+    return tomlkit.dumps(doc)
 
 
-def _toml(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return f"{v:g}" if isinstance(v, float) else str(v)
-    return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _number(v: float):
+    return int(v) if float(v).is_integer() else float(v)
 
 
 def save(path: Path, text: str) -> Path | None:
     """Atomic replace, the previous file kept as PATH.bak; returns the backup's path."""
     path = Path(path)
     backup = None
+    path.parent.mkdir(parents=True, exist_ok=True)
     if path.exists():
         backup = path.with_name(path.name + ".bak")
         shutil.copy2(path, backup)

@@ -21,6 +21,7 @@ Conventions:
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from importlib import resources
 from dataclasses import dataclass, field
@@ -130,9 +131,26 @@ def reference_doll_path() -> Path:
     return Path(str(resources.files("dessin").joinpath("data/dolls/reference.toml")))
 
 
+def user_doll_path() -> Path:
+    """The user's calibrated doll, ``$XDG_CONFIG_HOME/dessin/doll.toml`` (default
+    ``~/.config/dessin/doll.toml``): where `dessin calibrate` writes by default."""
+    base = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return Path(base) / "dessin" / "doll.toml"
+
+
+def default_doll_path() -> Path:
+    """What ``--doll`` means when it is left out, for every command: the user's
+    calibrated doll when there is one, else the shipped reference."""
+    user = user_doll_path()
+    return user if user.is_file() else reference_doll_path()
+
+
+DOLL_HELP = "doll description (default: your calibrated doll, ~/.config/dessin/doll.toml, else the shipped reference)"
+
+
 def load_doll(path: str | Path | None = None, model: BodyModel | None = None) -> Doll:
-    """Read and validate a doll file (the reference doll when ``path`` is None)."""
-    path = Path(path) if path is not None else reference_doll_path()
+    """Read and validate a doll file (:func:`default_doll_path` when ``path`` is None)."""
+    path = Path(path) if path is not None else default_doll_path()
     where = str(path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))

@@ -1,0 +1,277 @@
+"""`dessin doctor`: what stands between a plugged-in doll and a working one, one check a line.
+
+Each check is passed (``ok``), failed (``FAIL``, with what to do) or not
+applicable (``--``): the port (the U2D2 by its USB IDs, readable and writable
+by the user), its latency timer, every device of the doll file at its ID and
+baud rate with its model, nothing answering at another rate, latched hardware
+errors, Return Delay Time, the supply voltage at rest and while holding, the
+temperature, the calibration against the file (as `calibrate check` does) and
+the button board with its press counter. Reads are batched (one Sync Read an
+item for all servos). Nothing is written to EEPROM; holding the pose (Goal =
+Present, the Goal Current cap, then torque on for a moment) is RAM only.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dessin.doll.bus import Bus, decode_hardware_error, item, model_name, table, u2d2_ports
+from dessin.doll.description import Doll
+from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
+
+OK, FAIL, SKIP = "ok", "FAIL", "--"
+
+
+@dataclass
+class Check:
+    status: str  # OK, FAIL or SKIP
+    text: str
+
+    def __str__(self) -> str:
+        return f"{self.status:<5} {self.text}"
+
+
+# ---------------------------------------------------------------- the port
+
+
+def check_port(port: str | None) -> tuple[Check, str | None]:
+    """The serial device: ``--port``, else the one U2D2 found by its USB IDs."""
+    ids = table()["u2d2"]
+    usb = f"USB {ids['vid']:04x}:{ids['pid']:04x}"
+    if port is None:
+        found = u2d2_ports()
+        if not found:
+            return Check(FAIL, f"port: no U2D2 ({usb}) found: plug it in, or pass --port PORT"), None
+        if len(found) > 1:
+            return Check(FAIL, f"port: {len(found)} U2D2s found ({', '.join(found)}): pass --port PORT"), None
+        port, how = found[0], f"the U2D2 ({usb})"
+    else:
+        how = "from --port"
+    if not Path(port).exists():
+        return Check(FAIL, f"port {port}: no such device: plug the U2D2 in, or leave --port out to find it"), None
+    if not os.access(port, os.R_OK | os.W_OK):
+        return Check(FAIL, f"port {port}: you may not open it: `sudo usermod -aG dialout $USER`, then log in again"), None
+    return Check(OK, f"port {port} ({how}), readable and writable"), port
+
+
+def latency_knob(port: str) -> Path:
+    name = Path(os.path.realpath(port)).name
+    return Path(f"/sys/bus/usb-serial/devices/{name}/latency_timer")
+
+
+def check_latency(port: str) -> Check:
+    knob = latency_knob(port)
+    udev = rules()["udev"]
+    if not knob.exists():
+        return Check(SKIP, f"latency timer: {port} is not a USB serial adapter (nothing to set)")
+    value = knob.read_text().strip()
+    if value == "1":
+        return Check(OK, "latency timer 1 ms")
+    return Check(FAIL, f"latency timer {value} ms (every reply waits for it): `echo 1 | sudo tee {knob}`; for every "
+                       f"plug-in put this line in {udev['file']}: {udev['rule']}")
+
+
+# ---------------------------------------------------------------- the devices
+
+
+class Doctor:
+    """The checks that talk to the bus; ``present``: the doll's device IDs that answered."""
+
+    def __init__(self, bus: Bus, doll: Doll):
+        self.bus = bus
+        self.doll = doll
+        self.present: list[int] = []
+
+    def servos_present(self) -> list:
+        return [s for s in self.doll.servos if s.id in self.present]
+
+    def read(self, name: str, servos=None, *, signed: bool = False) -> dict[int, int]:
+        """{id: value} of one item from every (present) servo that has it, a Sync Read per address."""
+        by_item: dict[tuple[int, int], list[int]] = {}
+        for s in self.servos_present() if servos is None else servos:
+            if name in table()["item"][s.model]:
+                by_item.setdefault(item(s.model, name), []).append(s.id)
+        out = {}
+        for (address, size), ids in by_item.items():
+            out.update(self.bus.read_values(address, size, ids, signed=signed)[0])
+        return out
+
+    def check_devices(self) -> Check:
+        devs = devices(self.doll)
+        self.bus.set_baud(self.doll.baud_rate)
+        seen, garbled = self.bus.broadcast_ping(search_wait_s(self.doll.baud_rate))
+        problems = []
+        for dev in devs:
+            model = seen.get(dev.id)
+            if model is None:
+                model = self.bus.ping(dev.id, tries=3)  # a reply the broadcast lost
+            if model is None:
+                problems.append(f"{dev.label} does not answer")
+            elif model != dev.model_number:
+                problems.append(f"{dev.label} is a {model_name(model)}, the file says {model_name(dev.model_number)}")
+            else:
+                self.present.append(dev.id)
+        strangers = sorted(set(seen) - {d.id for d in devs})
+        problems += [f"ID {i} ({model_name(seen[i])}) answers but is not in the doll file" for i in strangers]
+        if garbled:
+            problems.append("garbled replies: two devices share an ID")
+        if problems:
+            return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(problems)
+                         + ": check power and cables; set up new or duplicated servos with `dessin setup`")
+        return Check(OK, f"all {len(devs)} devices answer at {self.doll.baud_rate} bps with their IDs and models")
+
+    def check_other_rates(self) -> Check:
+        stray = []
+        for baud in baud_rates(self.doll.baud_rate)[1:]:
+            self.bus.set_baud(baud)
+            seen, garbled = self.bus.broadcast_ping(search_wait_s(baud))
+            stray += [f"ID {i} ({model_name(m)}) at {baud} bps" for i, m in seen.items()]
+            if garbled:
+                stray.append(f"garbled replies at {baud} bps")
+        self.bus.set_baud(self.doll.baud_rate)
+        if stray:
+            return Check(FAIL, "answering at another baud rate: " + "; ".join(stray) + ": set it up with `dessin setup`")
+        return Check(OK, "nothing answers at another baud rate")
+
+    def check_hardware_errors(self, reboot: bool = False) -> Check:
+        errors = {i: v for i, v in self.read("hardware_error_status").items() if v}
+        if errors and reboot:
+            for i in errors:
+                self.bus.reboot(i)
+            time.sleep(0.5)
+            errors = {i: v for i, v in self.read("hardware_error_status").items() if v}
+        if not errors:
+            return Check(OK, "no hardware error latched" + (" (after a reboot)" if reboot else ""))
+        parts = [f"{' and '.join(decode_hardware_error(bits))} on {self.doll.label(i)}" for i, bits in errors.items()]
+        return Check(FAIL, "hardware error: " + "; ".join(parts) + ": find the cause (a blocked joint, the supply), "
+                     "then clear it by rebooting the servo: `dessin doctor --reboot` (or power the doll off and on)")
+
+    def check_return_delay(self) -> Check:
+        want = int(rules()["setup"]["return_delay_time"])
+        slow = {i: v for i, v in self.read("return_delay_time").items() if v != want}
+        if slow:
+            return Check(FAIL, "Return Delay Time " + ", ".join(f"{v} on {self.doll.label(i)}" for i, v in slow.items())
+                         + f" (should be {want}: every reply waits): run `dessin setup`")
+        return Check(OK, f"Return Delay Time {want} on every servo")
+
+    def voltages(self) -> dict[int, float]:
+        unit = float(rules()["doctor"]["voltage_unit_v"])
+        return {i: v * unit for i, v in self.read("present_input_voltage").items()}
+
+    def check_voltage(self, volts: dict[int, float], when: str) -> Check:
+        bad = []
+        for s in self.servos_present():
+            rng = rules()["doctor"]["voltage"].get(s.model)
+            if rng and s.id in volts and not rng["min_v"] <= volts[s.id] <= rng["max_v"]:
+                bad.append(f"{volts[s.id]:.1f} V on {s.label} (needs {rng['min_v']}-{rng['max_v']} V)")
+        if not volts:
+            return Check(SKIP, f"input voltage {when}: no servo answers")
+        lo, hi = min(volts.values()), max(volts.values())
+        if bad:
+            return Check(FAIL, f"input voltage {when}: " + "; ".join(bad)
+                         + ": check the supply (5 V, 4 A for the XL330s), its polarity and the hub's cables")
+        return Check(OK, f"input voltage {when} {lo:.1f}-{hi:.1f} V")
+
+    def hold(self) -> tuple[dict[int, float], dict[int, int], list[int]]:
+        """Hold the present pose for a moment (RAM only); (volts, currents, ids held)."""
+        drive = table()["drive"]
+        modes = self.read("operating_mode")
+        servos = [s for s in self.servos_present() if modes.get(s.id) == drive[s.model]["operating_mode"]]
+        ids = [s.id for s in servos]
+        if not ids:
+            return {}, {}, []
+        cap = int(self.doll.motion["goal_current_ma"])
+        self.write("goal_current", {s.id: cap for s in servos if drive[s.model]["current_control"]})
+        present = self.read("present_position", servos, signed=True)
+        self.write("goal_position", present, signed=True)
+        try:
+            self.write("torque_enable", {i: 1 for i in ids})
+            time.sleep(float(rules()["doctor"]["hold_s"]))
+            return self.voltages(), self.read("present_current", servos, signed=True), ids
+        finally:
+            self.write("torque_enable", {i: 0 for i in ids})
+
+    def write(self, name: str, values: dict[int, int], *, signed: bool = False) -> None:
+        by_item: dict[tuple[int, int], dict[int, int]] = {}
+        for i, v in values.items():
+            by_item.setdefault(item(self.doll.servo(i).model, name), {})[i] = int(v)
+        for (address, size), group in by_item.items():
+            self.bus.sync_write_verified(address, size, group, signed=signed)
+
+    def check_holding(self) -> list[Check]:
+        volts, currents, held = self.hold()
+        if not held:
+            return [Check(SKIP, "input voltage while holding: no servo is in its operating mode yet (`dessin setup`)")]
+        check = self.check_voltage(volts, f"while {len(held)} servos hold the pose")
+        if currents and check.status == OK:
+            worst = max(currents, key=lambda i: abs(currents[i]))
+            check.text += f" (worst {abs(currents[worst])} mA on {self.doll.label(worst)})"
+        return [check]
+
+    def check_temperature(self) -> Check:
+        margin = float(rules()["doctor"]["temperature_margin_c"])
+        temps = self.read("present_temperature")
+        limits = self.read("temperature_limit")
+        hot = [f"{t} C on {self.doll.label(i)} (limit {limits[i]} C)" for i, t in temps.items()
+               if i in limits and t > limits[i] - margin]
+        if not temps:
+            return Check(SKIP, "temperature: no servo answers")
+        if hot:
+            return Check(FAIL, "temperature: " + "; ".join(hot) + ": let the doll cool down, torque off")
+        return Check(OK, f"temperature {min(temps.values())}-{max(temps.values())} C")
+
+    def check_calibration(self) -> Check:
+        from dessin.doll.calibration import check
+        from dessin.doll.link import DollLink
+
+        if len(self.present) < len(devices(self.doll)):
+            return Check(SKIP, "calibration: not checked while devices are missing")
+        problems = check(DollLink(self.bus, self.doll))
+        if problems:
+            more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""
+            return Check(FAIL, f"calibration differs from {self.doll.path}: " + "; ".join(problems[:3]) + more
+                         + ": run `dessin calibrate`")
+        return Check(OK, f"calibration agrees with {self.doll.path}")
+
+    def check_button(self) -> Check:
+        board = self.doll.button_id
+        if board is None:
+            return Check(SKIP, "button board: none in the doll file (Enter stands in for it)")
+        if board not in self.present:
+            return Check(FAIL, f"button board {board} does not answer: check its cable (the hub's last port)")
+        address, size = item("button", "press_count")
+        count = self.bus.read(board, address, size)
+        return Check(OK, f"button board {board} answers; press count {count} (press it and run doctor again: it counts up)")
+
+
+def run_checks(bus: Bus, doll: Doll, report, *, reboot: bool = False) -> list[Check]:
+    """Every bus check in order, each given to ``report`` as it is known."""
+    doctor = Doctor(bus, doll)
+    out = []
+
+    def add(check: Check) -> None:
+        out.append(check)
+        report(check)
+
+    add(doctor.check_devices())
+    add(doctor.check_other_rates())
+    if not doctor.present:
+        return out
+    add(doctor.check_hardware_errors(reboot))
+    add(doctor.check_return_delay())
+    add(doctor.check_voltage(doctor.voltages(), "at rest"))
+    for check in doctor.check_holding():
+        add(check)
+    add(doctor.check_temperature())
+    add(doctor.check_calibration())
+    add(doctor.check_button())
+    return out
+
+
+def worst(checks: list[Check]) -> int:
+    """Exit status: 0 all passed, 1 something failed."""
+    return 1 if any(c.status == FAIL for c in checks) else 0
+

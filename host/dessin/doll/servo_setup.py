@@ -1,0 +1,204 @@
+"""Setting up a doll's devices from the box: `dessin setup`.
+
+Servos ship as ID 1 at 57600 bps with a 500 us Return Delay Time, so 26 of
+them cannot share a bus until each has its own ID. The walk takes the doll
+file's devices in order (servos, then the button board). A device that
+already answers at its ID and the doll's baud rate with the right model is
+recognised (and its settings put right if they differ), so a walk stopped
+half-way goes on where it stopped. Every other device is asked for by name:
+the user connects it, alone among the devices not yet set up; it is found at
+any ID and baud rate by broadcast pings; if none or more than one new device
+answers, or the wrong model, nothing is written and the user is asked again.
+Then its EEPROM gets the doll's settings (Return Delay Time, and for a servo
+the operating mode, drive mode, Homing Offset and the Position Limits the
+doll file implies), its ID and last its baud rate; every item is read back
+at the new ID and rate before the walk goes on. Each write is announced
+before it is made: running setup is the user's request for these EEPROM
+writes, the line says which.
+"""
+
+from __future__ import annotations
+
+import functools
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+
+from dessin.doll.bus import Bus, DollFault, item, model_name, table
+from dessin.doll.calibration import file_position_limits
+from dessin.doll.description import Doll
+
+
+@functools.cache
+def rules() -> dict:
+    """data/bringup.toml."""
+    return tomllib.loads(resources.files("dessin").joinpath("data/bringup.toml").read_text(encoding="utf-8"))
+
+
+def baud_rates(first: int) -> list[int]:
+    """Every baud rate a device can be set to, ``first`` first."""
+    rates = [int(b) for b in table()["baud_codes"]]
+    return [first] + [r for r in rates if r != first]
+
+
+def baud_code(baud: int) -> int:
+    return int(table()["baud_codes"][str(baud)])
+
+
+def search_wait_s(baud: int) -> float:
+    """How long a broadcast Ping at ``baud`` waits for the last of 253 IDs to answer."""
+    r = rules()["search"]
+    return 253 * (r["status_bytes"] * 10 / baud + r["max_return_delay_s"]) + r["margin_s"]
+
+
+@dataclass(frozen=True)
+class Device:
+    """One device of the doll file as setup sees it."""
+
+    id: int
+    model: str  # control-table model: "XL330-M288", ..., "button"
+    label: str  # "servo 18 (knee_l, Y)", "button board 100"
+    settings: tuple[tuple[str, int], ...]  # (item, value) to hold besides ID and baud rate
+
+    @property
+    def model_number(self) -> int:
+        return int(table()["models"][self.model])
+
+
+def devices(doll: Doll) -> list[Device]:
+    """The doll's devices in setup order, each with the EEPROM settings it must hold."""
+    drive = table()["drive"]
+    time_bit = table()["drive_mode"]["time_based_bit"]
+    delay = int(rules()["setup"]["return_delay_time"])
+    out = []
+    for s, lim in zip(doll.servos, file_position_limits(doll)):
+        settings = [("return_delay_time", delay), ("operating_mode", int(drive[s.model]["operating_mode"])),
+                    ("drive_mode", time_bit), ("homing_offset", 0)]
+        if lim is not None:
+            settings += [("min_position_limit", lim[0]), ("max_position_limit", lim[1])]
+        out.append(Device(s.id, s.model, s.label, tuple(settings)))
+    if doll.button_id is not None:
+        out.append(Device(doll.button_id, "button", doll.label(doll.button_id), (("return_delay_time", delay),)))
+    return out
+
+
+def read_item(bus: Bus, dxl_id: int, model: str, name: str) -> int:
+    address, size = item(model, name)
+    return bus.read(dxl_id, address, size, signed=name == "homing_offset")
+
+
+def differences(bus: Bus, dxl_id: int, dev: Device) -> list[tuple[str, int, int]]:
+    """(item, value now, value wanted) of the settings ``dev`` does not hold yet."""
+    return [(name, now, want) for name, want in dev.settings
+            if (now := read_item(bus, dxl_id, dev.model, name)) != want]
+
+
+@dataclass(frozen=True)
+class Found:
+    baud: int
+    id: int
+    model_number: int
+
+    def __str__(self) -> str:
+        return f"{model_name(self.model_number)} as ID {self.id} at {self.baud} bps"
+
+
+def find_new(bus: Bus, doll_baud: int, known: set[tuple[int, int]]) -> tuple[list[Found], list[int]]:
+    """Devices that answer at any baud rate and are not ``known`` ((baud, id) of those
+    already set up); and the rates at which a reply came garbled (two devices on one ID)."""
+    found, garbled = [], []
+    for baud in baud_rates(doll_baud):
+        bus.set_baud(baud)
+        seen, bad = bus.broadcast_ping(search_wait_s(baud))
+        found += [Found(baud, i, m) for i, m in seen.items() if (baud, i) not in known]
+        if bad:
+            garbled.append(baud)
+    return found, garbled
+
+
+def describe(changes: list[tuple[str, int, int]]) -> str:
+    return ", ".join(f"{name.replace('_', ' ')} {old} -> {new}" for name, old, new in changes)
+
+
+def configure(bus: Bus, found: Found, dev: Device, doll_baud: int, say) -> None:
+    """Write ``dev``'s settings, ID and baud rate into the device ``found``, then read them back."""
+    bus.set_baud(found.baud)
+    changes = differences(bus, found.id, dev)
+    if found.id != dev.id:
+        changes.append(("id", found.id, dev.id))
+    if found.baud != doll_baud:
+        changes.append(("baud_rate", found.baud, doll_baud))
+    if not changes:
+        return
+    say(f"{dev.label}: writing to its EEPROM: {describe(changes)}")
+    if dev.model != "button":
+        address, size = item(dev.model, "torque_enable")
+        bus.write(found.id, address, size, 0)  # EEPROM is locked while torque is on
+    target = found.id
+    for name, _old, new in changes:  # ID and then baud rate last: each reply comes as the device was
+        value = baud_code(new) if name == "baud_rate" else new
+        address, size = item(dev.model, name)
+        bus.write(target, address, size, value)
+        if name == "id":
+            target = new
+    bus.set_baud(doll_baud)
+    left = differences(bus, dev.id, dev)
+    if left:
+        raise DollFault(f"{dev.label}: read back {describe(left)} after writing; run `dessin setup` again")
+
+
+def recognise(bus: Bus, doll: Doll, devs: list[Device], say) -> set[tuple[int, int]]:
+    """(baud, id) of the devices already at their ID and the doll's rate with their model
+    (one broadcast Ping); their settings are put right where they differ."""
+    bus.set_baud(doll.baud_rate)
+    seen, _garbled = bus.broadcast_ping(search_wait_s(doll.baud_rate))
+    known = set()
+    for dev in devs:
+        if seen.get(dev.id) == dev.model_number:
+            known.add((doll.baud_rate, dev.id))
+            configure(bus, Found(doll.baud_rate, dev.id, dev.model_number), dev, doll.baud_rate, say)
+    return known
+
+
+def set_up(bus: Bus, doll: Doll, ask, say) -> int:
+    """The walk; ``ask(line)`` shows a request and returns False when the user is gone
+    (end of input), ``say(line)`` reports. Returns how many devices were set up now."""
+    devs = devices(doll)
+    known = recognise(bus, doll, devs, say)
+    done_now = 0
+    for k, dev in enumerate(devs, 1):
+        if (doll.baud_rate, dev.id) in known:
+            say(f"[{k}/{len(devs)}] {dev.label}: already set up (ID {dev.id}, {doll.baud_rate} bps)")
+            continue
+        while True:
+            kind = "" if dev.model == "button" else f" ({dev.model})"
+            if not ask(f"[{k}/{len(devs)}] connect {dev.label}{kind} to the bus, "
+                       f"powered, as the only device not yet set up; then press Enter"):
+                raise EOFError(f"{dev.label} was not set up")
+            found, garbled = find_new(bus, doll.baud_rate, known)
+            problem = _refusal(dev, found, garbled)
+            if problem is None:
+                break
+            say(problem)
+        configure(bus, found[0], dev, doll.baud_rate, say)
+        known.add((doll.baud_rate, dev.id))
+        done_now += 1
+        say(f"[{k}/{len(devs)}] {dev.label}: set up (ID {dev.id}, {doll.baud_rate} bps), read back")
+    return done_now
+
+
+def _refusal(dev: Device, found: list[Found], garbled: list[int]) -> str | None:
+    """Why the search result cannot be set up as ``dev`` (None: it can)."""
+    if garbled:
+        return (f"garbled replies at {', '.join(map(str, garbled))} bps: two devices share an ID there; "
+                f"connect {dev.label} alone and press Enter again")
+    if not found:
+        return (f"nothing new answers at any baud rate: check {dev.label}'s cable and the power, "
+                f"then press Enter again")
+    if len(found) > 1:
+        return (f"{len(found)} new devices answer ({'; '.join(map(str, found))}): connect only {dev.label} "
+                f"and press Enter again; nothing was written")
+    if found[0].model_number != dev.model_number:
+        return (f"found a {found[0]}, but {dev.label} is a {model_name(dev.model_number)}: connect the right one; "
+                f"nothing was written")
+    return None
