@@ -5,6 +5,12 @@ import pytest
 from procs import Sim, connected
 
 
+@pytest.fixture(autouse=True)
+def no_user_doll(tmp_path, monkeypatch):
+    """The default doll is the user's calibrated one when it exists: keep the developer's out."""
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
+
+
 @pytest.fixture
 def sim(tmp_path):
     """`dessin sim` as a process (the pty and the JSON-lines control channel)."""

@@ -25,6 +25,7 @@ DESSIN = [sys.executable, "-m", "dessin"]
 def env(tmp_path) -> dict:
     e = dict(os.environ)
     e["XDG_DATA_HOME"] = str(tmp_path / "data")
+    e["XDG_CONFIG_HOME"] = str(tmp_path / "config")  # no calibrated doll of the user's: the reference
     return e
 
 

@@ -1,5 +1,7 @@
 """`dessin calibrate` over the simulator: a simulated hand follows the prompts."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -93,3 +95,149 @@ def test_position_limits_have_the_margin_and_skip_a_wrapping_range():
     lims = calibration.position_limits([2048, 100], [1, -1], [[-45, 90], [-45, 90]], margin_deg=5)
     assert lims[0] == (2048 - 569, 2048 + 1081)  # 50 and 95 degrees of 4096 ticks per turn, rounded outwards
     assert lims[1] is None  # 100 ticks + 50 degrees backwards passes 0: left to the host's clamp
+
+
+def _limits(port, ids):
+    from dessin.doll.bus import Bus, item
+    out = {}
+    with Bus(port) as bus:
+        for name in ("min_position_limit", "max_position_limit"):
+            address, size = item("XL330-M288", name)
+            out[name] = bus.read_values(address, size, ids)[0]
+    return out
+
+
+def test_calibrate_fed_only_enter_writes_nothing(tmp_path, sim):
+    from procs import run_process
+
+    doll = load_doll()
+    before = _limits(sim.port, doll.ids)
+    p, out, err = run_process(tmp_path, "calibrate", "--port", sim.port)
+    p.stdin.write("\n" * 200)
+    p.stdin.close()
+    assert p.wait(timeout=120) == 1
+    text = out.rest()
+    assert "turned 0.0 deg, at least 12 needed" in text  # the step said what was missing
+    assert "Nothing was written" in text and "Traceback" not in err.rest()
+    assert not (tmp_path / "config" / "dessin").exists() or not list((tmp_path / "config" / "dessin").iterdir())
+    assert _limits(sim.port, doll.ids) == before
+
+
+class LazyHand(Hand):
+    """Does every step but sweeps the left knee only 5 degrees."""
+
+    def __init__(self, sim, doll):
+        super().__init__(sim, doll)
+        self.knee = doll.chains["knee_l"][0]
+
+    def set_angles(self, deg, turns=0):
+        deg = np.array(deg, dtype=float)
+        if self.sweeps:
+            deg[self.knee] = 5.0 if self.sweeps == 2 else 0.0
+        super().set_angles(deg, turns)
+
+
+def test_a_joint_not_swept_keeps_its_limits_and_is_named(tmp_path):
+    doll = load_doll()
+    with SimDoll(doll) as sim:
+        hand = LazyHand(sim, doll)
+        bus = open_doll_bus(sim.port, doll)
+        cal = calibration.calibrate(DollLink(bus, doll), hand.prompt, hand.show, hand.done, tell=lambda m: None)
+        bus.close()
+    k = hand.knee
+    assert not cal.swept[k] and cal.swept.sum() == len(doll.servos) - 1
+    assert cal.redo(doll) == ["knee_l"]
+    assert np.allclose(cal.limits_deg[k], np.rad2deg(doll.servos[k].limits), atol=0.05)
+    assert "kept: redo it" in calibration.limits_table(doll, cal)[k + 1]
+
+
+def test_nothing_moved_in_the_direction_step_aborts():
+    doll = load_doll()
+    told = []
+    with SimDoll(doll) as sim:
+        bus = open_doll_bus(sim.port, doll)
+        with pytest.raises(calibration.Aborted, match=r"servo 1 \(abdomen, Y\) turned 0.0 deg"):
+            calibration.calibrate(DollLink(bus, doll), lambda m: None, lambda lines: None, lambda: True, tell=told.append)
+        bus.close()
+    assert len(told) == 3  # asked three times, then stopped
+
+
+def test_the_written_file_keeps_comments_and_unknown_tables(tmp_path):
+    ref = load_doll()
+    path = tmp_path / "doll.toml"
+    path.write_text(ref.path.read_text() + '\n# my notes\n[workshop]\nprinted = "2026-12-01"\n')
+    doll = load_doll(path)
+    n = len(doll.servos)
+    cal = calibration.Calibration(np.full(n, 2000), -np.ones(n, int), np.tile([-30.0, 40.5], (n, 1)), np.ones(n, bool))
+    text = calibration.render(doll, cal)
+    assert "# my notes" in text and 'printed = "2026-12-01"' in text
+    assert "# Cable order (one daisy chain per limb" in text  # the reference's own comments
+    new = load_doll(_write(tmp_path / "new.toml", text))
+    assert [s.zero_ticks for s in new.servos] == [2000] * n and {s.direction for s in new.servos} == {-1}
+    assert np.allclose(np.rad2deg(new.limits), [[-30.0, 40.5]] * n)
+    assert new.raw["workshop"] == {"printed": "2026-12-01"} and new.raw["calibration"]["margin_deg"] == 5.0
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path
+
+
+def test_the_default_doll_is_the_users_calibrated_one(tmp_path, monkeypatch):
+    from dessin.doll.description import default_doll_path, reference_doll_path, user_doll_path
+
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "cfg"))
+    assert default_doll_path() == reference_doll_path()
+    user = user_doll_path()
+    assert user == tmp_path / "cfg" / "dessin" / "doll.toml"
+    user.parent.mkdir(parents=True)
+    user.write_text(reference_doll_path().read_text().replace('name = "reference doll', 'name = "my doll'))
+    assert default_doll_path() == user and load_doll().name.startswith("my doll")
+
+
+def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path, sim):
+    """`dessin calibrate` as a process, a hand on the simulator's control channel following
+    its prompts: the calibrated doll lands in ~/.config/dessin/doll.toml and becomes the default."""
+    from procs import run_process
+
+    doll = load_doll()
+    zero = {s.id: s.zero_ticks for s in doll.servos}
+    lo, hi = {s.id: -30.0 for s in doll.servos}, {s.id: 35.0 for s in doll.servos}
+
+    def hand(deg):
+        for s in doll.servos:
+            sim.send(f"ticks {s.id} {int(round(zero[s.id] + deg.get(s.id, 0.0) / 360 * 4096))}")
+
+    p, out, err = run_process(tmp_path, "calibrate", "--port", sim.port)
+    while True:
+        line = err.wait_for("[", timeout=60)
+        if "[y/N]" in line:
+            p.stdin.write("y\n")
+            p.stdin.flush()
+            break
+        if line.startswith("now move every joint"):
+            p.stdin.write("\n")
+            p.stdin.flush()
+            for target in (lo, hi):
+                time.sleep(0.3)
+                hand(target)
+            time.sleep(0.3)
+        else:
+            deg = {}
+            for joint, specs in calibration.motions().items():
+                for spec in specs:
+                    if line.startswith(spec["ask"]):
+                        deg = {doll.servos[i].id: 25.0 * spec.get(doll.servos[i].axis, 0) for i in doll.chains.get(joint, [])}
+            hand(deg)
+        p.stdin.write("\n")
+        p.stdin.flush()
+    assert p.wait(timeout=60) == 0, out.rest() + err.rest()
+    written = tmp_path / "config" / "dessin" / "doll.toml"
+    assert f"wrote {written}" in out.rest()
+    new = load_doll(written)
+    assert np.allclose(np.rad2deg(new.limits), [[-30.0, 35.0]] * len(doll.servos), atol=0.2)
+    assert "# Cable order" in written.read_text()
+    # The next command's default doll is the calibrated one, and the servos agree with it.
+    p, out, err = run_process(tmp_path, "calibrate", "check", "--port", sim.port)
+    assert p.wait(timeout=60) == 0, out.rest() + err.rest()
+    assert f"{written}: the doll agrees with its file" in out.rest()

@@ -116,6 +116,25 @@ def find_new(bus: Bus, doll_baud: int, known: set[tuple[int, int]]) -> tuple[lis
     return found, garbled
 
 
+def answers_alone(bus: Bus, found: Found, model: str, tries: int = 3) -> bool:
+    """Whether one device answers as ``found``: two identical servos on one ID send identical
+    ping replies, which merge into one valid packet, but their Present Positions differ, and
+    two different replies at once arrive garbled."""
+    if "present_position" not in table()["item"][model]:
+        return True
+    import dynamixel_sdk as sdk
+
+    address, size = item(model, "present_position")
+    bus.set_baud(found.baud)
+    for _ in range(tries):
+        bus.settle()
+        _data, result, _err = bus.ph.readTxRx(bus.port, found.id, address, size)
+        if result == sdk.COMM_SUCCESS:
+            return True
+        bus.recover()
+    return False
+
+
 def describe(changes: list[tuple[str, int, int]]) -> str:
     return ", ".join(f"{name.replace('_', ' ')} {old} -> {new}" for name, old, new in changes)
 
@@ -177,6 +196,9 @@ def set_up(bus: Bus, doll: Doll, ask, say) -> int:
                 raise EOFError(f"{dev.label} was not set up")
             found, garbled = find_new(bus, doll.baud_rate, known)
             problem = _refusal(dev, found, garbled)
+            if problem is None and not answers_alone(bus, found[0], dev.model):
+                problem = (f"its replies come garbled: more than one device answers as ID {found[0].id} at "
+                           f"{found[0].baud} bps; connect {dev.label} alone and press Enter again; nothing was written")
             if problem is None:
                 break
             say(problem)

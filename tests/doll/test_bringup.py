@@ -1,0 +1,91 @@
+"""`dessin setup` and `dessin doctor` against `dessin sim --factory`: the real SDK over the pty."""
+
+from dessin.doll.bus import Bus, item
+from dessin.doll.description import load_doll
+
+from procs import Sim, run_process
+
+DOLL = load_doll()
+
+
+def _walk(sim, tmp_path, plugs: int | None = None):
+    """`dessin setup`: plug the next device and press Enter at each "connect" line; after
+    ``plugs`` of them close the input. Returns (exit code, stdout, stderr)."""
+    p, out, err = run_process(tmp_path, "setup", "--port", sim.port)
+    n = 0
+    while plugs is None or n < plugs:
+        try:
+            line = err.wait_for("connect", timeout=60)
+        except AssertionError:
+            break  # setup ended: no more requests
+        n += 1
+        assert "servo" in line or "button board" in line
+        sim.send("plug")
+        p.stdin.write("\n")
+        p.stdin.flush()
+    p.stdin.close()
+    return p.wait(timeout=120), out.rest(), err.rest()
+
+
+def _eeprom(port, baud, ids, name):
+    address, size = item("XL330-M288", name)
+    with Bus(port, baud) as bus:
+        return bus.read_values(address, size, ids)[0]
+
+
+def test_setup_brings_a_factory_doll_up_and_doctor_agrees(tmp_path):
+    s = Sim(tmp_path, "--factory")
+    try:
+        # Three devices, then the user walks away: setup stops, nothing half-done.
+        code, out, err = _walk(s, tmp_path, plugs=3)
+        assert code == 2 and "run `dessin setup` again" in err and "Traceback" not in err
+        first = DOLL.servos[0]
+        assert f"{first.label}: writing to its EEPROM: return delay time 250 -> 0" in out
+        # Resumed: the three are recognised, the rest are asked for one by one.
+        code, out, err = _walk(s, tmp_path)
+        assert code == 0, err[-2000:]
+        assert out.count("already set up") == 3
+        assert err.count("connect") == 27 - 3
+        assert "connect servo 18 (knee_l, Y)" in err
+        # Every servo answers at 1 Mbps with the doll's ID, Return Delay Time 0.
+        assert _eeprom(s.port, DOLL.baud_rate, DOLL.ids, "return_delay_time") == {i: 0 for i in DOLL.ids}
+        with Bus(s.port, 57600) as bus:
+            assert bus.ping(1, tries=3) is None  # nothing left at the factory rate
+        p, out, err = run_process(tmp_path, "doctor", "--port", s.port)
+        code = p.wait(timeout=120)
+        text = out.rest()
+        assert code == 0, text + err.rest()
+        assert "FAIL" not in text and "all well" in text
+        # Servo 18 loses its power: doctor names it and fails.
+        s.send("fault missing 18")
+        p, out, err = run_process(tmp_path, "doctor", "--port", s.port)
+        code = p.wait(timeout=120)
+        text = out.rest()
+        assert code == 1, text
+        fails = [line for line in text.splitlines() if line.startswith("FAIL")]
+        assert any("servo 18 (knee_l, Y) does not answer" in line for line in fails), text
+    finally:
+        s.close()
+
+
+def test_setup_refuses_when_two_new_servos_answer(tmp_path):
+    s = Sim(tmp_path, "--factory")
+    try:
+        s.send("plug")
+        s.send("plug")  # two factory servos: both ID 1 at 57600
+        s.send("pose pose3")  # the hand bends them: their Present Positions differ
+        present = [d["present"] for d in s.send("state")["servos"]]
+        assert present[0] != present[1]
+        p, out, err = run_process(tmp_path, "setup", "--port", s.port)
+        err.wait_for("connect servo 1 (abdomen, Y)")
+        p.stdin.write("\n")
+        p.stdin.flush()
+        err.wait_for("connect servo 1 (abdomen, Y)")  # asked again
+        p.stdin.close()
+        assert p.wait(timeout=60) == 2
+        text = out.rest()
+        assert "more than one device answers as ID 1 at 57600 bps" in text and "writing" not in text
+        state = s.send("state")["servos"]
+        assert [d["id"] for d in state] == [1, 1]  # both untouched
+    finally:
+        s.close()
