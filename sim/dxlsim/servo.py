@@ -25,6 +25,15 @@ it draws the cap (Goal Current in mode 5, else Current Limit; the XL430's
 stall torque) and after ``overload_after_s`` raises the overload bit
 (Hardware Error Status bit 5) if the Shutdown mask has it: torque goes off and
 stays off until Reboot.
+
+Compliance: with Position I Gain 0 (the default) a position-controlled servo
+holds a load with a steady-state error that its Position P Gain sets.  The
+e-manual's controller gain is KPP = Position P Gain / 128; its output is the
+desired current in mA in current-based position mode (5) and the desired PWM
+(885 = 100 %) in modes 3 and 4, where at standstill the motor draws
+PWM / 885 of its stall current.  So the joint sags against the load by
+``need_mA / KPP`` ticks (mode 5) or ``need_mA / stall_mA * 885 / KPP``
+(modes 3, 4); a non-zero I gain removes the sag (taken as at once).
 """
 
 from __future__ import annotations
@@ -39,6 +48,7 @@ from dxlsim import packet as P
 from dxlsim.control_table import ControlTable, Memory
 
 OVERLOAD_BIT = 0x20
+PWM_FULL_SCALE = 885  # Goal/Present PWM units of 100 % duty
 _CLEAR_KEY = bytes([0x01, 0x44, 0x58, 0x4C, 0x22])
 _VOLATILE = (120, 144)  # addresses computed by the model on read
 _RESET_ON_MODE_CHANGE = ("Velocity I Gain", "Velocity P Gain", "Position D Gain", "Position I Gain",
@@ -213,6 +223,8 @@ class Servo:
         else:
             self._velocity = 0.0
             return
+        if mode in _POSITION_MODES:
+            p -= self._sag_ticks()
         p, v = self._apply_obstacle(p, v, now)
         self._set_present(p)
         self._velocity = v
@@ -223,6 +235,17 @@ class Servo:
             self._stall_since = self._stall_time
         elif not (load_over or self._stalled_by_obstacle):
             self._stall_since = None
+
+    def _sag_ticks(self) -> float:
+        """Steady-state position error holding the load (see the module docstring), in Present units."""
+        if self.mem.get("Position I Gain"):
+            return 0.0
+        cap = self._current_cap_ma()
+        need = max(-cap, min(cap, self.load_torque_nm / self.kt_nm_per_ma))
+        kpp = max(self.mem.get("Position P Gain"), 1) / 128.0
+        if self.mode == 5:
+            return need / kpp
+        return need / self.table.physics["stall_current_ma"] * PWM_FULL_SCALE / kpp
 
     def _apply_obstacle(self, p: float, v: float, now: float) -> tuple[float, float]:
         """Clamp at the obstacle: it forbids the half-line beyond ``obstacle`` seen from ``_obstacle_side``."""

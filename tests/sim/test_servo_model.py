@@ -292,3 +292,33 @@ def test_backing_off_the_obstacle_ends_the_stall(one):
     s.w(GOAL, 3000, 4)  # into it again: a fresh stall
     clock.advance(0.8 * servo.overload_after_s)
     assert s.r(HWERR, 1) == 0 and s.r(PRESENT, 4) == 2300
+
+
+P_GAIN, I_GAIN = 84, 82
+
+
+def test_a_loaded_servo_sags_as_its_position_p_gain_says(one):
+    """e-manual: KPP = Position P Gain / 128; its output is mA (mode 5) or PWM (885 = 100 %, modes 3/4)."""
+    sim, s, clock = one
+    xl430 = Link(sim, 2)
+    kt = 0.52 / 1470  # XL330 N m per mA at stall
+    s.w(MODE, 5, 1)
+    s.w(GOAL_CURRENT, 350, 2)
+    s.w(TORQUE, 1, 1)
+    sim.servo(1).set_load_torque(0.05)  # 141 mA to hold
+    clock.advance(0.1)
+    assert s.r(P_GAIN, 2) == 400
+    assert s.r(PRESENT, 4) == round(2048 - (0.05 / kt) / (400 / 128))  # 45 ticks below the goal
+    assert s.r(CURRENT, 2) == round(0.05 / kt)
+    s.w(P_GAIN, 1600, 2)
+    assert s.r(PRESENT, 4) == round(2048 - (0.05 / kt) / (1600 / 128))  # four times stiffer
+    sim.servo(1).set_load_torque(-0.05)
+    assert s.r(PRESENT, 4) == round(2048 + (0.05 / kt) / (1600 / 128))  # sags the other way
+    s.w(I_GAIN, 100, 2)
+    assert s.r(PRESENT, 4) == 2048  # an integral term holds the goal
+    # XL430 in position mode: the PID gives PWM; at standstill the motor draws PWM/885 of stall current.
+    xl430.w(TORQUE, 1, 1)
+    sim.servo(2).set_load_torque(0.7)  # half its stall torque
+    assert xl430.r(PRESENT, 4) == round(2048 - 0.5 * 885 / (640 / 128))
+    sim.servo(2).set_load_torque(0.0)
+    assert xl430.r(PRESENT, 4) == 2048

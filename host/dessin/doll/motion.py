@@ -3,7 +3,8 @@
 The sequence of :func:`move`:
 1. with torque off, each servo is set up (:func:`configure`): Return Delay
    Time 0, current-based position mode (XL330; extended position for XL430), the time-based
-   profile bit of Drive Mode, and a Goal Current cap (doll file, [motion]);
+   profile bit of Drive Mode, a stiffer Position P Gain (XL330: less sag under load) and a
+   Goal Current cap (doll file, [motion]);
 2. Goal Position = Present Position, read back, *then* torque on: no jump;
 3. goals are the target servo angles clamped to the calibrated limits, in
    each servo's present turn (ticks.py);
@@ -84,6 +85,9 @@ def configure(link: DollLink) -> None:
         change = {i: v | time_bit for i, v in dms.items() if not v & time_bit}
         if change:
             link.bus.sync_write_verified(dm_addr, dm_size, change)
+        if "position_p_gain" in drive[model]:  # stiffer than the default: a smaller sag under load
+            pg_addr, pg_size = item(model, "position_p_gain")
+            link.bus.sync_write_verified(pg_addr, pg_size, {i: int(drive[model]["position_p_gain"]) for i in ids})
         if drive[model]["current_control"]:
             gc_addr, gc_size = item(model, "goal_current")
             link.bus.sync_write_verified(gc_addr, gc_size, {i: int(doll.motion["goal_current_ma"]) for i in ids})
