@@ -111,6 +111,7 @@ class Servo:
         self._profile: motion.Profile | None = None
         self._velocity = 0.0
         self._velocity_mode_v = 0.0
+        self._sag = 0.0  # ticks the load holds the joint below its set-point now (see _sag_ticks)
         self._stall_since: float | None = None
         self._stalled_by_obstacle = False
         self._stall_time = now
@@ -223,9 +224,8 @@ class Servo:
         else:
             self._velocity = 0.0
             return
-        if mode in _POSITION_MODES:
-            p -= self._sag_ticks()
-        p, v = self._apply_obstacle(p, v, now)
+        self._sag = self._sag_ticks() if mode in _POSITION_MODES else 0.0
+        p, v = self._apply_obstacle(p - self._sag, v, now)
         self._set_present(p)
         self._velocity = v
         load_over = abs(self.load_torque_nm) / self.kt_nm_per_ma > self._current_cap_ma()
@@ -289,6 +289,7 @@ class Servo:
 
     def _torque_off(self) -> None:
         self.mem.bytes[64] = 0
+        self._sag = 0.0
         self._profile = None
         self._velocity = 0.0
         self._stall_since = None
@@ -296,7 +297,7 @@ class Servo:
 
     def _start_move(self, now: float) -> None:
         goal = float(self.mem.get("Goal Position"))
-        start = self._present()
+        start = self._present() + self._sag  # the set-point it was holding, not where the load let it sag
         v0 = 0.0 if self._stalled_by_obstacle else self._velocity  # blend from the present motion
         v_cap = self.table.physics["no_load_speed_rpm"] * motion.TICKS_PER_REV / 60.0
         pv = self.mem.get("Profile Velocity")
@@ -316,7 +317,8 @@ class Servo:
         if self._profile is not None and now < self._profile.end_time and not self._stalled_by_obstacle:
             return True
         if self.mode in _POSITION_MODES:
-            return abs(self.mem.get("Goal Position") - self._present()) > self.mem.get("Moving Threshold")
+            # A sagging joint at rest is not moving (the e-manual's Moving follows velocity).
+            return abs(self.mem.get("Goal Position") - self._present() - self._sag) > self.mem.get("Moving Threshold")
         return self.mode == 1 and self._velocity != 0
 
     def _refresh_volatile(self, now: float, address: int = 0, length: int = 1 << 16) -> None:

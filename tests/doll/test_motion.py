@@ -50,8 +50,12 @@ def test_no_jump_at_torque_on_even_with_a_stale_goal(rig):
     start = sim.present_ticks()
     with Recorder(sim) as rec:
         result = move(link, link.read().angles)  # stay where you are
-    drift = max(np.abs(t - start).max() for _, t in rec.samples)
-    assert drift <= 1 and result.ok
+    drift = np.max([np.abs(t - start) for _, t in rec.samples], axis=0)
+    # A joint may sag by what its load explains (hold current / (Position P Gain / 128) ticks,
+    # e-manual), never jump towards the stale goal 3900 (hundreds of ticks away).
+    held_ma = np.array([abs(sim.servo(s.id).snapshot()["current"]) for s in DOLL.servos])
+    p_gain = np.array([sim.servo(s.id).mem.get("Position P Gain") for s in DOLL.servos])
+    assert np.all(drift <= held_ma * 128 / p_gain + 1) and result.ok
 
 
 def test_every_joint_arrives_together(rig):
