@@ -25,6 +25,8 @@ def main(argv=None) -> int:
     ap.add_argument("--enforce-baud", action="store_true",
                     help="devices hear the client only at their own Baud Rate")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random faults")
+    ap.add_argument("--usb-latency-ms", type=float, default=0.0, metavar="MS",
+                    help="deliver replies as a U2D2 (FTDI) with this latency timer does (Linux default 16; 0 = at once)")
     ap.add_argument("--factory", action="store_true",
                     help="devices as shipped (servos ID 1, 57600 bps) and off the bus until `plug`; implies --enforce-baud")
     args = ap.parse_args(argv)
@@ -48,8 +50,8 @@ def main(argv=None) -> int:
         print(f"dxlsim: error: {e}", file=sys.stderr)
         return 2
     try:
-        with PtyServer(bus, link=args.link, byte_time=args.byte_time,
-                       enforce_baud=args.enforce_baud or args.factory) as server:
+        with PtyServer(bus, link=args.link, byte_time=args.byte_time, enforce_baud=args.enforce_baud or args.factory,
+                       usb_latency_s=args.usb_latency_ms / 1000.0) as server:
             return ControlChannel(bus, server).run()
     except KeyboardInterrupt:
         print("dxlsim: interrupted", file=sys.stderr)

@@ -8,7 +8,10 @@ Time.  Whatever baud rate the client sets on the slave side is accepted (a pty
 has no line speed); with ``byte_time=True`` replies are also paced at 10 bits
 per byte at that baud rate (read from the slave's termios, else ``baud``), and
 with ``enforce_baud=True`` only devices whose Baud Rate matches the client's
-speed hear it (what a baud-rate scan meets on a real bus).
+speed hear it (what a baud-rate scan meets on a real bus).  With
+``usb_latency_s`` > 0 replies reach the client as the U2D2's FTDI chip with
+that latency timer delivers them (:mod:`dxlsim.usb_serial`): held until the
+timer runs out or a USB packet is full.
 
 The server keeps its own handle on the slave side open, so clients may open
 and close the port any number of times.
@@ -33,6 +36,7 @@ import tty
 from pathlib import Path
 
 from dxlsim import packet as P
+from dxlsim.usb_serial import LatencyBuffer
 
 _SPEEDS = {getattr(termios, n): int(n[1:]) for n in dir(termios) if n.startswith("B") and n[1:].isdigit()}
 
@@ -40,8 +44,10 @@ _SPEEDS = {getattr(termios, n): int(n[1:]) for n in dir(termios) if n.startswith
 class PtyServer:
     def __init__(self, bus, *, link: str | os.PathLike | None = None, byte_time: bool = False,
                  baud: int = 1_000_000, enforce_baud: bool = False, gap_timeout_s: float = 0.02,
-                 switch_interval_s: float | None = 0.0005):
+                 switch_interval_s: float | None = 0.0005, usb_latency_s: float = 0.0):
         self.bus = bus
+        self.usb_latency_s = usb_latency_s
+        self.usb: LatencyBuffer | None = None
         self.switch_interval_s = switch_interval_s
         self._saved_interval: float | None = None
         self.enforce_baud = enforce_baud
@@ -70,6 +76,8 @@ class PtyServer:
                 self.link.unlink()
             self.link.symlink_to(self.port)
         self._wake_r, self._wake_w = os.pipe()
+        if self.usb_latency_s > 0:
+            self.usb = LatencyBuffer(self.usb_latency_s, time.monotonic())
         if self.switch_interval_s is not None and sys.getswitchinterval() > self.switch_interval_s:
             self._saved_interval = sys.getswitchinterval()
             sys.setswitchinterval(self.switch_interval_s)
@@ -117,12 +125,13 @@ class PtyServer:
         poller.register(self._wake_r, select.POLLIN)
         try:
             while not self._stop:
-                deadline = self.parser.deadline()
-                timeout = None if deadline is None else max(0.0, deadline - time.monotonic()) * 1000 + 1
+                deadlines = [d for d in (self.parser.deadline(), self._usb_deadline()) if d is not None]
+                timeout = max(0.0, min(deadlines) - time.monotonic()) * 1000 + 1 if deadlines else None
                 events = poller.poll(timeout)
                 if self._stop:
                     return
                 now = time.monotonic()  # the parser's gap timer runs on wall time, whatever bus.clock is
+                self._usb_flush(now)
                 if not events:
                     self._handle(self.parser.expire(now))
                     continue
@@ -174,14 +183,39 @@ class PtyServer:
                 self._write(pending)  # flush what is due before waiting
                 pending = b""
             t += r.delay_s + len(r.data) * byte_s
-            wait = t - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
+            self._wait_until(t)
             pending += r.data
         if pending:
             self._write(pending)
 
+    def _wait_until(self, t: float) -> None:
+        """Sleep until ``t``, meanwhile delivering what the USB chip's timer releases."""
+        while True:
+            now = time.monotonic()
+            self._usb_flush(now)
+            if now >= t:
+                return
+            usb = self._usb_deadline()
+            time.sleep(min(t, usb if usb is not None else t) - now)
+
+    def _usb_deadline(self) -> float | None:
+        return self.usb.deadline() if self.usb is not None else None
+
+    def _usb_flush(self, now: float) -> None:
+        if self.usb is not None:
+            data = self.usb.due(now)
+            if data:
+                self._write_now(data)
+
     def _write(self, data: bytes) -> None:
+        """Put reply bytes on the way to the client: through the USB chip's buffer, if there is one."""
+        if self.usb is None:
+            self._write_now(data)
+            return
+        for packet in self.usb.put(data, time.monotonic()):
+            self._write_now(packet)
+
+    def _write_now(self, data: bytes) -> None:
         """Write to the client; if it has stopped reading and the pty is full, drop the old bytes.
 
         A real bus does not queue either: a host that does not listen misses

@@ -36,6 +36,8 @@ def register(sub) -> None:
     p.add_argument("--link", help="also make this symlink to the pty")
     p.add_argument("--seed", type=int, default=0, help="seed of the random faults")
     p.add_argument("--byte-time", action="store_true", help="pace replies at the client's baud rate")
+    p.add_argument("--usb-latency-ms", type=float, default=0.0, metavar="MS",
+                   help="deliver replies as a U2D2 with this FTDI latency timer does (Linux default 16 ms; default 0: at once)")
     p.add_argument("--factory", action="store_true",
                    help="servos as shipped (ID 1, 57600 bps) and off the bus; `plug` connects the next one")
     p.set_defaults(func=run)
@@ -70,7 +72,10 @@ def run(args) -> int:
     from dxlsim.control import ControlChannel
 
     doll = load_doll(args.doll)
-    with SimDoll(doll, link=args.link, seed=args.seed, byte_time=args.byte_time, factory=args.factory) as sim:
+    if args.usb_latency_ms < 0:
+        raise UserError(f"--usb-latency-ms {args.usb_latency_ms:g}: must be 0 or more (milliseconds)")
+    with SimDoll(doll, link=args.link, seed=args.seed, byte_time=args.byte_time, factory=args.factory,
+                 usb_latency_ms=args.usb_latency_ms) as sim:
         channel = ControlChannel(sim.bus, sim.server)
         add_pose_commands(channel, sim)
         return channel.run()

@@ -45,7 +45,7 @@ class SimDoll:
     Devices hear the host only at their own Baud Rate, as on a real bus."""
 
     def __init__(self, doll: Doll | None = None, *, link: str | None = None, seed: int = 0, byte_time: bool = False,
-                 factory: bool = False):
+                 factory: bool = False, usb_latency_ms: float = 0.0):
         dxlsim = _dxlsim()
         self.doll = doll or load_doll()
         self.map = ServoMap(self.doll)
@@ -60,7 +60,8 @@ class SimDoll:
             self._program_position_limits()
         if self.doll.button_id is not None and len(self.bus.doll_devices) == len(self.doll.servos):
             raise UserError("the simulated button board (sim/dxlsim/button_board.py) is not available")
-        self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time, enforce_baud=True)
+        self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time, enforce_baud=True,
+                                       usb_latency_s=usb_latency_ms / 1000.0)
         self.gravity = DollGravity(self.doll, self.map)
         self.extra_load: dict[int, float] = {}  # N m added to gravity on a servo (a finger, a test)
         self._stop = threading.Event()
