@@ -28,6 +28,7 @@ import threading
 import time
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from dxlsim import packet as P
@@ -36,6 +37,19 @@ from dxlsim.faults import Faults
 from dxlsim.servo import Response, Servo
 
 _READS = (P.SYNC_READ, P.FAST_SYNC_READ, P.BULK_READ, P.FAST_BULK_READ)
+
+
+@dataclass
+class Supply:
+    """The supply the bus shares (``dxlsim/data/supply.toml``): volts, and the resistance its current crosses."""
+
+    voltage_v: float
+    resistance_ohm: float
+
+    @classmethod
+    def load(cls) -> "Supply":
+        spec = tomllib.loads(resources.files("dxlsim").joinpath("data", "supply.toml").read_text())
+        return cls(float(spec["voltage_v"]), float(spec["resistance_ohm"]))
 
 
 @dataclass(frozen=True)
@@ -52,6 +66,7 @@ class Bus:
         self.clock = clock
         self.devices: list = []
         self.faults = Faults(seed)
+        self.supply = Supply.load()
         self.doll_devices: list = []  # from_doll: every device of the doll file, in its order, plugged or not
         self.unplugged: list = []  # devices still in the box, in the order `plug` connects them
         for dev in devices:
@@ -122,6 +137,7 @@ class Bus:
         with self.lock:
             if isinstance(dev, Servo):
                 dev.lock = self.lock
+                dev.supply = self.input_voltage
                 if dev.clock is not self.clock:
                     dev.set_clock(self.clock)
             self.devices.append(dev)
@@ -130,6 +146,12 @@ class Bus:
         """Take a device off the bus (unplugged)."""
         with self.lock:
             self.devices.remove(dev)
+
+    def input_voltage(self) -> float:
+        """Volts at the servos' connectors: the supply less what the bus's total current drops across it."""
+        with self.lock:
+            amps = sum(s.drawn_ma() for s in self.servos) / 1000.0
+            return self.supply.voltage_v - self.supply.resistance_ohm * amps
 
     @property
     def servos(self) -> list[Servo]:
@@ -378,8 +400,11 @@ class Bus:
             self.servo(integer(1)).mem.set("ID", integer(0))
         elif kind == "hwerror":
             self.servo(integer(0)).shutdown(integer(1, 0x20))
+        elif kind == "supply":
+            self.supply = Supply(num(0), num(1, self.supply.resistance_ohm))
         elif kind == "clear":
             f.clear()
+            self.supply = Supply.load()
             for dev in self.devices:
                 if isinstance(dev, Servo):
                     if not dev.powered:
@@ -388,7 +413,8 @@ class Bus:
                 elif hasattr(dev, "powered"):
                     dev.powered = True
         else:
-            raise ValueError(f"unknown fault {kind!r}; known: corrupt, drop, delay, missing, model, duplicate, hwerror, clear")
+            raise ValueError(f"unknown fault {kind!r}; known: corrupt, drop, delay, missing, model, duplicate, hwerror, "
+                             "supply, clear")
         return {"event": "fault", "kind": kind, "args": a}
 
 

@@ -14,7 +14,9 @@ channel's ``fault KIND ARGS`` uses them):
 - ``duplicate ID OTHER``: servo OTHER's ID is set to ID, so two servos answer as ID.
 - ``hwerror ID [BITS]``: hardware error BITS (default 0x20, overload) on that servo:
   alert bit, torque off, held until reboot.
-- ``clear``: the random faults off (missing servos are powered again,
+- ``supply VOLTS [OHMS]``: the shared supply gives VOLTS through OHMS (default: as
+  before; ``dxlsim/data/supply.toml``): Present Input Voltage follows.
+- ``clear``: the random faults off (the supply as in its data file, missing servos are powered again,
   model numbers restored; IDs and latched hardware errors stay as the bus made them).
 """
 

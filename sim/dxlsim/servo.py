@@ -50,7 +50,7 @@ from dxlsim.control_table import ControlTable, Memory
 OVERLOAD_BIT = 0x20
 PWM_FULL_SCALE = 885  # Goal/Present PWM units of 100 % duty
 _CLEAR_KEY = bytes([0x01, 0x44, 0x58, 0x4C, 0x22])
-_VOLATILE = (120, 144)  # addresses computed by the model on read
+_VOLATILE = (120, 146)  # addresses computed by the model on read
 _RESET_ON_MODE_CHANGE = ("Velocity I Gain", "Velocity P Gain", "Position D Gain", "Position I Gain",
                          "Position P Gain", "Feedforward 2nd Gain", "Feedforward 1st Gain",
                          "Profile Acceleration", "Profile Velocity", "Goal PWM")
@@ -61,6 +61,7 @@ _VOLATILE_ITEMS = {
     "Present PWM": "_v_pwm", "Present Current": "_v_load", "Present Load": "_v_load",
     "Present Velocity": "_v_velocity", "Present Position": "_v_position",
     "Velocity Trajectory": "_v_velocity_trajectory", "Position Trajectory": "_v_position_trajectory",
+    "Present Input Voltage": "_v_voltage",
 }
 
 
@@ -98,6 +99,7 @@ class Servo:
         self._obstacle_side = 0.0
         self.powered = True  # False: the "missing servo" fault
         self.model_number_override: int | None = None  # the "wrong model number" fault
+        self.supply = None  # () -> volts at the connector (the bus sets it); None: the table's default
         self.kt_nm_per_ma = self.table.physics["stall_torque_nm"] / self.table.physics["stall_current_ma"]
         self._power_up(clock())
 
@@ -357,6 +359,15 @@ class Servo:
 
     def _v_velocity(self, now: float) -> int:
         return int(round(self._velocity / motion.VELOCITY_UNIT_TICKS_S))
+
+    def _v_voltage(self, now: float) -> int:
+        if self.supply is None:
+            return self.table.item("Present Input Voltage").default
+        return int(round(self.supply() * 10))  # 0.1 V units
+
+    def drawn_ma(self) -> float:
+        """Current from the supply now (mA): the motor's plus the electronics' standby draw."""
+        return abs(self._current_ma()) + self.table.physics.get("standby_current_ma", 0.0) if self.powered else 0.0
 
     def _v_position(self, now: float) -> int:
         return self.present_ticks()

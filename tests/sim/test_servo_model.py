@@ -322,3 +322,26 @@ def test_a_loaded_servo_sags_as_its_position_p_gain_says(one):
     assert xl430.r(PRESENT, 4) == round(2048 - 0.5 * 885 / (640 / 128))
     sim.servo(2).set_load_torque(0.0)
     assert xl430.r(PRESENT, 4) == 2048
+
+
+VOLTAGE = 144
+
+
+def test_input_voltage_sags_with_the_whole_bus_current(make_sim, clock):
+    """Present Input Voltage (0.1 V) = 5 V less 0.3 ohm x every servo's current (motor + 17 mA standby)."""
+    sim = make_sim([(1, XL330), (2, XL330), (3, XL330)], clock=clock)
+    links = [Link(sim, i) for i in (1, 2, 3)]
+    kt = 0.52 / 1470
+    at_rest = 5.0 - 0.3 * 3 * 0.017
+    assert [s.r(VOLTAGE, 2) for s in links] == [round(at_rest * 10)] * 3
+    for s in links[:2]:
+        s.w(MODE, 5, 1)
+        s.w(GOAL_CURRENT, 1750, 2)
+        s.w(TORQUE, 1, 1)
+    sim.servo(1).set_load_torque(0.35)  # ~990 mA
+    sim.servo(2).set_load_torque(-0.35)  # the same, the other way: currents add up, whatever their sign
+    sim.servo(3).set_load_torque(0.35)  # torque off: draws only its standby current
+    holding = 5.0 - 0.3 * (2 * 0.35 / kt / 1000 + 3 * 0.017)
+    assert [s.r(VOLTAGE, 2) for s in links] == [round(holding * 10)] * 3  # 4.4 V: every servo sees the sag
+    assert sim.bus.fault("supply", "3.3")["kind"] == "supply"
+    assert links[2].r(VOLTAGE, 2) == round((3.3 - 0.3 * (2 * 0.35 / kt / 1000 + 3 * 0.017)) * 10)
