@@ -86,6 +86,21 @@ def test_a_late_reply_is_flushed_not_taken_for_the_next_one(make_sim):
     assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT) == (1234, COMM_SUCCESS, 0)  # txPacket flushed it
 
 
+@pytest.mark.usefixtures("quick_timeouts")
+def test_a_late_reply_arrives_during_the_next_transaction(make_sim):
+    """What a careless host meets: the late status lands after it gave up and sent its next request."""
+    sim = bus_of(make_sim, n=1)
+    sim.bus.fault("delay", 0.05)  # the SDK gives up after ~34 ms; the reply comes at 50 ms
+    t0 = time.perf_counter()
+    assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT
+    assert time.perf_counter() - t0 < 0.05 and sim.port.getBytesAvailable() == 0  # nothing yet to flush
+    sim.servo(1).set_present_ticks(1500)  # the doll moved meanwhile
+    value, result, _ = sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)  # txPacket's flush found nothing
+    assert (value, result) == (1001, COMM_SUCCESS)  # the first request's late answer, taken as this one's
+    time.sleep(0.1)
+    assert sim.port.getBytesAvailable() > 0  # and this request's own answer follows
+
+
 def test_a_missing_servo_is_silent_and_breaks_a_sync_read(make_sim):
     sim = bus_of(make_sim, n=3)
     sim.bus.fault("missing", 2)
