@@ -32,6 +32,8 @@ Modules (one concept each):
 - :mod:`dxlsim.motion` velocity- and time-based profiles;
 - :mod:`dxlsim.servo` :class:`Servo`: state, instructions, motion, load, stall, shutdown;
 - :mod:`dxlsim.device` the protocol of raw devices (the button board);
+- :mod:`dxlsim.doll` the doll's joints from its servos, read from its doll file (the hand, the reported pose);
+- :mod:`dxlsim.usb_serial` the U2D2's FTDI chip: replies held by its latency timer;
 - :mod:`dxlsim.bus` :class:`Bus`: dispatch, reply order, collisions, fast reads;
 - :mod:`dxlsim.faults` seeded faults; :mod:`dxlsim.pty_transport` :class:`PtyServer`;
 - :mod:`dxlsim.control` the JSON-lines control channel (``dessin sim``);

@@ -2,9 +2,11 @@
 
 :class:`SimDoll` builds a :mod:`dxlsim` bus from a doll file, serves it on a
 pty, and plays the user's hand in the doll's own terms: ``pose(joints)`` bends
-every torque-off servo so the doll takes the given ZXY joint angles (through
-the same calibration and servo map the host uses, so the host reads back
-what the hand set), and ``joints()`` reports the doll's pose. Gravity loads
+every torque-off servo so the doll takes the given ZXY joint angles, and
+``joints()`` reports the doll's pose. Both go through the simulator's own
+reading of the doll file's chains (:mod:`dxlsim.doll`), not the host's
+ServoMap and Ticks, so a test that compares what the host reads with
+``joints()`` compares two implementations. Gravity loads
 it: while it runs, every servo's load torque (what Present Current follows,
 and what the Goal Current cap must cover) is the statics of the pose it
 stands in (:mod:`dessin.doll.gravity`), recomputed whenever a servo has
@@ -24,7 +26,6 @@ from dessin.doll.description import Doll, load_doll
 from dessin.doll.gravity import DollGravity
 from dessin.errors import UserError
 from dessin.doll.servo_angles import ServoMap
-from dessin.doll.ticks import Ticks
 
 
 def _dxlsim():
@@ -48,9 +49,9 @@ class SimDoll:
                  factory: bool = False, usb_latency_ms: float = 0.0):
         dxlsim = _dxlsim()
         self.doll = doll or load_doll()
-        self.map = ServoMap(self.doll)
-        self.ticks = Ticks(self.doll)
         try:
+            from dxlsim.doll import DollMechanics
+            self.mechanics = DollMechanics.from_file(self.doll.path)
             self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed, factory=factory,
                                             eeprom={"Baud Rate": dxlsim.baud_code(self.doll.baud_rate)})
         except Exception as e:  # the firmware library may fail to build
@@ -62,7 +63,8 @@ class SimDoll:
             raise UserError("the simulated button board (sim/dxlsim/button_board.py) is not available")
         self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time, enforce_baud=True,
                                        usb_latency_s=usb_latency_ms / 1000.0)
-        self.gravity = DollGravity(self.doll, self.map)
+        self.gravity = DollGravity(self.doll, ServoMap(self.doll))
+        self.hand_zxy: dict[str, np.ndarray] = {}  # what the hand last set, per joint: the ZXY branch to report in
         self.extra_load: dict[int, float] = {}  # N m added to gravity on a servo (a finger, a test)
         self._stop = threading.Event()
         self._loads = threading.Thread(target=self._follow_pose, name="doll-gravity", daemon=True)
@@ -93,7 +95,7 @@ class SimDoll:
     def loads(self, ticks=None) -> np.ndarray:
         """(n,) N m each servo must hold now (gravity + extra), bus order."""
         ticks = self.present_ticks() if ticks is None else ticks
-        torque = self.gravity.hold_torques(self.ticks.angles(ticks))
+        torque = self.gravity.hold_torques(self.mechanics.servo_angles(ticks))
         return torque + np.array([self.extra_load.get(s.id, 0.0) for s in self.doll.servos])
 
     def apply_loads(self, ticks=None) -> None:
@@ -128,20 +130,25 @@ class SimDoll:
             return np.array([servo.snapshot()["present"] for servo in self.slots], dtype=np.int64)
 
     def angles(self) -> np.ndarray:
-        return self.ticks.angles(self.present_ticks())
+        """(n,) each servo's joint-axis angle (rad) as the simulator reads the doll file."""
+        return self.mechanics.servo_angles(self.present_ticks())
 
     def joints(self) -> np.ndarray:
-        """(18, 3) ZXY radians of the doll as it stands."""
-        return self.map.joints_from_servos(self.angles())
+        """(18, 3) ZXY radians of the doll as it stands (joints without servos: 0)."""
+        out = np.zeros((self.doll.model.n_joints, 3))
+        for joint, zxy in self.mechanics.joints_zxy(self.present_ticks(), self.hand_zxy).items():
+            out[self.doll.model.joint_index(joint)] = zxy
+        return out
 
     def pose(self, joints) -> dict:
         """The hand bends the doll to ``joints`` ((18, 3) ZXY rad): torque-off servos only.
 
         Returns ``{"posed": [ids], "held": [ids with torque on, left alone]}``.
         """
-        present = self.present_ticks()
-        q = self.map.servos_from_joints(np.asarray(joints, dtype=float), reference=self.ticks.angles(present))
-        ticks = self.ticks.goal_ticks(q, present)
+        joints = np.asarray(joints, dtype=float)
+        wish = {j: joints[self.doll.model.joint_index(j)] for j in self.mechanics.chains}
+        ticks = self.mechanics.hand_ticks(wish, self.present_ticks())
+        self.hand_zxy = wish
         posed, held = [], []
         with self.bus.lock:
             for s, servo, t in zip(self.doll.servos, self.slots, ticks):
