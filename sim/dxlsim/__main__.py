@@ -9,7 +9,7 @@ import time
 
 from dxlsim.bus import Bus, make_button_board
 from dxlsim.control import ControlChannel
-from dxlsim.pty_transport import PtyServer
+from dxlsim.pty_transport import LinkError, PtyServer
 
 
 def main(argv=None) -> int:
@@ -53,6 +53,9 @@ def main(argv=None) -> int:
         with PtyServer(bus, link=args.link, byte_time=args.byte_time, enforce_baud=args.enforce_baud or args.factory,
                        usb_latency_s=args.usb_latency_ms / 1000.0) as server:
             return ControlChannel(bus, server).run()
+    except LinkError as e:
+        print(f"dxlsim: error: {e}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("dxlsim: interrupted", file=sys.stderr)
         return 130

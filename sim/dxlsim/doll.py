@@ -6,7 +6,9 @@ describes it: each ``[[servo]]`` turns one joint about one joint-frame axis
 outwards (``order``; the joint's rotation is the product of their rotations,
 first servo leftmost), and ``direction`` (+1/-1) with ``zero_ticks`` relates
 Present Position to the servo's angle: ``angle = direction * (ticks -
-zero_ticks) * 2 pi / 4096``.  ``limits_deg`` is where the joint stops.
+zero_ticks) * 2 pi / 4096``.  ``limits_deg`` is where the joint stops (a
+servo without it has no stop the simulator knows of).  Defaults as the format
+gives them: order 1, direction 1, zero_ticks 2048.
 
 This module is the simulator's own reading of that contract, written apart
 from the host's (scipy's rotations, a numerical nearest fit), so a test that
@@ -57,7 +59,7 @@ class DollMechanics:
         path = Path(path)
         try:
             spec = tomllib.loads(path.read_text())
-            mounts = [ServoMount(int(s["id"]), str(s["joint"]), str(s["axis"]).lower(), int(s["order"]),
+            mounts = [ServoMount(int(s["id"]), str(s["joint"]), str(s["axis"]).lower(), int(s.get("order", 1)),
                                  int(s.get("direction", 1)), int(s.get("zero_ticks", 2048)),
                                  tuple(math.radians(float(v)) for v in s.get("limits_deg", (-180, 180))))
                       for s in spec.get("servo", [])]

@@ -16,6 +16,14 @@ timer runs out or a USB packet is full.
 The server keeps its own handle on the slave side open, so clients may open
 and close the port any number of times.
 
+The link (``link=PATH``, a symlink to the pty) is claimed, never taken: a
+running simulator holds a lock on it (a file per link path in a folder of
+the temporary directory), a second one is refused (:class:`LinkError`), a
+file or a foreign link already at PATH is never replaced, and on exit a
+simulator removes the link only if it still points to its own pty.  Only a
+link that an earlier, stopped simulator left (the pty it recorded) is
+replaced.
+
 In-process clients: the SDK busy-polls its port while it waits, holding the
 GIL; at Python's default 5 ms switch interval the server thread can then miss
 the SDK's ~34 ms status timeout on a loaded machine.  While it runs, the
@@ -26,9 +34,12 @@ process (``python -m dxlsim``) is not affected either way.
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
 import select
 import sys
+import tempfile
 import termios
 import threading
 import time
@@ -37,6 +48,10 @@ from pathlib import Path
 
 from dxlsim import packet as P
 from dxlsim.usb_serial import LatencyBuffer
+
+class LinkError(ValueError):
+    """The link path cannot be used (one line: which path, why, what to do)."""
+
 
 _SPEEDS = {getattr(termios, n): int(n[1:]) for n in dir(termios) if n.startswith("B") and n[1:].isdigit()}
 
@@ -64,17 +79,22 @@ class PtyServer:
         self._wake_r = self._wake_w = -1
         self._thread: threading.Thread | None = None
         self._stop = False
+        self._link_lock = None  # the open lock file while this server holds its link
         self.error: BaseException | None = None
 
     def start(self) -> "PtyServer":
+        if self.link:
+            self._claim_link()
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self._master, False)
         self.port = os.ttyname(self._slave)
         if self.link:
-            if self.link.is_symlink() or self.link.exists():
-                self.link.unlink()
             self.link.symlink_to(self.port)
+            self._link_lock.seek(0)
+            self._link_lock.truncate()
+            self._link_lock.write(f"{os.getpid()} {self.port}\n")
+            self._link_lock.flush()
         self._wake_r, self._wake_w = os.pipe()
         if self.usb_latency_s > 0:
             self.usb = LatencyBuffer(self.usb_latency_s, time.monotonic())
@@ -97,11 +117,46 @@ class PtyServer:
                 os.close(fd)
             except OSError:
                 pass
-        if self.link and self.link.is_symlink():
-            self.link.unlink()
+        self._release_link()
         if self._saved_interval is not None and sys.getswitchinterval() == self.switch_interval_s:
             sys.setswitchinterval(self._saved_interval)
         self._saved_interval = None
+
+    def _claim_link(self) -> None:
+        """Lock the link path and clear the way for the symlink, or raise LinkError."""
+        link = self.link
+        if link.is_dir() and not link.is_symlink():
+            raise LinkError(f"--link {link}: is a folder; give the path of the link to make, e.g. {link / 'doll'}")
+        if not link.parent.is_dir():
+            raise LinkError(f"--link {link}: the folder {link.parent} does not exist; create it or choose another path")
+        lock = open(_lock_path(link), "a+")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            pid = (lock.read().split() or ["?"])[0]
+            lock.close()
+            raise LinkError(f"--link {link}: a running simulator (pid {pid}) holds it; stop it or choose another path") from None
+        lock.seek(0)
+        left = lock.read().split()  # "pid port" of the last simulator that held this path
+        if link.is_symlink() and left[1:] == [os.readlink(link)]:
+            link.unlink()  # the link a stopped simulator made and could not remove
+        elif link.is_symlink() or link.exists():
+            lock.close()
+            what = f"a link to {os.readlink(link)}" if link.is_symlink() else "a file"
+            raise LinkError(f"--link {link}: {what} is already there and no simulator made it; "
+                            "remove it or choose another path")
+        self._link_lock = lock
+
+    def _release_link(self) -> None:
+        if self._link_lock is None:
+            return
+        try:
+            if self.link.is_symlink() and os.readlink(self.link) == self.port:  # still ours
+                self.link.unlink()
+        finally:
+            self._link_lock.close()  # releases the lock; the lock file stays (removing it would race)
+            self._link_lock = None
 
     def __enter__(self) -> "PtyServer":
         return self.start() if self._thread is None else self
@@ -234,3 +289,11 @@ class PtyServer:
                 select.select([], [self._master], [], 0.02)
                 continue
             view = view[n:]
+
+
+def _lock_path(link: Path) -> Path:
+    """The lock file of a link path: one per absolute path, in this user's folder of the temporary directory."""
+    folder = Path(tempfile.gettempdir()) / f"dxlsim-links-{os.getuid()}"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    key = hashlib.sha1(str(link.absolute()).encode()).hexdigest()[:16]
+    return folder / f"{key}.lock"

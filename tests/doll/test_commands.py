@@ -1,6 +1,7 @@
 """`dessin read`, `scan`, `history`, `demo`, Ctrl-C mid-move, the Enter key without a board, fresh reads."""
 
 import json
+import os
 import signal
 import time
 from pathlib import Path
@@ -201,3 +202,57 @@ def test_sim_factory_starts_every_servo_off_the_bus_and_plugs_them_as_shipped(tm
         assert set(state["pose"]["joints"]) >= {"abdomen", "knee_l"}  # the hand poses unplugged servos too
     finally:
         s.close()
+
+
+def _sim_refuses(tmp_path, link) -> str:
+    p, out, err = run_process(tmp_path, "sim", "--link", str(link))
+    p.stdin.close()
+    assert p.wait(timeout=60) == 2
+    msg = err.rest()
+    assert msg.count("\n") == 1 and "Traceback" not in msg and str(link) in msg, msg
+    return msg
+
+
+def test_sim_link_never_replaces_a_file_it_did_not_make(tmp_path):
+    mine = tmp_path / "notes.txt"
+    mine.write_text("my notes")
+    assert "remove it or choose another path" in _sim_refuses(tmp_path, mine)
+    assert mine.read_text() == "my notes"
+    foreign = tmp_path / "u2d2"
+    foreign.symlink_to("/dev/null")  # the user's own link
+    _sim_refuses(tmp_path, foreign)
+    assert os.readlink(foreign) == "/dev/null"
+
+
+def test_sim_link_held_by_a_running_sim_is_refused_and_kept(tmp_path):
+    link = tmp_path / "doll"
+    first = Sim(tmp_path, "--link", str(link))
+    try:
+        assert "a running simulator" in _sim_refuses(tmp_path, link)
+        assert os.readlink(link) == first.port  # the second one left it alone, and exited
+        from dessin.doll.bus import Bus
+        with Bus(str(link), DOLL.baud_rate, retries=1) as bus:
+            assert bus.ping(1) == 1200  # still the first sim's doll
+    finally:
+        first.close()
+    assert not link.is_symlink()  # its maker removed it on exit
+    second = Sim(tmp_path, "--link", str(link))  # free again
+    second.close()
+
+
+def test_sim_replaces_the_link_a_killed_sim_left(tmp_path):
+    link = tmp_path / "doll"
+    killed = Sim(tmp_path, "--link", str(link))
+    killed.p.kill()
+    killed.p.wait(timeout=10)
+    assert link.is_symlink()  # SIGKILL: no chance to clean up
+    again = Sim(tmp_path, "--link", str(link))
+    try:
+        assert os.readlink(link) == again.port
+    finally:
+        again.close()
+
+
+def test_sim_link_to_a_folder_or_into_a_missing_folder_is_one_error_line(tmp_path):
+    assert "is a folder" in _sim_refuses(tmp_path, tmp_path)
+    assert "does not exist" in _sim_refuses(tmp_path, tmp_path / "missing" / "doll")

@@ -81,9 +81,14 @@ class SimDoll:
         return self.server.port
 
     def start(self) -> "SimDoll":
+        from dxlsim.pty_transport import LinkError
+
         self.apply_loads()
+        try:
+            self.server.start()
+        except LinkError as e:
+            raise UserError(str(e)) from None
         self._loads.start()
-        self.server.start()
         return self
 
     def close(self) -> None:
