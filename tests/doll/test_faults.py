@@ -109,3 +109,34 @@ def test_blocked_joint_is_named_and_released(tmp_path, sim):
     assert s.label in msg and ("did not arrive" in msg or "overload" in msg)
     assert _torque_all_off(sim)
     assert len(read_history(tmp_path)) == 1
+
+
+def _one_cycle_errors(faults: bool) -> tuple[dict[str, float], int]:
+    import tempfile
+    from pathlib import Path
+
+    from dessin.doll import scene as doll_scene
+    from dessin.doll.history import History
+    from dessin.doll.session import CycleReport, Session
+    from procs import connected
+
+    with connected("pose3") as (sim, link):
+        if faults:
+            sim.bus.fault("corrupt", 0.01, 7, "both")
+            sim.bus.fault("drop", 0.03, 7)
+        with tempfile.TemporaryDirectory() as d:
+            session = Session(link, History(Path(d) / "h.jsonl"), doll_scene.resolve("pose3"), log=lambda m: None)
+            report = session.cycle(CycleReport(), time.perf_counter())
+        sim.bus.fault("clear")
+        assert report.move.ok
+        return report.move.joint_error_deg, link.bus.stats["retries"]
+
+
+def test_corrupt_bytes_and_lost_replies_cost_at_most_a_tick_of_arrival():
+    """1 % of bytes flipped both ways and 3 % of replies lost: the doll lands where a clean bus lands it
+    (the servos' sag under load is the same either way), within 0.11 degrees per joint."""
+    clean, _ = _one_cycle_errors(False)
+    faulty, retries = _one_cycle_errors(True)
+    assert retries > 10  # the faults did bite
+    assert max(abs(faulty[j] - clean[j]) for j in clean) <= 0.11
+    assert max(faulty.values()) < 2.0
