@@ -36,7 +36,7 @@ Modules (one concept each):
 - :mod:`dxlsim.usb_serial` the U2D2's FTDI chip: replies held by its latency timer;
 - :mod:`dxlsim.bus` :class:`Bus`: dispatch, reply order, collisions, fast reads;
 - :mod:`dxlsim.faults` seeded faults; :mod:`dxlsim.pty_transport` :class:`PtyServer`;
-- :mod:`dxlsim.control` the JSON-lines control channel (``dessin sim``);
+- :mod:`dxlsim.control` the control channel: text commands in, JSON lines out (``dessin sim``);
 - :mod:`dxlsim.bench` ``python -m dxlsim.bench``: sync-read rate and idle CPU.
 
 Conventions: ticks are Present Position units (4096 per turn, 2048 = 0 rad,
@@ -51,7 +51,7 @@ Raw devices (the button board, branch fw): any object with ``id`` and
 ``Bus.from_doll`` adds :class:`dxlsim.button_board.ButtonBoard` for ``[button]``.
 
 Command line: ``python -m dxlsim --servos 26 --button 100 --rdt 0 [--link PATH]``
-(or ``--doll FILE``) runs the bus with the control channel on stdin/stdout;
+(or ``--doll FILE``; ``--factory``, ``--usb-latency-ms N``) runs the bus with the control channel on stdin/stdout;
 ``python -m dxlsim.bench`` measures it.  More in sim/README.md.
 """
 

@@ -256,3 +256,23 @@ def test_sim_replaces_the_link_a_killed_sim_left(tmp_path):
 def test_sim_link_to_a_folder_or_into_a_missing_folder_is_one_error_line(tmp_path):
     assert "is a folder" in _sim_refuses(tmp_path, tmp_path)
     assert "does not exist" in _sim_refuses(tmp_path, tmp_path / "missing" / "doll")
+
+
+def test_sim_help_and_readmes_name_every_control_command(tmp_path):
+    """The control channel takes plain-text commands: the help and both READMEs list every one."""
+    from dxlsim import Bus
+    from dxlsim.control import ControlChannel
+
+    commands = set(ControlChannel(Bus(), None).commands) | {"pose", "quit"}  # dessin sim adds pose
+    p, out, err = run_process(tmp_path, "sim", "--help")
+    assert p.wait(timeout=60) == 0
+    help_text = " ".join(out.rest().split())
+    assert "JSON-lines" not in help_text and "plain-text commands on stdin" in help_text
+    root = Path(__file__).resolve().parents[2]
+    sim_readme, readme = (root / "sim" / "README.md").read_text(), (root / "README.md").read_text()
+    for name in commands:
+        assert f"{name}" in help_text.split("sim/README.md")[0], name
+        assert f"| `{name}" in sim_readme, name
+        assert f"`{name}" in readme, name
+    for kind in ("corrupt", "drop", "delay", "missing", "model", "duplicate", "hwerror", "supply", "clear"):
+        assert f"| `{kind}" in sim_readme and f"`{kind}`" in readme, kind
