@@ -43,12 +43,14 @@ def register(sub) -> None:
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="default: all shipped")
     p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort (default {DEFAULT_BUDGET})")
     p.add_argument("--seconds", type=float, default=3.0, help="read-back measurement time")
+    p.add_argument("--usb-latency-ms", type=float, default=0.0, metavar="MS",
+                   help="the simulated U2D2's FTDI latency timer (Linux default 16; default 0: replies at once)")
     p.set_defaults(func=run)
 
 
-def press_to_motion(name: str, budget: str, history_path) -> dict:
+def press_to_motion(name: str, budget: str, history_path, usb_latency_ms: float = 0.0) -> dict:
     doll = load_doll()
-    with SimDoll(doll) as sim:
+    with SimDoll(doll, usb_latency_ms=usb_latency_ms) as sim:
         sim.pose(load_pose(name).joints)
         bus = open_doll_bus(sim.port, doll)
         link = DollLink(bus, doll)
@@ -80,10 +82,10 @@ def press_to_motion(name: str, budget: str, history_path) -> dict:
     }
 
 
-def read_back(seconds: float) -> dict:
+def read_back(seconds: float, usb_latency_ms: float = 0.0) -> dict:
     """Pose read-backs per second against `dessin sim` running as a separate process."""
     doll = load_doll()
-    sim = subprocess.Popen([sys.executable, "-m", "dessin", "sim"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    sim = subprocess.Popen([sys.executable, "-m", "dessin", "sim", "--usb-latency-ms", str(usb_latency_ms)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         port = json.loads(sim.stdout.readline())["port"]
         bus = open_doll_bus(port, doll)
@@ -114,8 +116,8 @@ def run(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             print(f"  {name} ...", file=sys.stderr, flush=True)
-            rows.append(press_to_motion(name, args.budget, Path(tmp) / "history.jsonl"))
-    rb = read_back(args.seconds)
+            rows.append(press_to_motion(name, args.budget, Path(tmp) / "history.jsonl", args.usb_latency_ms))
+    rb = read_back(args.seconds, args.usb_latency_ms)
     times = [r["press_to_first_motion_s"] for r in rows if r["press_to_first_motion_s"] is not None]
     median = statistics.median(times) if times else float("nan")
     print(f"{'scenario':<10} {'press->motion':>13} {'read':>8} {'optimize':>9} {'move':>8} {'torque -%':>9} {'arrival':>8} {'hold':>7}")
@@ -128,9 +130,10 @@ def run(args) -> int:
     ok2 = rb["hz"] >= READ_BACK_TARGET_HZ
     print(f"hold: the worst servo's Present Current holding the suggestion (Goal Current cap {rows[0]['goal_current_cap_ma']:.0f} mA)")
     print(f"median press -> first motion: {median * 1000:.0f} ms (target < {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
-    print(f"pose read-back over the pty ({rb['devices']} devices, two processes): {rb['hz']:.0f} Hz "
+    print(f"pose read-back over the pty ({rb['devices']} devices, two processes, USB latency {args.usb_latency_ms:g} ms): "
+          f"{rb['hz']:.0f} Hz "
           f"(target >= {READ_BACK_TARGET_HZ:.0f} Hz: {'met' if ok2 else 'NOT met'})")
-    result = {"budget": args.budget, "scenarios": rows, "median_press_to_first_motion_s": median,
+    result = {"budget": args.budget, "usb_latency_ms": args.usb_latency_ms, "scenarios": rows, "median_press_to_first_motion_s": median,
               "press_to_first_motion_target_s": PRESS_TO_MOTION_TARGET_S, "read_back": rb,
               "read_back_target_hz": READ_BACK_TARGET_HZ}
     atomic.write_json(args.json, result)
