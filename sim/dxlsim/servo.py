@@ -25,6 +25,15 @@ it draws the cap (Goal Current in mode 5, else Current Limit; the XL430's
 stall torque) and after ``overload_after_s`` raises the overload bit
 (Hardware Error Status bit 5) if the Shutdown mask has it: torque goes off and
 stays off until Reboot.
+
+Compliance: with Position I Gain 0 (the default) a position-controlled servo
+holds a load with a steady-state error that its Position P Gain sets.  The
+e-manual's controller gain is KPP = Position P Gain / 128; its output is the
+desired current in mA in current-based position mode (5) and the desired PWM
+(885 = 100 %) in modes 3 and 4, where at standstill the motor draws
+PWM / 885 of its stall current.  So the joint sags against the load by
+``need_mA / KPP`` ticks (mode 5) or ``need_mA / stall_mA * 885 / KPP``
+(modes 3, 4); a non-zero I gain removes the sag (taken as at once).
 """
 
 from __future__ import annotations
@@ -39,8 +48,9 @@ from dxlsim import packet as P
 from dxlsim.control_table import ControlTable, Memory
 
 OVERLOAD_BIT = 0x20
+PWM_FULL_SCALE = 885  # Goal/Present PWM units of 100 % duty
 _CLEAR_KEY = bytes([0x01, 0x44, 0x58, 0x4C, 0x22])
-_VOLATILE = (120, 144)  # addresses computed by the model on read
+_VOLATILE = (120, 146)  # addresses computed by the model on read
 _RESET_ON_MODE_CHANGE = ("Velocity I Gain", "Velocity P Gain", "Position D Gain", "Position I Gain",
                          "Position P Gain", "Feedforward 2nd Gain", "Feedforward 1st Gain",
                          "Profile Acceleration", "Profile Velocity", "Goal PWM")
@@ -51,6 +61,7 @@ _VOLATILE_ITEMS = {
     "Present PWM": "_v_pwm", "Present Current": "_v_load", "Present Load": "_v_load",
     "Present Velocity": "_v_velocity", "Present Position": "_v_position",
     "Velocity Trajectory": "_v_velocity_trajectory", "Position Trajectory": "_v_position_trajectory",
+    "Present Input Voltage": "_v_voltage",
 }
 
 
@@ -88,6 +99,7 @@ class Servo:
         self._obstacle_side = 0.0
         self.powered = True  # False: the "missing servo" fault
         self.model_number_override: int | None = None  # the "wrong model number" fault
+        self.supply = None  # () -> volts at the connector (the bus sets it); None: the table's default
         self.kt_nm_per_ma = self.table.physics["stall_torque_nm"] / self.table.physics["stall_current_ma"]
         self._power_up(clock())
 
@@ -101,6 +113,7 @@ class Servo:
         self._profile: motion.Profile | None = None
         self._velocity = 0.0
         self._velocity_mode_v = 0.0
+        self._sag = 0.0  # ticks the load holds the joint below its set-point now (see _sag_ticks)
         self._stall_since: float | None = None
         self._stalled_by_obstacle = False
         self._stall_time = now
@@ -213,7 +226,8 @@ class Servo:
         else:
             self._velocity = 0.0
             return
-        p, v = self._apply_obstacle(p, v, now)
+        self._sag = self._sag_ticks() if mode in _POSITION_MODES else 0.0
+        p, v = self._apply_obstacle(p - self._sag, v, now)
         self._set_present(p)
         self._velocity = v
         load_over = abs(self.load_torque_nm) / self.kt_nm_per_ma > self._current_cap_ma()
@@ -223,6 +237,17 @@ class Servo:
             self._stall_since = self._stall_time
         elif not (load_over or self._stalled_by_obstacle):
             self._stall_since = None
+
+    def _sag_ticks(self) -> float:
+        """Steady-state position error holding the load (see the module docstring), in Present units."""
+        if self.mem.get("Position I Gain"):
+            return 0.0
+        cap = self._current_cap_ma()
+        need = max(-cap, min(cap, self.load_torque_nm / self.kt_nm_per_ma))
+        kpp = max(self.mem.get("Position P Gain"), 1) / 128.0
+        if self.mode == 5:
+            return need / kpp
+        return need / self.table.physics["stall_current_ma"] * PWM_FULL_SCALE / kpp
 
     def _apply_obstacle(self, p: float, v: float, now: float) -> tuple[float, float]:
         """Clamp at the obstacle: it forbids the half-line beyond ``obstacle`` seen from ``_obstacle_side``."""
@@ -266,6 +291,7 @@ class Servo:
 
     def _torque_off(self) -> None:
         self.mem.bytes[64] = 0
+        self._sag = 0.0
         self._profile = None
         self._velocity = 0.0
         self._stall_since = None
@@ -273,7 +299,7 @@ class Servo:
 
     def _start_move(self, now: float) -> None:
         goal = float(self.mem.get("Goal Position"))
-        start = self._present()
+        start = self._present() + self._sag  # the set-point it was holding, not where the load let it sag
         v0 = 0.0 if self._stalled_by_obstacle else self._velocity  # blend from the present motion
         v_cap = self.table.physics["no_load_speed_rpm"] * motion.TICKS_PER_REV / 60.0
         pv = self.mem.get("Profile Velocity")
@@ -293,7 +319,8 @@ class Servo:
         if self._profile is not None and now < self._profile.end_time and not self._stalled_by_obstacle:
             return True
         if self.mode in _POSITION_MODES:
-            return abs(self.mem.get("Goal Position") - self._present()) > self.mem.get("Moving Threshold")
+            # A sagging joint at rest is not moving (the e-manual's Moving follows velocity).
+            return abs(self.mem.get("Goal Position") - self._present() - self._sag) > self.mem.get("Moving Threshold")
         return self.mode == 1 and self._velocity != 0
 
     def _refresh_volatile(self, now: float, address: int = 0, length: int = 1 << 16) -> None:
@@ -332,6 +359,15 @@ class Servo:
 
     def _v_velocity(self, now: float) -> int:
         return int(round(self._velocity / motion.VELOCITY_UNIT_TICKS_S))
+
+    def _v_voltage(self, now: float) -> int:
+        if self.supply is None:
+            return self.table.item("Present Input Voltage").default
+        return int(round(self.supply() * 10))  # 0.1 V units
+
+    def drawn_ma(self) -> float:
+        """Current from the supply now (mA): the motor's plus the electronics' standby draw."""
+        return abs(self._current_ma()) + self.table.physics.get("standby_current_ma", 0.0) if self.powered else 0.0
 
     def _v_position(self, now: float) -> int:
         return self.present_ticks()
