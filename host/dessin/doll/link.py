@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dessin.doll.bus import ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item, to_signed
+from dessin.doll.bus import (ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item,
+                             to_bytes, to_signed)
 from dessin.doll.description import CURRENT_CONTROL, Doll
 from dessin.doll.servo_angles import ServoMap
 from dessin.doll.ticks import Ticks
@@ -109,6 +110,20 @@ class DollLink:
             else:
                 self.bus.sync_write(address, size, group)
 
+    def write_block(self, names: tuple[str, ...], values: dict[int, list[int]]) -> None:
+        """Consecutive items (4-byte, signed or not) written together: one verified Sync
+        Write of their bytes per model, instead of one per item."""
+        by_block: dict[tuple[int, int], dict[int, int]] = {}
+        for sid, vals in values.items():
+            spans = [item(self.doll.servo(sid).model, n) for n in names]
+            address = spans[0][0]
+            if any(a != address + sum(size for _, size in spans[:k]) for k, (a, _) in enumerate(spans)):
+                raise ValueError(f"{', '.join(names)} are not consecutive in the {self.doll.servo(sid).model} table")
+            packed = b"".join(bytes(to_bytes(int(v), size)) for v, (_, size) in zip(vals, spans))
+            by_block.setdefault((address, len(packed)), {})[sid] = int.from_bytes(packed, "little")
+        for (address, size), group in by_block.items():
+            self.bus.sync_write_verified(address, size, group)
+
     def torque(self, on: bool, ids=None) -> None:
         ids = list(ids or self.servo_ids)
         self._group("torque_enable", {i: int(on) for i in ids})
@@ -140,7 +155,7 @@ class DollLink:
         if self.doll.button_id is None:
             return
         address, size = item("button", "led_mode")
-        try:
-            self.bus.write(self.doll.button_id, address, size, mode)
+        try:  # a Sync Write waits for no reply: no round trip on the way to a move
+            self.bus.sync_write(address, size, {self.doll.button_id: mode})
         except DollFault:
             pass  # the LED is a courtesy: never fail a move over it

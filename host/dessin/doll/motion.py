@@ -33,6 +33,7 @@ from dessin.doll.ticks import RAD_PER_TICK
 
 POLL_S = 0.01  # between progress readings
 MOTION_TICKS = 3  # a servo counts as moving once it left its start by this much
+PROFILE_AND_GOAL = ("profile_acceleration", "profile_velocity", "goal_position")  # consecutive in the table
 
 
 class NotArrived(DollFault):
@@ -119,18 +120,19 @@ def move(link: DollLink, target_angles, *, torque_on: bool = True) -> MoveResult
     lo, hi = link.ticks.limits[:, 0], link.ticks.limits[:, 1]
     clamped = [doll.servos[k].label for k in np.flatnonzero((target < lo - 1e-9) | (target > hi + 1e-9))]
 
+    # Round trips are what a U2D2's latency timer makes slow (16 ms each by
+    # default): the profile and Goal = Present go out in one Sync Write of the
+    # three consecutive items, verified by one Sync Read, before torque on.
     start = link.read()
-    if torque_on:
-        link._group("goal_position", dict(zip(ids, start.ticks.tolist())), signed=True)
-        link.torque(True)
-        start = link.read()
     goal_ticks = link.ticks.goal_ticks(target, start.ticks)
     goal = link.ticks.angles(goal_ticks)
     duration = plan_duration(link, start.angles, goal)
     ms = int(round(duration * 1000))
-    link._group("profile_acceleration", {i: ms // 4 for i in ids})
-    link._group("profile_velocity", {i: ms for i in ids})
-    link._group("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
+    first = start.ticks if torque_on else goal_ticks
+    link.write_block(PROFILE_AND_GOAL, {i: [ms // 4, ms, int(t)] for i, t in zip(ids, first)})
+    if torque_on:
+        link.torque(True)
+        link._group("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
     t_sent = time.perf_counter()
 
     tol_ticks = np.deg2rad(m["tolerance_deg"]) / RAD_PER_TICK
