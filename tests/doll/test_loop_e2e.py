@@ -69,3 +69,32 @@ def test_the_loop_goes_round_until_ctrl_c(tmp_path, sim):
     assert p.wait(timeout=30) == 130
     assert [h["kind"] for h in read_history(tmp_path)] == ["captured", "suggested"] * 2
     assert all(s["torque"] == 0 for s in sim.send("state")["servos"] if "present" in s)
+
+
+def test_run_once_lands_within_2_degrees_behind_a_16_ms_usb_latency(tmp_path):
+    """A U2D2 at Linux's default latency timer: every reply waits up to 16 ms; the loop still lands."""
+    from dessin.model.rotation import matrix_from_euler_zxy
+
+    from procs import Sim
+
+    doll = load_doll()
+    s = Sim(tmp_path, "--usb-latency-ms", "16")
+    try:
+        s.send("pose pose5")
+        p, out, err = run_process(tmp_path, "run", "--once", "--port", s.port, "--scene", "pose5")
+        err.wait_for("press the button", timeout=120)
+        s.send("press")
+        err.wait_for("holding the suggested pose", timeout=180)
+        state = s.send("state")
+        s.send("press")
+        assert p.wait(timeout=60) == 0, err.rest()
+    finally:
+        s.close()
+    report = out.rest()
+    errors = dict(part.rsplit(" ", 1) for part in report.split("arrival error (deg): ")[1].splitlines()[0].split(", "))
+    assert set(errors) == set(doll.chains) and max(map(float, errors.values())) < 2.0, report
+    # The simulator's own reading of its pose agrees: every joint within 2 degrees of the suggestion.
+    suggested = read_history(tmp_path)[1]["pose"]["joints"]
+    for joint in doll.chains:
+        r = matrix_from_euler_zxy(np.deg2rad(state["pose"]["joints"][joint])).T @ matrix_from_euler_zxy(np.deg2rad(suggested[joint]))
+        assert np.rad2deg(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1))) < 2.0, joint
