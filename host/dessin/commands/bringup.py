@@ -68,7 +68,7 @@ def setup_cmd(args) -> int:
          f"each write is shown before it is made.")
     with Bus(port, doll.baud_rate) as bus:
         try:
-            n = set_up(bus, doll, _ask, _say)
+            set_up(bus, doll, _ask, _say)
         except EOFError as e:
             raise UserError(f"input ended: {e}; run `dessin setup` again to go on where it stopped", where=port) from None
         except DollFault as e:
@@ -76,8 +76,7 @@ def setup_cmd(args) -> int:
             return EXIT_FAULT
         bus.set_baud(doll.baud_rate)
         check_devices(bus, doll)
-    _say(f"all {len(devices(doll))} devices answer at {doll.baud_rate} bps with the doll's IDs ({n} set up now); "
-         f"next: `dessin doctor`")
+    _say(f"all {len(devices(doll))} devices answer at {doll.baud_rate} bps with the doll's IDs; next: `dessin doctor`")
     return 0
 
 

@@ -88,6 +88,12 @@ class Doctor:
     def servos_present(self) -> list:
         return [s for s in self.doll.servos if s.id in self.present]
 
+    def named(self, ids: list[int]) -> str:
+        """Devices for a message: each with its joint when few, else by ID."""
+        if len(ids) <= 3:
+            return ", ".join(self.doll.label(i) for i in ids)
+        return f"{len(ids)} servos (IDs {', '.join(map(str, ids))})"
+
     def read(self, name: str, servos=None, *, signed: bool = False) -> dict[int, int]:
         """{id: value} of one item from every (present) servo that has it, a Sync Read per address."""
         by_item: dict[tuple[int, int], list[int]] = {}
@@ -153,7 +159,11 @@ class Doctor:
         want = int(rules()["setup"]["return_delay_time"])
         slow = {i: v for i, v in self.read("return_delay_time").items() if v != want}
         if slow:
-            return Check(FAIL, "Return Delay Time " + ", ".join(f"{v} on {self.doll.label(i)}" for i, v in slow.items())
+            by_value: dict[int, list[int]] = {}
+            for i, v in slow.items():
+                by_value.setdefault(v, []).append(i)
+            parts = [f"{v} on {self.named(ids)}" for v, ids in by_value.items()]
+            return Check(FAIL, "Return Delay Time " + "; ".join(parts)
                          + f" (should be {want}: every reply waits): run `dessin setup`")
         return Check(OK, f"Return Delay Time {want} on every servo")
 
