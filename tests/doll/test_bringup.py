@@ -89,3 +89,20 @@ def test_setup_refuses_when_two_new_servos_answer(tmp_path):
         assert [d["id"] for d in state] == [1, 1]  # both untouched
     finally:
         s.close()
+
+
+def test_doctor_without_a_port_cannot_run(tmp_path):
+    p, out, err = run_process(tmp_path, "doctor")
+    assert p.wait(timeout=60) == 2
+    assert out.rest().splitlines() == ["FAIL  port: no U2D2 (USB 0403:6014) found: plug it in, or pass --port PORT"]
+
+
+def test_doctor_names_a_hardware_error_and_reboot_clears_it(tmp_path, sim):
+    sim.send("fault hwerror 7")
+    p, out, err = run_process(tmp_path, "doctor", "--port", sim.port)
+    assert p.wait(timeout=120) == 1
+    line = next(x for x in out.rest().splitlines() if "hardware error" in x)
+    assert line.startswith("FAIL") and "overload on servo 7 (shoulder_l, Y)" in line and "--reboot" in line
+    p, out, err = run_process(tmp_path, "doctor", "--port", sim.port, "--reboot")
+    p.wait(timeout=120)
+    assert "ok    no hardware error latched (after a reboot)" in out.rest().splitlines()

@@ -10,13 +10,9 @@ from __future__ import annotations
 
 import sys
 
-from dessin.doll.description import DOLL_HELP, load_doll, user_doll_path
+from dessin.commands.doll import _doll_args
+from dessin.doll.description import load_doll, user_doll_path
 from dessin.errors import UserError
-
-
-def _doll_args(p) -> None:
-    p.add_argument("--port", help="serial device (default: the one U2D2 plugged in)")
-    p.add_argument("--doll", help=DOLL_HELP)
 
 
 def register(sub) -> None:
