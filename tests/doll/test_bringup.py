@@ -106,3 +106,13 @@ def test_doctor_names_a_hardware_error_and_reboot_clears_it(tmp_path, sim):
     p, out, err = run_process(tmp_path, "doctor", "--port", sim.port, "--reboot")
     p.wait(timeout=120)
     assert "ok    no hardware error latched (after a reboot)" in out.rest().splitlines()
+
+
+def test_doctor_finds_two_servos_on_one_id(tmp_path, sim):
+    sim.send("pose pose3")  # positions differ, as on a real doll
+    sim.send("fault duplicate 9 10")  # servo 10 now answers as ID 9 too
+    p, out, err = run_process(tmp_path, "doctor", "--port", sim.port)
+    assert p.wait(timeout=120) == 1
+    line = next(x for x in out.rest().splitlines() if x.startswith("FAIL  devices"))
+    assert "servo 10 (elbow_l, Y) does not answer" in line and "two devices share ID 9" in line
+    assert "Traceback" not in err.rest()

@@ -119,24 +119,30 @@ def test_reads_are_never_stale(tmp_path):
         bus.close()
 
 
-def test_reads_are_never_stale_under_late_replies():
-    """30 % of replies come 60 ms late, after their request timed out: 200 reads, the pose
-    changed before each, every one returns the pose of its own time (the bus settles the line)."""
+@pytest.mark.parametrize("faults, reads", [
+    ([("delay", 0.06, 0.3, 5)], 200),
+    ([("delay", 0.06, 0.3, 6), ("drop", 0.05), ("corrupt", 0.01, 6, "both")], 60),
+], ids=["late", "late+lost+corrupt"])
+def test_reads_are_never_stale_under_late_replies(faults, reads):
+    """30 % of replies come 60 ms late, after their request timed out (with lost and corrupted
+    bytes too): the pose changed before each read, every one returns the pose of its own time
+    (the bus settles the line)."""
     doll = load_doll(DATA / "mixed_doll.toml")  # 3 servos: 200 reads in seconds, not minutes
     with SimDoll(doll, seed=5) as sim:
         bus = open_doll_bus(sim.port, doll)
         link = DollLink(bus, doll)
-        sim.bus.fault("delay", 0.06, 0.3, 5)
+        for fault in faults:
+            sim.bus.fault(*fault)
         rng = np.random.default_rng(5)
         stale = []
-        for k in range(200):
+        for k in range(reads):
             ticks = rng.integers(1500, 2600, len(doll.servos))
             for s, t in zip(doll.servos, ticks):
                 sim.servo(s.id).set_present_ticks(int(t))
             got = link.read().ticks
             if not np.array_equal(got, ticks):
                 stale.append(k)
-        assert bus.stats["retries"] > 50  # replies did miss their timeouts
+        assert bus.stats["retries"] > reads // 4  # replies did miss their timeouts
         assert stale == []
         bus.close()
 

@@ -18,11 +18,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from dessin.doll.bus import Bus, decode_hardware_error, item, model_name, table, u2d2_ports
+from dessin.doll.bus import Bus, DollFault, decode_hardware_error, item, model_name, table, u2d2_ports
 from dessin.doll.description import Doll
 from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
 
 OK, FAIL, SKIP = "ok", "FAIL", "--"
+DUPLICATE_TRIES = 4  # Sync Read rounds before a servo's garbled replies count as two devices on its ID
 
 
 @dataclass
@@ -120,6 +121,7 @@ class Doctor:
                 problems.append(f"{dev.label} is a {model_name(model)}, the file says {model_name(dev.model_number)}")
             else:
                 self.present.append(dev.id)
+        problems += [f"{self.doll.label(i)} answers garbled: two devices share ID {i}" for i in self.garbled()]
         strangers = sorted(set(seen) - {d.id for d in devs})
         problems += [f"ID {i} ({model_name(seen[i])}) answers but is not in the doll file" for i in strangers]
         if garbled:
@@ -128,6 +130,23 @@ class Doctor:
             return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(problems)
                          + ": check power and cables; set up new or duplicated servos with `dessin setup`")
         return Check(OK, f"all {len(devs)} devices answer at {self.doll.baud_rate} bps with their IDs and models")
+
+    def garbled(self) -> list[int]:
+        """Present servos whose Present Position comes garbled: identical servos on one ID send
+        identical ping replies that merge into one, but their positions differ. Dropped from
+        ``present``."""
+        from dessin.doll.bus import LostDevices
+
+        servos = self.servos_present()
+        retries, self.bus.retries = self.bus.retries, DUPLICATE_TRIES
+        try:
+            self.read("present_position", servos)
+            return []
+        except LostDevices as e:
+            self.present = [i for i in self.present if i not in e.ids]
+            return e.ids
+        finally:
+            self.bus.retries = retries
 
     def check_other_rates(self) -> Check:
         stray = []
@@ -262,22 +281,26 @@ def run_checks(bus: Bus, doll: Doll, report, *, reboot: bool = False) -> list[Ch
     doctor = Doctor(bus, doll)
     out = []
 
-    def add(check: Check) -> None:
-        out.append(check)
-        report(check)
+    def add(what: str, check) -> None:
+        try:
+            checks = check()
+        except DollFault as e:  # a device that fails mid-check fails that check, not the doctor
+            checks = Check(FAIL, f"{what}: {e}: check power and cables, then run `dessin doctor` again")
+        for c in checks if isinstance(checks, list) else [checks]:
+            out.append(c)
+            report(c)
 
-    add(doctor.check_devices())
-    add(doctor.check_other_rates())
+    add("devices", doctor.check_devices)
+    add("other baud rates", doctor.check_other_rates)
     if not doctor.present:
         return out
-    add(doctor.check_hardware_errors(reboot))
-    add(doctor.check_return_delay())
-    add(doctor.check_voltage(doctor.voltages(), "at rest"))
-    for check in doctor.check_holding():
-        add(check)
-    add(doctor.check_temperature())
-    add(doctor.check_calibration())
-    add(doctor.check_button())
+    add("hardware errors", lambda: doctor.check_hardware_errors(reboot))
+    add("Return Delay Time", doctor.check_return_delay)
+    add("input voltage at rest", lambda: doctor.check_voltage(doctor.voltages(), "at rest"))
+    add("input voltage while holding", doctor.check_holding)
+    add("temperature", doctor.check_temperature)
+    add("calibration", doctor.check_calibration)
+    add("button board", doctor.check_button)
     return out
 
 
