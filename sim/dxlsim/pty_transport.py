@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import fcntl
 import hashlib
+import math
 import os
 import select
 import sys
@@ -181,7 +182,8 @@ class PtyServer:
         try:
             while not self._stop:
                 deadlines = [d for d in (self.parser.deadline(), self._usb_deadline()) if d is not None]
-                timeout = max(0.0, min(deadlines) - time.monotonic()) * 1000 + 1 if deadlines else None
+                # whole milliseconds, rounded up: never wake before a deadline
+                timeout = math.ceil(max(0.0, min(deadlines) - time.monotonic()) * 1000) if deadlines else None
                 events = poller.poll(timeout)
                 if self._stop:
                     return
