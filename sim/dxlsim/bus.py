@@ -67,7 +67,7 @@ class Bus:
         self.devices: list = []
         self.faults = Faults(seed)
         self.supply = Supply.load()
-        self.doll_devices: list = []  # from_doll: every device of the doll file, in its order, plugged or not
+        self.doll_devices: list = []  # from_models/from_doll: every device built, in order, plugged or not
         self.unplugged: list = []  # devices still in the box, in the order `plug` connects them
         for dev in devices:
             self.add(dev)
@@ -95,6 +95,7 @@ class Bus:
             bus.add(servo)
         if board is not None:
             (bus.unplugged.append if factory else bus.add)(board)
+        bus.doll_devices = list(bus.unplugged or bus.devices)
         return bus
 
     @classmethod
@@ -110,7 +111,6 @@ class Bus:
         """
         servos, button_id = read_doll(path)
         bus = cls.from_models(servos, factory=factory, **kw)
-        bus.doll_devices = list(bus.unplugged or bus.servos)
         if button and button_id is not None:
             board = make_button_board(None if factory else button_id, bus.clock())
             if board is not None:

@@ -50,6 +50,7 @@ from pathlib import Path
 from dxlsim import packet as P
 from dxlsim.usb_serial import LatencyBuffer
 
+
 class LinkError(ValueError):
     """The link path cannot be used (one line: which path, why, what to do)."""
 

@@ -44,6 +44,17 @@ def test_factory_servos_wait_off_the_bus_and_plug_in_as_shipped(tmp_path):
         ch.proc.wait(timeout=5)
 
 
+def test_a_factory_bus_of_models_plugs_in_order():
+    ch = Channel("--servos", "2", "--model", "XL430-W250", "--factory")
+    try:
+        assert ch("state")["servos"] == []
+        assert ch("plug") == {"event": "plugged", "slot": 1, "model": "XL430-W250", "id": 1, "left": 1}
+        assert ch("plug")["slot"] == 2 and [s["id"] for s in ch("state")["servos"]] == [1, 1]
+    finally:
+        ch("quit")
+        ch.proc.wait(timeout=5)
+
+
 def test_without_factory_there_is_nothing_to_plug():
     ch = Channel("--servos", "2")
     try:
