@@ -155,7 +155,7 @@ class DollLink:
         if self.doll.button_id is None:
             return
         address, size = item("button", "led_mode")
-        try:  # a Sync Write waits for no reply: no round trip on the way to a move
-            self.bus.sync_write(address, size, {self.doll.button_id: mode})
+        try:
+            self.bus.write(self.doll.button_id, address, size, mode)
         except DollFault:
             pass  # the LED is a courtesy: never fail a move over it

@@ -85,6 +85,7 @@ class Session:
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self.enter_key = enter_key or (lambda: sys.stdin.readline())
         self.last_press = None
+        self.press_reading = None  # the reading that saw the press (None: the Enter key, or used)
         self.last_suggested: Pose | None = None
 
     # --- the button ---
@@ -99,9 +100,10 @@ class Session:
             self.enter_key()
             return time.perf_counter()
         while True:
-            count = self.link.read().press_count
-            if count != self.last_press:
-                self.last_press = count
+            reading = self.link.read()
+            if reading.press_count != self.last_press:
+                self.last_press = reading.press_count
+                self.press_reading = reading  # the pose at the press: capture needs no second round trip
                 return time.perf_counter()
             time.sleep(PRESS_POLL_S)
 
@@ -118,7 +120,7 @@ class Session:
         return captured.with_angles(root_position=last.root_position, joints=last.joints)
 
     def capture(self) -> tuple[Pose, np.ndarray]:
-        reading = self.link.read()
+        reading, self.press_reading = self.press_reading or self.link.read(), None
         joints = self.link.joints(reading.angles)
         pose = scenes.place(joints, self.scene, self.link.doll.model, name="captured from the doll")
         return pose, reading.angles
