@@ -208,7 +208,9 @@ def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path,
         for s in doll.servos:
             sim.send(f"ticks {s.id} {int(round(zero[s.id] + deg.get(s.id, 0.0) / 360 * 4096))}")
 
-    p, out, err = run_process(tmp_path, "calibrate", "--port", sim.port)
+    # Even named explicitly, the shipped reference is not written: the user's doll is.
+    shipped = doll.path.read_text()
+    p, out, err = run_process(tmp_path, "calibrate", "--port", sim.port, "--doll", str(doll.path))
     while True:
         line = err.wait_for("[", timeout=60)
         if "[y/N]" in line:
@@ -237,6 +239,7 @@ def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path,
     new = load_doll(written)
     assert np.allclose(np.rad2deg(new.limits), [[-30.0, 35.0]] * len(doll.servos), atol=0.2)
     assert "# Cable order" in written.read_text()
+    assert doll.path.read_text() == shipped and not doll.path.with_name(doll.path.name + ".bak").exists()
     # The next command's default doll is the calibrated one, and the servos agree with it.
     p, out, err = run_process(tmp_path, "calibrate", "check", "--port", sim.port)
     assert p.wait(timeout=60) == 0, out.rest() + err.rest()

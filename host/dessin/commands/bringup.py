@@ -9,9 +9,10 @@ line: no port, bad file, input ended); 3 a fault while the doll was driven.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from dessin.commands.doll import _doll_args
-from dessin.doll.description import load_doll, user_doll_path
+from dessin.doll.description import load_doll, reference_doll_path, user_doll_path
 from dessin.errors import UserError
 
 
@@ -106,7 +107,9 @@ def calibrate_cmd(args) -> int:
 
     out = None
     if args.action != "check":  # before the procedure, not after it
-        out = args.output or args.doll or user_doll_path()
+        out = Path(args.output or args.doll or user_doll_path())
+        if not args.output and out.resolve() == reference_doll_path().resolve():
+            out = user_doll_path()  # the shipped reference is package data: never written
         if out == user_doll_path():
             out.parent.mkdir(parents=True, exist_ok=True)
         atomic.check_writable(out)
