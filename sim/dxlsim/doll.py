@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -83,7 +84,7 @@ class DollMechanics:
         (that joint's last hand-set angles, default 0)."""
         out = {}
         for joint, rot in self.rotations(ticks).items():
-            first = rot.as_euler("ZXY")
+            first = _euler(rot, "ZXY")
             second = np.array([first[0] + np.pi, np.pi - first[1], first[2] + np.pi])
             ref = np.zeros(3) if reference is None or joint not in reference else np.asarray(reference[joint])
             cands = [ref + _wrap(c - ref) for c in (first, second)]
@@ -109,13 +110,13 @@ class DollMechanics:
         lo = np.array([self.mounts[k].limits_rad[0] for k in idx])
         hi = np.array([self.mounts[k].limits_rad[1] for k in idx])
         if len(idx) == 3:  # a full gimbal: exact, two solutions
-            a = want.as_euler(seq)
+            a = _euler(want, seq)
             cands = [a, np.array([a[0] + np.pi, np.pi - a[1], a[2] + np.pi])]
         else:  # fewer axes than a rotation has: the nearest reachable, by a numerical fit
             def misfit(q):
                 return float(np.sum((Rotation.from_euler(seq, q).as_matrix() - want.as_matrix()) ** 2))
             # from where the joint is and from the full gimbal's angles with the missing axes dropped
-            starts = [now, want.as_euler(seq + "".join(a for a in "XYZ" if a not in seq))[:len(idx)]]
+            starts = [now, _euler(want, seq + "".join(a for a in "XYZ" if a not in seq))[:len(idx)]]
             cands = [minimize(misfit, s, method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-12}).x
                      for s in starts]
             best = min(misfit(c) for c in cands)
@@ -127,6 +128,13 @@ class DollMechanics:
 
     def _seq(self, idx: list[int]) -> str:
         return "".join(self.mounts[k].axis.upper() for k in idx)  # upper case: intrinsic (moving) axes
+
+
+def _euler(rot: Rotation, seq: str) -> np.ndarray:
+    """Euler angles; at gimbal lock scipy warns and still returns a valid triple (the third angle 0)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return rot.as_euler(seq)
 
 
 def _wrap(a):
