@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dessin.doll.description import load_doll
-from dessin.doll.motion import move
+from dessin.doll.motion import configure, move
 
 DOLL = load_doll()
 
@@ -35,6 +35,9 @@ class Recorder:
 
 def test_set_up_is_current_based_position_with_the_cap(rig):
     sim, link = rig
+    for s in DOLL.servos:  # as shipped (the simulated doll starts at 0, as `dessin setup` leaves it)
+        sim.servo(s.id).configure("Return Delay Time", 250)
+    configure(link)
     for s in DOLL.servos:
         servo = sim.servo(s.id)
         assert servo.mem.get("Operating Mode") == 5

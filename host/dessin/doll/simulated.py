@@ -42,7 +42,8 @@ GRAVITY_PERIOD_S = 0.04  # how often the loads follow the pose (a moving doll's 
 class SimDoll:
     """``factory``: the servos and the board as shipped, off the bus until plugged
     (:meth:`dxlsim.Bus.plug`); otherwise as `dessin setup` and `dessin calibrate`
-    leave them: the doll's IDs at its baud rate, the calibrated Position Limits.
+    leave them: the doll's IDs at its baud rate, Return Delay Time 0, the
+    calibrated Position Limits.
     Devices hear the host only at their own Baud Rate, as on a real bus."""
 
     def __init__(self, doll: Doll | None = None, *, link: str | None = None, seed: int = 0, byte_time: bool = False,
@@ -52,8 +53,8 @@ class SimDoll:
         try:
             from dxlsim.doll import DollMechanics
             self.mechanics = DollMechanics.from_file(self.doll.path)
-            self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed, factory=factory,
-                                            eeprom={"Baud Rate": dxlsim.baud_code(self.doll.baud_rate)})
+            configured = {"Baud Rate": dxlsim.baud_code(self.doll.baud_rate), "Return Delay Time": 0}
+            self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed, factory=factory, eeprom=configured)
         except Exception as e:  # the firmware library may fail to build
             raise UserError(f"cannot start the simulated doll: {e}") from None
         self.slots = self.bus.doll_devices[:len(self.doll.servos)]  # the servo in each joint slot, bus order
