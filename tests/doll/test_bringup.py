@@ -116,3 +116,32 @@ def test_doctor_finds_two_servos_on_one_id(tmp_path, sim):
     line = next(x for x in out.rest().splitlines() if x.startswith("FAIL  devices"))
     assert "servo 10 (elbow_l, Y) does not answer" in line and "two devices share ID 9" in line
     assert "Traceback" not in err.rest()
+
+
+def test_setup_survives_lost_replies(tmp_path):
+    """30 % of replies lost: an ID or baud-rate write whose status reply is lost has taken all the
+    same, and the device is looked for where it should now be (not written again where it was)."""
+    from pathlib import Path
+
+    from dessin.doll.servo_setup import set_up
+    from dessin.doll.simulated import SimDoll
+
+    doll = load_doll(Path(__file__).parent / "data" / "mixed_doll.toml")  # 3 servos, no board
+    with SimDoll(doll, factory=True, seed=4) as sim:
+        sim.bus.fault("drop", 0.3, 4)
+        asked = []
+
+        def ask(line):
+            k = line.split("]")[0]
+            if k not in asked:  # a new device: plug it (asked again for the same one: it is there)
+                asked.append(k)
+                sim.bus.plug()
+            return True
+
+        said = []
+        with Bus(sim.port, doll.baud_rate, retries=10) as bus:
+            set_up(bus, doll, ask, said.append)
+        sim.bus.fault("clear")
+        assert len(asked) == 3
+        with Bus(sim.port, doll.baud_rate) as bus:
+            assert {i: bus.ping(i) for i in doll.ids} == {s.id: s.model_number for s in doll.servos}, said

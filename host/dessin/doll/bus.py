@@ -274,11 +274,11 @@ class Bus:
             self.stats["retries"] += 1
         raise DollFault(f"device {dxl_id} does not answer (read of address {address}, {self.retries} tries)")
 
-    def write(self, dxl_id: int, address: int, size: int, value: int) -> None:
-        """Write and check the status reply (retried when lost)."""
+    def write(self, dxl_id: int, address: int, size: int, value: int, *, tries: int | None = None) -> None:
+        """Write and check the status reply (retried when lost, ``tries`` times, default ``retries``)."""
         data = to_bytes(value, size)
         check_unstuffed(data, f"write to device {dxl_id} at {address}")
-        for _ in range(self.retries):
+        for _ in range(tries or self.retries):
             self.settle()
             result, err = self.ph.writeTxRx(self.port, dxl_id, address, size, data)
             self.stats["writes"] += 1
@@ -290,7 +290,7 @@ class Bus:
                     raise DollFault(f"device {dxl_id}: writing {value} at address {address}: {decode_status_error(err)}")
                 return
             self.stats["retries"] += 1
-        raise DollFault(f"device {dxl_id} does not answer (write at address {address}, {self.retries} tries)")
+        raise DollFault(f"device {dxl_id} does not answer (write at address {address}, {tries or self.retries} tries)")
 
     def reboot(self, dxl_id: int) -> None:
         """The Reboot instruction: clears a latched hardware error (torque off, RAM reset)."""

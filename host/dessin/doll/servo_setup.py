@@ -29,6 +29,9 @@ from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll
 
 
+MOVE_TRIES = 5  # writes of the ID or the baud rate, each followed by a look where the device should be
+
+
 @functools.cache
 def rules() -> dict:
     """data/bringup.toml."""
@@ -155,15 +158,36 @@ def configure(bus: Bus, found: Found, dev: Device, doll_baud: int, say) -> None:
         bus.write(found.id, address, size, 0)  # EEPROM is locked while torque is on
     target = found.id
     for name, _old, new in changes:  # ID and then baud rate last: each reply comes as the device was
-        value = baud_code(new) if name == "baud_rate" else new
-        address, size = item(dev.model, name)
-        bus.write(target, address, size, value)
         if name == "id":
+            _write_then_find(bus, dev, target, name, new, new, found.baud)
             target = new
+        elif name == "baud_rate":
+            _write_then_find(bus, dev, target, name, baud_code(new), target, new)
+        else:
+            address, size = item(dev.model, name)
+            bus.write(target, address, size, new)
     bus.set_baud(doll_baud)
     left = differences(bus, dev.id, dev)
     if left:
         raise DollFault(f"{dev.label}: read back {describe(left)} after writing; run `dessin setup` again")
+
+
+def _write_then_find(bus: Bus, dev: Device, dxl_id: int, name: str, value: int, then_id: int, then_baud: int) -> None:
+    """Write the ID or the baud rate. Its status reply may be lost although the write took,
+    and then the device no longer answers where it was: look for it where it should be
+    before writing again."""
+    address, size = item(dev.model, name)
+    here = bus.baud_rate
+    for _ in range(MOVE_TRIES):
+        try:
+            bus.write(dxl_id, address, size, value, tries=2)
+            return
+        except DollFault:
+            bus.set_baud(then_baud)
+            if bus.ping(then_id, tries=3) == dev.model_number:
+                return
+            bus.set_baud(here)
+    raise DollFault(f"{dev.label}: writing its {name.replace('_', ' ')} did not take; run `dessin setup` again")
 
 
 def recognise(bus: Bus, doll: Doll, devs: list[Device], say) -> set[tuple[int, int]]:
