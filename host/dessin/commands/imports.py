@@ -1,29 +1,65 @@
-"""``dessin import``: poses from other tools' formats (BVH)."""
+"""``dessin import``: poses from other tools' formats (BVH from any common skeleton)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 
 def _bvh(args) -> int:
     from dessin import atomic
-    from dessin.formats import bvh
+    from dessin.formats import bvh, retarget
     from dessin.errors import UserError
 
-    atomic.check_writable(args.output)
-    pose = bvh.load(args.file, frame=args.frame, scale=args.scale, floor=not args.no_floor)
-    try:
-        pose.save(args.output)
-    except OSError as e:
-        raise UserError(f"cannot write: {e.strerror or e}", where=args.output) from None
+    kw = {"scale": args.scale, "floor": not args.no_floor, "up": args.up}
+    if args.map:
+        kw["skeleton_map"] = retarget.load_map(args.map)
+    out = Path(args.output)
+    if args.every is None:
+        atomic.check_writable(out)
+        targets = [(args.frame, out)]
+    else:
+        if args.every < 1:
+            raise UserError(f"--every {args.every}: give a step of 1 or more frames")
+        if out.exists() and not out.is_dir():
+            raise UserError("with --every, -o names a folder for the pose files, and this is a file", where=str(out))
+        atomic.check_writable(out / "frame.json" if out.is_dir() else out)
+        n = bvh.frame_count(args.file)
+        targets = [(k, out / f"{Path(args.file).stem}-{k}.json") for k in range(0, n, args.every)]
+    poses = bvh.load_frames(args.file, [k for k, _ in targets], **kw)
+    if args.every is not None:
+        out.mkdir(exist_ok=True)
+    for pose, (_, path) in zip(poses, targets):
+        try:
+            pose.save(path)
+        except OSError as e:
+            raise UserError(f"cannot write: {e.strerror or e}", where=str(path)) from None
+    print(_summary(args.file, poses, targets))
     return 0
+
+
+def _summary(file: str, poses, targets) -> str:
+    src = poses[0].extra.get("source")
+    how = f"{src['skeleton']} skeleton, {src['units']}, {src['up']} up" if src else "dessin's own layout"
+    if len(poses) == 1:
+        contacts = ", ".join(c.body for c in poses[0].contacts) or "none"
+        return f"{file}: {how}; frame {targets[0][0]} -> {targets[0][1]} (floor contacts: {contacts})"
+    return f"{file}: {how}; {len(poses)} frames ({targets[0][0]}..{targets[-1][0]}) -> {targets[0][1].parent}/"
 
 
 def register(sub) -> None:
     p = sub.add_parser("import", help="a pose from another tool's format")
     fmt = p.add_subparsers(dest="format", metavar="FORMAT", required=True)
-    q = fmt.add_parser("bvh", help="a pose from a BVH file of dessin's layout (dessin export bvh)")
+    q = fmt.add_parser(
+        "bvh",
+        help="poses from a BVH file: dessin's own layout, or any common skeleton retargeted (docs/bvh-import.md)",
+    )
     q.add_argument("file", metavar="FILE.bvh")
-    q.add_argument("-o", "--output", required=True, metavar="POSE.json")
-    q.add_argument("--frame", type=int, default=0, help="which MOTION frame (default 0)")
-    q.add_argument("--scale", type=float, default=1.0, help="multiplies the root position (0.01 for a file in cm)")
+    q.add_argument("-o", "--output", required=True, metavar="OUT", help="a pose file; with --every, a folder of FILE-K.json")
+    which = q.add_mutually_exclusive_group()
+    which.add_argument("--frame", type=int, default=0, metavar="K", help="which MOTION frame, counting from 0 (default 0)")
+    which.add_argument("--every", type=int, metavar="N", help="frames 0, N, 2N, ...: one pose file each in the folder OUT")
+    q.add_argument("--map", metavar="FILE.toml", help="name the landmarks' nodes of a skeleton no built-in scheme knows")
+    q.add_argument("--up", choices=("X", "Y", "Z", "-X", "-Y", "-Z"), help="the file's up axis (default: detected)")
+    q.add_argument("--scale", type=float, default=1.0, help="dessin's own layout only: multiplies the root position")
     q.add_argument("--no-floor", action="store_true", help="add no floor contacts")
     q.set_defaults(func=_bvh)

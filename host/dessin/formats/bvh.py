@@ -36,6 +36,7 @@ within ``FLOOR_TOL`` of the lowest of all.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -144,7 +145,32 @@ class _Tokens:
             raise UserError(f"line {self.items[self.pos - 1][1]}: expected a number, got {tok!r}", where=self.where) from None
 
 
-def _parse_node(t: _Tokens, nodes: list, channels: list) -> None:
+@dataclass
+class Skeleton:
+    """A parsed BVH file: its nodes (joints, then End Sites) and MOTION values.
+
+    ``parent[i]`` is the index of node ``i``'s parent (-1 for the ROOT);
+    End Sites are nodes named ``"<joint>/End"`` with no channels. ``columns[i]``
+    lists ``(channel, column)`` pairs into ``frames`` (F, C).
+    """
+
+    names: list[str]
+    parent: list[int]
+    offset: np.ndarray  # (N, 3) in the file's units and axes
+    channels: list[list[str]]
+    columns: list[list[tuple[str, int]]]
+    frames: np.ndarray
+    end_site: list[bool]
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.frames)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+def _parse_node(t: _Tokens, sk: dict, parent: int, n_channels: list) -> None:
     name = t.next()
     t.next("{")
     t.next("OFFSET")
@@ -154,41 +180,91 @@ def _parse_node(t: _Tokens, nodes: list, channels: list) -> None:
         t.next()
         n = int(t.number())
         chans = [t.next() for _ in range(n)]
-    nodes.append((name, offset, chans))
-    for c in chans:
-        channels.append((name, c))
+    me = _add_node(sk, name, parent, offset, chans, n_channels)
     while True:
         tok = t.next()
         if tok == "}":
             return
         if tok == "JOINT":
-            _parse_node(t, nodes, channels)
+            _parse_node(t, sk, me, n_channels)
         elif tok == "End":
             t.next("Site")
             t.next("{")
             t.next("OFFSET")
-            for _ in range(3):
-                t.number()
+            _add_node(sk, f"{name}/End", me, [t.number() for _ in range(3)], [], n_channels, end=True)
             t.next("}")
         else:
             raise UserError(f"unexpected {tok!r} in node {name!r}", where=t.where)
 
 
-def parse(text: str, where: str = "bvh") -> tuple[list, list, np.ndarray]:
-    """``(nodes, channels, frames)``: nodes ``(name, offset, channel names)``, channels ``(node, channel)``, frames ``(F, C)``."""
+def _add_node(sk: dict, name, parent, offset, chans, n_channels, end=False) -> int:
+    sk["names"].append(name)
+    sk["parent"].append(parent)
+    sk["offset"].append(offset)
+    sk["channels"].append(chans)
+    sk["columns"].append([(c, n_channels[0] + k) for k, c in enumerate(chans)])
+    sk["end_site"].append(end)
+    n_channels[0] += len(chans)
+    return len(sk["names"]) - 1
+
+
+def parse_skeleton(text: str, where: str = "bvh") -> Skeleton:
     t = _Tokens(text, where)
     t.next("HIERARCHY")
     t.next("ROOT")
-    nodes, channels = [], []
-    _parse_node(t, nodes, channels)
+    sk = {k: [] for k in ("names", "parent", "offset", "channels", "columns", "end_site")}
+    n_channels = [0]
+    _parse_node(t, sk, -1, n_channels)
     t.next("MOTION")
     t.next("Frames:")
     n_frames = int(t.number())
     t.next("Frame")
     t.next("Time:")
     t.number()
-    values = np.array([t.number() for _ in range(n_frames * len(channels))])
-    return nodes, channels, values.reshape(n_frames, len(channels))
+    values = np.array([t.number() for _ in range(n_frames * n_channels[0])])
+    return Skeleton(
+        names=sk["names"], parent=sk["parent"], offset=np.array(sk["offset"], dtype=float).reshape(-1, 3),
+        channels=sk["channels"], columns=sk["columns"], frames=values.reshape(n_frames, n_channels[0]), end_site=sk["end_site"],
+    )
+
+
+def parse(text: str, where: str = "bvh") -> tuple[list, list, np.ndarray]:
+    """``(nodes, channels, frames)``: nodes ``(name, offset, channel names)``, channels ``(node, channel)``, frames ``(F, C)``."""
+    sk = parse_skeleton(text, where)
+    keep = [i for i in range(len(sk.names)) if not sk.end_site[i]]
+    nodes = [(sk.names[i], list(sk.offset[i]), sk.channels[i]) for i in keep]
+    channels = [(sk.names[i], c) for i in keep for c in sk.channels[i]]
+    return nodes, channels, sk.frames
+
+
+def world_positions(sk: Skeleton, frames=None) -> np.ndarray:
+    """``(F, N, 3)`` world positions of every node (End Sites too) in the given frames (default all).
+
+    BVH reading: a node's rotation is the product of its rotation channels in
+    the order listed (rotations about the moving axes); position channels,
+    where a node has them, replace its OFFSET.
+    """
+    values = sk.frames if frames is None else sk.frames[np.atleast_1d(frames)]
+    f = len(values)
+    n = len(sk.names)
+    pos = np.zeros((f, n, 3))
+    rot = np.zeros((f, n, 3, 3))
+    for i in range(n):
+        local_t = np.broadcast_to(sk.offset[i], (f, 3)).copy()
+        local_r = np.broadcast_to(np.eye(3), (f, 3, 3)).copy()
+        for chan, col in sk.columns[i]:
+            axis = chan[0].lower()
+            if chan.endswith("position"):
+                local_t[:, "xyz".index(axis)] = values[:, col]
+            elif chan.endswith("rotation"):
+                local_r = local_r @ rot_axis(axis, np.deg2rad(values[:, col]))
+        p = sk.parent[i]
+        if p < 0:
+            pos[:, i], rot[:, i] = local_t, local_r
+        else:
+            pos[:, i] = pos[:, p] + np.einsum("fij,fj->fi", rot[:, p], local_t)
+            rot[:, i] = rot[:, p] @ local_r
+    return pos
 
 
 def _rotation(chans: list[str], values_deg: dict[str, float]) -> np.ndarray:
@@ -206,26 +282,40 @@ def _angles(chans: list[str], vals: dict[str, float]) -> np.ndarray:
     return euler_zxy_from_matrix(_rotation(rot, vals))
 
 
-def pose_from_bvh(text: str, *, where: str = "bvh", frame: int = 0, scale: float = 1.0, model: BodyModel | None = None, floor: bool = True) -> Pose:
-    model = model or default_model()
-    nodes, channels, frames = parse(text, where)
-    if not 0 <= frame < len(frames):
-        raise UserError(f"--frame {frame}: the file has {len(frames)} frame(s)", where=where)
+def is_own_layout(sk: Skeleton, model: BodyModel) -> bool:
+    """True for dessin's own layout: a ROOT ``pelvis`` and every joint named as a body."""
     known = set(model.body_names)
-    unknown = [n for n, _, _ in nodes if n not in known]
-    if unknown:
-        raise UserError(f"node {unknown[0]!r} is not a body of the model (expected names such as pelvis, thigh_l; see 'dessin export bvh')", where=where)
-    if nodes[0][0] != "pelvis":
-        raise UserError(f"the ROOT must be 'pelvis', got {nodes[0][0]!r}", where=where)
-    row = frames[frame]
-    per_node: dict[str, dict[str, float]] = {}
-    for (name, chan), v in zip(channels, row):
-        per_node.setdefault(name, {})[chan] = float(v)
+    return sk.names[0] == "pelvis" and all(n in known for n, end in zip(sk.names, sk.end_site) if not end)
+
+
+def pose_from_bvh(text: str, *, where: str = "bvh", frame: int = 0, model: BodyModel | None = None, floor: bool = True, **retarget_kw) -> Pose:
+    """One frame of a BVH text as a pose: dessin's own layout exactly, any other skeleton retargeted."""
+    return poses_from_bvh(text, [frame], where=where, model=model, floor=floor, **retarget_kw)[0]
+
+
+def poses_from_bvh(text: str, frames, *, where: str = "bvh", model: BodyModel | None = None, floor: bool = True, scale: float = 1.0, **retarget_kw) -> list[Pose]:
+    """Several frames (indices from 0) of a BVH text, the file parsed once."""
+    model = model or default_model()
+    sk = parse_skeleton(text, where)
+    for k in frames:
+        if not 0 <= k < sk.n_frames:
+            raise UserError(f"--frame {k}: the file has {sk.n_frames} frame(s), numbered from 0", where=where)
+    if not is_own_layout(sk, model):
+        from dessin.formats import retarget  # retarget builds on this module's parser
+
+        return retarget.poses(sk, list(frames), model=model, where=where, floor=floor, **retarget_kw)
+    return [_own_pose(sk, k, model, where, floor, scale) for k in frames]
+
+
+def _own_pose(sk: Skeleton, frame: int, model: BodyModel, where: str, floor: bool, scale: float) -> Pose:
+    row = sk.frames[frame]
     pose = Pose.zero(model, name=f"imported from {where}")
     joints = np.zeros((model.n_joints, 3))
-    for name, _, chans in nodes:
-        vals = per_node.get(name, {})
-        ang = _angles(chans, vals)
+    for i, name in enumerate(sk.names):
+        if sk.end_site[i]:
+            continue
+        vals = {c: float(row[col]) for c, col in sk.columns[i]}
+        ang = _angles(sk.channels[i], vals)
         if name == "pelvis":
             pose.root_rotation = ang
             if all(c in vals for c in ROOT_CHANNELS[:3]):
@@ -248,11 +338,25 @@ def floor_contacts(model: BodyModel, pose: Pose) -> list[Contact]:
     return [Contact(body=b, normal=np.array([0.0, 0.0, 1.0])) for b in model.body_names if b in lowest and lowest[b] < floor + FLOOR_TOL]
 
 
-def load(path, **kw) -> Pose:
+def read_text(path) -> str:
     try:
-        text = open(path, encoding="utf-8").read()
+        return open(path, encoding="utf-8").read()
     except FileNotFoundError:
         raise UserError("no such file", where=str(path)) from None
     except (OSError, UnicodeDecodeError) as e:
         raise UserError(cannot_read(e), where=str(path)) from None
-    return pose_from_bvh(text, where=str(path), **kw)
+
+
+def load(path, frame: int = 0, **kw) -> Pose:
+    """Frame ``frame`` (from 0) of a BVH file as a pose (see :func:`poses_from_bvh` for the options)."""
+    return pose_from_bvh(read_text(path), where=str(path), frame=frame, **kw)
+
+
+def load_frames(path, frames, **kw) -> list[Pose]:
+    """Several frames of a BVH file, parsed once."""
+    return poses_from_bvh(read_text(path), list(frames), where=str(path), **kw)
+
+
+def frame_count(path) -> int:
+    """How many MOTION frames a BVH file holds."""
+    return parse_skeleton(read_text(path), str(path)).n_frames
