@@ -85,7 +85,7 @@ def test_import_adds_floor_contacts_under_the_feet():
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 0\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n", "not a body"),
+        ("HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 0\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n", "cannot match the joints hip_l"),
         ("HIERARCHY\nROOT pelvis\n{\nOFFSET 0 0 up\n", "line 4: expected a number"),
         ("HIERARCHY\nROOT pelvis\n{\nOFFSET 0 0 0\nCHANNELS 1 Xposition\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n1\n", "ends early"),
         ("nonsense", "expected 'HIERARCHY'"),

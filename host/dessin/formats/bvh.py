@@ -134,6 +134,14 @@ class _Tokens:
             raise UserError(f"line {line}: expected {expect!r}, got {tok!r}", where=self.where)
         return tok
 
+    def name(self) -> str:
+        """The rest of the current line: node names may hold spaces ("Bip01 L Thigh")."""
+        line = self.items[self.pos][1] if self.pos < len(self.items) else 0
+        words = [self.next()]
+        while self.pos < len(self.items) and self.items[self.pos][1] == line and self.items[self.pos][0] != "{":
+            words.append(self.next())
+        return " ".join(words)
+
     def peek(self) -> str | None:
         return self.items[self.pos][0] if self.pos < len(self.items) else None
 
@@ -171,7 +179,7 @@ class Skeleton:
 
 
 def _parse_node(t: _Tokens, sk: dict, parent: int, n_channels: list) -> None:
-    name = t.next()
+    name = t.name()
     t.next("{")
     t.next("OFFSET")
     offset = [t.number() for _ in range(3)]

@@ -351,7 +351,8 @@ def _pairs(model: BodyModel, body: str, lm: dict[str, np.ndarray], points: dict)
         return [(ez, _unit(lm["head_top"] - lm["head"]), 1.0)] if "head_top" in lm and "head" in lm else []
     stem = body[:-2]
     if stem == "clavicle":
-        return [(ey if side == "l" else -ey, _unit(g("shoulder") - g("clavicle")), 1.0)] if g("clavicle") is not None else []
+        along = _unit(model.offset[model.body_index(f"upper_arm_{side}")])  # the clavicle's own line to the shoulder
+        return [(along, _unit(g("shoulder") - g("clavicle")), 1.0)] if g("clavicle") is not None else []
     if stem == "upper_arm":
         a, b = _unit(g("elbow") - g("shoulder")), _unit(g("wrist") - g("elbow"))
         bend = np.cross(a, b)

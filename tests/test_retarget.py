@@ -1,0 +1,144 @@
+"""Retargeting BVH import: files of known poses written in other tools' conventions (tests/mocap_writer.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from dessin.errors import UserError
+from dessin.formats import bvh
+from dessin.model.body import default_model
+from dessin.model.pose import Pose
+
+from independent import scalar_fk
+from mocap_writer import Convention, write
+
+MODEL = default_model()
+# Segment axes in each body's frame: what must point as in the mocap.
+SEGMENTS = {
+    f"{b}_{s}": axis
+    for s in "lr"
+    for b, axis in (("upper_arm", [0, 0, -1.0]), ("forearm", [0, 0, -1.0]), ("hand", [0, 0, -1.0]), ("thigh", [0, 0, -1.0]), ("shank", [0, 0, -1.0]), ("foot", [0.19, 0, -0.064]))
+} | {"abdomen": [0, 0, 1.0], "thorax": [0, 0, 1.0], "neck": [0, 0, 1.0], "head": [0, 0, 1.0]}
+
+
+def a_pose(**joints_deg) -> Pose:
+    """A pose on the floor somewhere, turned, with the given joints bent (degrees)."""
+    p = Pose.zero(MODEL)
+    p.root_position = np.array([0.4, -0.3, 0.0])
+    p.root_rotation = np.deg2rad([35.0, 4.0, 10.0])
+    for name, zxy in joints_deg.items():
+        p.joints[MODEL.joint_index(name)] = np.deg2rad(zxy)
+    # Resting on the floor: the lowest of the model's contact points at z = 0.
+    rot, org = scalar_fk(p.root_position, p.root_rotation, p.joints)
+    i = MODEL.body_index
+    p.root_position[2] -= min((org[i(b)] + rot[i(b)].apply(np.array(list(pts.values()))))[:, 2].min() for b, pts in MODEL.points.items())
+    return p
+
+
+REACHING = a_pose(
+    abdomen=(10, -5, 20), thorax=(5, 5, 10), neck=(-10, 0, 15), head=(20, 10, 10),
+    shoulder_l=(30, 70, -40), elbow_l=(0, 0, -80), wrist_l=(0, 20, 10), shoulder_r=(-20, -20, -120), elbow_r=(0, 0, -30),
+    hip_l=(5, 5, -20), knee_l=(0, 0, 25), ankle_l=(0, 0, 5), hip_r=(-10, -15, -70), knee_r=(0, 0, 90), ankle_r=(5, 5, 20),
+)
+
+
+def directions(pose: Pose) -> dict[str, np.ndarray]:
+    """Each segment's direction in the frame of the pelvis (scipy's FK, not dessin's)."""
+    rot, _ = scalar_fk(pose.root_position, pose.root_rotation, pose.joints)
+    pelvis = rot[0].inv()
+    return {b: (pelvis * rot[MODEL.body_index(b)]).apply(np.asarray(a) / np.linalg.norm(a)) for b, a in SEGMENTS.items()}
+
+
+def angle_errors(got: Pose, want: Pose) -> dict[str, float]:
+    g, w = directions(got), directions(want)
+    return {b: float(np.degrees(np.arccos(np.clip(g[b] @ w[b], -1, 1)))) for b in SEGMENTS}
+
+
+def imported(conv: Convention, pose: Pose = REACHING, **kw) -> Pose:
+    return bvh.pose_from_bvh(write([Pose.zero(MODEL), pose], conv), frame=1, where="x.bvh", **kw)
+
+
+CONVENTIONS = [
+    Convention("mixamo", "ZYX", "cm", "Y", "T"),
+    Convention("biovision", "ZXY", "inch", "Y", "zero"),
+    Convention("smpl", "XYZ", "m", "Y", "A"),
+    Convention("blender", "YXZ", "m", "Z", "A"),
+]
+
+
+@pytest.mark.parametrize("conv", CONVENTIONS, ids=lambda c: f"{c.names}-{c.order}-{c.unit}-{c.up}up-{c.rest}")
+def test_every_segment_points_as_in_the_mocap(conv):
+    got = imported(conv)
+    errors = angle_errors(got, REACHING)
+    assert max(errors.values()) < 1.0, errors
+    # A bent limb fixes its twist too: the limb joints' own angles come back, not just the directions
+    # (the elbows' and knees' z, which turns the bend plane like the limb's own twist, is 0 here).
+    for joint in ("shoulder_l", "elbow_l", "shoulder_r", "elbow_r", "hip_l", "knee_l", "hip_r", "knee_r"):
+        assert np.allclose(got.joint(MODEL, joint), REACHING.joint(MODEL, joint), atol=np.deg2rad(1.0)), joint
+    turn = Rotation.from_euler("ZXY", got.root_rotation).inv() * Rotation.from_euler("ZXY", REACHING.root_rotation)
+    assert turn.magnitude() < np.deg2rad(1.0)
+    assert np.allclose(got.root_position, REACHING.root_position, atol=0.005)
+    src = got.extra["source"]
+    assert (src["units"], src["up"]) == (conv.unit, conv.up)
+
+
+def test_the_rest_pose_does_not_leak_in():
+    """The same motion from T-pose, A-pose, arms-down and randomly turned rest skeletons gives one dessin pose."""
+    poses = [imported(Convention("mixamo", "ZXY", "cm", "Y", rest)) for rest in ("T", "A", "zero", "random")]
+    for p in poses[1:]:
+        assert np.max(np.abs(p.joints - poses[0].joints)) < 1e-6
+        assert np.max(np.abs(p.root_rotation - poses[0].root_rotation)) < 1e-6
+
+
+def test_a_performer_of_another_size_is_scaled_to_the_model():
+    small = imported(Convention("smpl", "ZXY", "m", "Y", "T", size=0.7))
+    assert max(angle_errors(small, REACHING).values()) < 1.0
+    assert np.allclose(small.root_position, REACHING.root_position, atol=0.005)
+
+
+def test_feet_on_the_floor_become_contacts():
+    stand = a_pose(hip_l=(0, 0, -10), knee_l=(0, 0, 20), ankle_l=(0, 0, -10))
+    assert [c.body for c in imported(Convention(), stand).contacts] == ["foot_l", "foot_r"]
+    lifted = a_pose(hip_r=(0, 0, -50), knee_r=(0, 0, 90))
+    assert [c.body for c in imported(Convention(), lifted).contacts] == ["foot_l"]
+
+
+@pytest.mark.parametrize("names", ["mixamo", "biovision", "smpl", "blender"])
+def test_each_naming_scheme_is_recognised(names):
+    src = imported(Convention(names, "ZXY", "cm", "Y", "T")).extra["source"]
+    assert src["skeleton"].split("/")[0] == names
+
+
+def test_unknown_names_are_named_in_the_error_and_a_map_fixes_them(tmp_path):
+    conv = Convention("studio", "ZXY", "cm", "Y", "T")
+    text = write([Pose.zero(MODEL), REACHING], conv)
+    with pytest.raises(UserError, match=r"x\.bvh: cannot match the joints hip_l .*wrist_r .*--map"):
+        bvh.pose_from_bvh(text, frame=1, where="x.bvh")
+    pairs = {"hip": "thigh", "knee": "shank", "ankle": "foot", "shoulder": "upper_arm", "elbow": "forearm", "wrist": "hand", "clavicle": "clavicle"}
+    table = {f"{lm}_{s}": conv.node(f"{b}_{s}") for lm, b in pairs.items() for s in "lr"} | {"neck": conv.node("neck"), "head": conv.node("head")}
+    got = bvh.pose_from_bvh(text, frame=1, where="x.bvh", skeleton_map=table)
+    assert max(angle_errors(got, REACHING).values()) < 1.0
+
+
+def test_the_command_writes_one_frame_or_a_folder_of_frames(tmp_path, capsys):
+    from dessin.cli import main
+    from dessin.model.pose import load_pose
+
+    src = tmp_path / "walk.bvh"
+    poses = [a_pose(knee_l=(0, 0, 10 * k)) for k in range(5)]
+    src.write_text(write(poses, Convention("mixamo", "ZYX", "cm", "Y", "T")))
+    assert bvh.frame_count(src) == 5
+    assert main(["import", "bvh", str(src), "--frame", "3", "-o", str(tmp_path / "one.json")]) == 0
+    assert "mixamo/cmu skeleton, cm, Y up; frame 3" in capsys.readouterr().out
+    assert max(angle_errors(load_pose(tmp_path / "one.json"), poses[3]).values()) < 1.0
+    assert main(["import", "bvh", str(src), "--every", "2", "-o", str(tmp_path / "frames")]) == 0
+    assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == ["walk-0.json", "walk-2.json", "walk-4.json"]
+    assert max(angle_errors(load_pose(tmp_path / "frames" / "walk-4.json"), poses[4]).values()) < 1.0
+    assert main(["import", "bvh", str(src), "--frame", "5", "-o", str(tmp_path / "no.json")]) == 2
+    assert "the file has 5 frame(s)" in capsys.readouterr().err
+    bad_map = tmp_path / "map.toml"
+    bad_map.write_text('[landmarks]\nhip_l = "NoSuchNode"\n')
+    assert main(["import", "bvh", str(src), "--map", str(bad_map), "-o", str(tmp_path / "no.json")]) == 2
+    assert "hip_l = 'NoSuchNode' is not a node" in capsys.readouterr().err
