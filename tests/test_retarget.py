@@ -105,14 +105,13 @@ def test_feet_on_the_floor_become_contacts():
     assert [c.body for c in imported(Convention(), lifted).contacts] == ["foot_l"]
 
 
-@pytest.mark.parametrize("names", ["mixamo", "biovision", "smpl", "blender"])
-def test_each_naming_scheme_is_recognised(names):
-    src = imported(Convention(names, "ZXY", "cm", "Y", "T")).extra["source"]
-    assert src["skeleton"].split("/")[0] == names
+@pytest.mark.parametrize("names, scheme", [("mixamo", "mixamo/cmu"), ("biovision", "biovision"), ("smpl", "smpl"), ("blender", "blender"), ("biped", "3ds max biped")])
+def test_each_naming_scheme_is_recognised(names, scheme):
+    assert imported(Convention(names, "ZXY", "cm", "Y", "T")).extra["source"]["skeleton"] == scheme
 
 
 def test_unknown_names_are_named_in_the_error_and_a_map_fixes_them(tmp_path):
-    conv = Convention("studio", "ZXY", "cm", "Y", "T")
+    conv = Convention("custom", "ZXY", "cm", "Y", "T")
     text = write([Pose.zero(MODEL), REACHING], conv)
     with pytest.raises(UserError, match=r"x\.bvh: cannot match the joints hip_l .*wrist_r .*--map"):
         bvh.pose_from_bvh(text, frame=1, where="x.bvh")

@@ -49,6 +49,7 @@ from dessin.model.pose import Contact, Pose
 from dessin.model.rotation import euler_zxy_from_matrix, matrix_from_euler_zxy
 
 SIDES = ("l", "r")
+SCHEME_WORDS = ("name", "side", "short")  # a scheme's keys that are not landmarks
 ANALYSIS_FRAMES = 500  # frames sampled for the up axis, the scale and the floor
 TWIST_PULL = 0.03  # weight of the pull towards 0 on each free angle
 FOOT_CONTACT_TOL = 0.04  # of the leg length: a foot this close to the clip's floor is on it
@@ -75,7 +76,7 @@ def schemes() -> dict:
 
 
 def landmark_names(scheme: dict, data: dict) -> list[str]:
-    keys = [k for k in scheme if k not in ("name", "side")]
+    keys = [k for k in scheme if k not in SCHEME_WORDS]
     return [f"{k}_{s}" if k in data["sided"] else k for k in keys for s in (SIDES if k in data["sided"] else ("",))]
 
 
@@ -92,11 +93,13 @@ def _match_scheme(sk: Skeleton, scheme: dict, data: dict) -> tuple[dict[str, int
     bare = [strip.sub("", n, count=1) for n in sk.names]
     found, patterns = {}, {}
     for key in scheme:
-        if key in ("name", "side"):
+        if key in SCHEME_WORDS:
             continue
         for s in SIDES if key in data["sided"] else ("",):
             lm = f"{key}_{s}" if s else key
-            pat = scheme[key].replace("{side}", scheme["side"][s]) if s else scheme[key]
+            pat = scheme[key]
+            for word in ("side", "short"):
+                pat = pat.replace(f"{{{word}}}", scheme.get(word, {}).get(s, ""))
             patterns[lm] = pat
             rx = re.compile(pat, re.IGNORECASE)
             hits = [i for i, n in enumerate(bare) if not sk.end_site[i] and rx.fullmatch(n)]
@@ -296,13 +299,18 @@ def analyse(sk: Skeleton, model: BodyModel, *, where: str, skeleton_map: dict | 
     if leg <= 0:
         raise UserError("the legs have no length (hip, knee and ankle at one point)", where=where)
     src = Source(sk, where, scheme, nodes, spine, up, detect_units(leg), axes_turn(up), model_leg_length(model) / leg, fractions=_spine_fractions(model))
-    # Optional landmarks of no length (a finger base at the wrist) tell no direction.
+    # An optional landmark at its segment's base (a finger base at the wrist) tells no direction:
+    # its only child may, else it is dropped.
     base = {"toe": "ankle", "toe_end": "ankle", "hand": "wrist", "clavicle": "shoulder"}
     for lm in list(nodes):
         stem = lm[:-2] if lm[-2:] in ("_l", "_r") else lm
         ref = f"{base[stem]}{lm[-2:]}" if stem in base else ("head" if lm == "head_top" else None)
-        if ref and np.median(np.linalg.norm(raw[:, nodes[lm]] - raw[:, nodes[ref]], axis=-1)) < MIN_SEGMENT * leg:
-            del src.nodes[lm]
+        while ref and np.median(np.linalg.norm(raw[:, src.nodes[lm]] - raw[:, nodes[ref]], axis=-1)) < MIN_SEGMENT * leg:
+            child = _only_child(sk, src.nodes[lm]) if stem != "clavicle" else None
+            if child is None:
+                del src.nodes[lm]
+                break
+            src.nodes[lm] = child
     heights = np.einsum("j,fnj->fn", src.turn[2], raw) * src.scale
     for lm in ("ankle", "toe", "toe_end"):
         cols = [src.nodes[f"{lm}_{s}"] for s in SIDES if f"{lm}_{s}" in src.nodes]
