@@ -22,7 +22,6 @@ direction) beside ``dessin render`` of the imported pose, to compare by eye.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np

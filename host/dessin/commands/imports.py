@@ -7,12 +7,12 @@ from pathlib import Path
 
 def _bvh(args) -> int:
     from dessin import atomic
-    from dessin.formats import bvh, retarget
+    from dessin.formats import bvh, landmarks
     from dessin.errors import UserError
 
     kw = {"scale": args.scale, "floor": not args.no_floor, "up": args.up}
     if args.map:
-        kw["skeleton_map"] = retarget.load_map(args.map)
+        kw["skeleton_map"] = landmarks.load_map(args.map)
     out = Path(args.output)
     if args.every is None:
         atomic.check_writable(out)

@@ -5,13 +5,11 @@ pose or its joints' local axes, so a T-pose skeleton and an A-pose skeleton
 (or one whose bones all point along X at rest) give the same dessin pose for
 the same motion:
 
-1. Landmarks: the skeleton's naming scheme is recognised by the patterns of
-   ``data/bvh_skeletons.toml`` (or a ``--map`` file names the nodes), giving
-   the hip, knee, ankle, shoulder, elbow, wrist and neck joints, and where
-   present the head, head top, clavicles, balls of the feet and knuckles.
-   The spine is the chain of nodes from the joint above both hips to the
-   neck; dessin's two spine joints are placed along it at the model's own
-   proportions of arc length.
+1. Landmarks (:mod:`dessin.formats.landmarks`): the hip, knee, ankle,
+   shoulder, elbow and wrist joints, and where present the neck, head, head
+   top, clavicles, balls of the feet and knuckles, by the skeleton's naming
+   scheme or a ``--map`` file. dessin's two spine joints are placed along the
+   spine chain at the model's own proportions of arc length.
 2. Axes and size: the up axis is the mean direction from the hips to the neck
    over the clip, snapped to the nearest file axis; the file's axes are turned
    so that it becomes Z (a Y-up file's Z, its usual forward, becomes X). The
@@ -32,26 +30,22 @@ the same motion:
 
 from __future__ import annotations
 
-import functools
-import re
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from dessin.errors import UserError
-from dessin.formats.bvh import FLOOR_TOL, Skeleton, floor_contacts, world_positions
+from dessin.formats.bvh import Skeleton, floor_contacts, world_positions
+from dessin.formats.landmarks import SIDES, only_child, spine_top, match, schemes, spine_chain
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose
 from dessin.model.rotation import euler_zxy_from_matrix, matrix_from_euler_zxy
 
-SIDES = ("l", "r")
-SCHEME_WORDS = ("name", "side", "short")  # a scheme's keys that are not landmarks
 ANALYSIS_FRAMES = 500  # frames sampled for the up axis, the scale and the floor
 TWIST_PULL = 0.03  # weight of the pull towards 0 on each free angle
+MISS_RETRY = 0.02  # a segment this far (about 1 degree) off its direction after the fit is fitted again from 0
 FOOT_CONTACT_TOL = 0.04  # of the leg length: a foot this close to the clip's floor is on it
 MIN_SEGMENT = 0.02  # of the leg length: shorter optional segments (a finger base at the wrist) are dropped
 
@@ -67,128 +61,6 @@ LIMB_SEGMENTS = tuple(
     for s in SIDES
     for seg, a, b in (("upper_arm", "shoulder", "elbow"), ("forearm", "elbow", "wrist"), ("hand", "wrist", "hand"), ("thigh", "hip", "knee"), ("shank", "knee", "ankle"), ("foot", "ankle", "toe"))
 )
-
-
-@functools.cache
-def schemes() -> dict:
-    text = resources.files("dessin").joinpath("data/bvh_skeletons.toml").read_text(encoding="utf-8")
-    return tomllib.loads(text)
-
-
-def landmark_names(scheme: dict, data: dict) -> list[str]:
-    keys = [k for k in scheme if k not in SCHEME_WORDS]
-    return [f"{k}_{s}" if k in data["sided"] else k for k in keys for s in (SIDES if k in data["sided"] else ("",))]
-
-
-def required_landmarks(data: dict) -> list[str]:
-    return [f"{k}_{s}" if k in data["sided"] else k for k in data["required"] for s in (SIDES if k in data["sided"] else ("",))]
-
-
-# ---------------------------------------------------------------- matching
-
-
-def _match_scheme(sk: Skeleton, scheme: dict, data: dict) -> tuple[dict[str, int], dict[str, str]]:
-    """(landmark -> node index, landmark -> pattern) for one scheme."""
-    strip = re.compile(data["strip"], re.IGNORECASE)
-    bare = [strip.sub("", n, count=1) for n in sk.names]
-    found, patterns = {}, {}
-    for key in scheme:
-        if key in SCHEME_WORDS:
-            continue
-        for s in SIDES if key in data["sided"] else ("",):
-            lm = f"{key}_{s}" if s else key
-            pat = scheme[key]
-            for word in ("side", "short"):
-                pat = pat.replace(f"{{{word}}}", scheme.get(word, {}).get(s, ""))
-            patterns[lm] = pat
-            rx = re.compile(pat, re.IGNORECASE)
-            hits = [i for i, n in enumerate(bare) if not sk.end_site[i] and rx.fullmatch(n)]
-            if hits:
-                found[lm] = hits[0]
-    return found, patterns
-
-
-def match(sk: Skeleton, *, where: str, skeleton_map: dict | None = None) -> tuple[str, dict[str, int]]:
-    """``(scheme name, landmark -> node index)``; UserError naming the joints that could not be matched."""
-    data = schemes()
-    need = required_landmarks(data)
-    if skeleton_map is not None:
-        nodes = {}
-        for lm, name in skeleton_map.items():
-            if name not in sk.names:
-                raise UserError(f"--map: {lm} = {name!r} is not a node of the file", where=where)
-            nodes[lm] = sk.names.index(name)
-        missing = [lm for lm in need if lm not in nodes]
-        if missing:
-            raise UserError(f"--map names no node for {', '.join(missing)}", where=where)
-        return "--map", _complete(sk, nodes)
-    best = None
-    for scheme in data["scheme"]:
-        found, patterns = _match_scheme(sk, scheme, data)
-        missing = [lm for lm in need if lm not in found]
-        score = (-len(missing), len(found))
-        if best is None or score > best[0]:
-            best = (score, scheme["name"], found, missing, patterns)
-    _, name, found, missing, patterns = best
-    if missing:
-        what = ", ".join(f"{lm} ({patterns[lm]})" for lm in missing)
-        raise UserError(
-            f"cannot match the joints {what} to any node (closest naming scheme: {name}); "
-            "name the file's nodes in a --map FILE.toml (see docs/bvh-import.md)",
-            where=where,
-        )
-    return name, _complete(sk, found)
-
-
-def _only_child(sk: Skeleton, i: int) -> int | None:
-    kids = [k for k, p in enumerate(sk.parent) if p == i]
-    return kids[0] if len(kids) == 1 else None
-
-
-def _complete(sk: Skeleton, nodes: dict[str, int]) -> dict[str, int]:
-    """Optional landmarks the names did not give, from the tree: an End Site or only child, a clavicle as the shoulder's parent."""
-    nodes = dict(nodes)
-    spine = set(_ancestors(sk, _spine_top(sk, nodes)))
-    for s in SIDES:
-        if f"toe_{s}" not in nodes and (k := _only_child(sk, nodes[f"ankle_{s}"])) is not None:
-            nodes[f"toe_end_{s}"] = k
-        if f"hand_{s}" not in nodes and (k := _only_child(sk, nodes[f"wrist_{s}"])) is not None:
-            nodes[f"hand_{s}"] = k
-        parent = sk.parent[nodes[f"shoulder_{s}"]]
-        if f"clavicle_{s}" not in nodes and parent >= 0 and parent not in spine:
-            nodes[f"clavicle_{s}"] = parent
-    if "head" in nodes and "head_top" not in nodes and (k := _only_child(sk, nodes["head"])) is not None:
-        nodes["head_top"] = k
-    return nodes
-
-
-def _ancestors(sk: Skeleton, i: int) -> list[int]:
-    out = []
-    while i >= 0:
-        out.append(i)
-        i = sk.parent[i]
-    return out
-
-
-def _common(sk: Skeleton, a: int, b: int) -> int:
-    """The lowest node that both ``a`` and ``b`` hang from."""
-    right = set(_ancestors(sk, b))
-    return next(i for i in _ancestors(sk, a) if i in right)
-
-
-def _spine_top(sk: Skeleton, nodes: dict[str, int]) -> int:
-    """The neck, or for a skeleton without one, the node both arms hang from."""
-    return nodes["neck"] if "neck" in nodes else _common(sk, nodes["shoulder_l"], nodes["shoulder_r"])
-
-
-def spine_chain(sk: Skeleton, nodes: dict[str, int], where: str) -> list[int]:
-    """Nodes from the joint above both hips up to the neck (or the node the arms hang from)."""
-    base = _common(sk, nodes["hip_l"], nodes["hip_r"])
-    top = _spine_top(sk, nodes)
-    up = _ancestors(sk, top)
-    if base not in up:
-        raise UserError(f"the spine ({sk.names[top]}) does not hang from the hips' joint {sk.names[base]}", where=where)
-    return up[: up.index(base) + 1][::-1]
 
 
 # ---------------------------------------------------------------- axes and scale
@@ -294,7 +166,7 @@ def analyse(sk: Skeleton, model: BodyModel, *, where: str, skeleton_map: dict | 
     raw = world_positions(sk, sample)
     hip_mid = 0.5 * (raw[:, nodes["hip_l"]] + raw[:, nodes["hip_r"]])
     if up is None:
-        up = detect_up(raw[:, _spine_top(sk, nodes)] - hip_mid)
+        up = detect_up(raw[:, spine_top(sk, nodes)] - hip_mid)
     leg = _leg_length(raw, nodes)
     if leg <= 0:
         raise UserError("the legs have no length (hip, knee and ankle at one point)", where=where)
@@ -306,7 +178,7 @@ def analyse(sk: Skeleton, model: BodyModel, *, where: str, skeleton_map: dict | 
         stem = lm[:-2] if lm[-2:] in ("_l", "_r") else lm
         ref = f"{base[stem]}{lm[-2:]}" if stem in base else ("head" if lm == "head_top" else None)
         while ref and np.median(np.linalg.norm(raw[:, src.nodes[lm]] - raw[:, nodes[ref]], axis=-1)) < MIN_SEGMENT * leg:
-            child = _only_child(sk, src.nodes[lm]) if stem != "clavicle" else None
+            child = only_child(sk, src.nodes[lm]) if stem != "clavicle" else None
             if child is None:
                 del src.nodes[lm]
                 break
@@ -347,7 +219,10 @@ def _pairs(model: BodyModel, body: str, lm: dict[str, np.ndarray], points: dict)
     """``(u, v, weight)``: the body's local direction ``u`` (zero pose) should point along world ``v``."""
     ex, ey, ez = np.eye(3)
     side = body[-1] if body[-2:] in ("_l", "_r") else ""
-    g = lambda name: lm.get(f"{name}_{side}")  # noqa: E731 (the side's landmark)
+
+    def g(name):  # the landmark on this body's side
+        return lm.get(f"{name}_{side}")
+
     if body == "abdomen":
         twist = _unit(_unit(lm["hip_l"] - lm["hip_r"]) + _unit(lm["shoulder_l"] - lm["shoulder_r"]))
         return [(ez, _unit(lm["thorax"] - lm["abdomen"]), 1.0), (ey, twist, 0.3)]
@@ -411,11 +286,10 @@ def _fit_joint(free: np.ndarray, parent_rot: np.ndarray, pairs) -> np.ndarray:
         return np.concatenate([w * (r @ u - v) for u, v, w in pairs] + [TWIST_PULL * x])
 
     guess = euler_zxy_from_matrix(parent_rot.T @ _kabsch(pairs, parent_rot))[free]
-    best = None
-    for x0 in (guess, np.zeros(int(free.sum()))):
-        sol = least_squares(residual, x0, method="lm")
-        if best is None or sol.cost < best.cost:
-            best = sol
+    best = least_squares(residual, guess, method="lm")
+    if np.linalg.norm(best.fun[:3]) > MISS_RETRY:  # a hinge the Kabsch guess misled: try again from straight
+        again = least_squares(residual, np.zeros(int(free.sum())), method="lm")
+        best = again if again.cost < best.cost else best
     th = angles(best.x)
     # The principal ZXY form of the same rotation (x within +-90 degrees) where all axes are free.
     return euler_zxy_from_matrix(matrix_from_euler_zxy(th)) if free.all() else (th + np.pi) % (2 * np.pi) - np.pi
@@ -506,23 +380,3 @@ def poses(sk: Skeleton, frames: list[int], *, model: BodyModel, where: str, floo
         pose.extra["source"] = {"file": where, "frame": k, "skeleton": src.scheme, "units": src.units, "up": src.up}
         out.append(pose)
     return out
-
-
-def load_map(path) -> dict[str, str]:
-    """A ``--map`` file: ``[landmarks]`` with ``hip_l = "node name"`` and so on."""
-    from dessin.formats.bvh import read_text
-
-    where = str(path)
-    try:
-        doc = tomllib.loads(read_text(path))
-    except tomllib.TOMLDecodeError as e:
-        raise UserError(f"not TOML: {e}", where=where) from None
-    table = doc.get("landmarks")
-    if not isinstance(table, dict) or not all(isinstance(v, str) for v in table.values()):
-        raise UserError('needs a [landmarks] table of node names, e.g. hip_l = "LThigh"', where=where)
-    data = schemes()
-    known = set(required_landmarks(data)) | {f"{k}_{s}" for k in data["sided"] for s in SIDES} | {"head", "head_top"}
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise UserError(f"[landmarks]: unknown {', '.join(unknown)} (known: {', '.join(sorted(known))})", where=where)
-    return table
