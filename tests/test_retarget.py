@@ -141,3 +141,17 @@ def test_the_command_writes_one_frame_or_a_folder_of_frames(tmp_path, capsys):
     bad_map.write_text('[landmarks]\nhip_l = "NoSuchNode"\n')
     assert main(["import", "bvh", str(src), "--map", str(bad_map), "-o", str(tmp_path / "no.json")]) == 2
     assert "hip_l = 'NoSuchNode' is not a node" in capsys.readouterr().err
+
+
+def test_up_is_told_for_a_clip_that_lies_down():
+    """Lying on the back, the trunk is level and detection picks a level axis; --up gives the right one."""
+    lying = a_pose(hip_l=(0, 0, -30), knee_l=(0, 0, 60))
+    lying.root_rotation = np.deg2rad([0.0, 0.0, -90.0])
+    text = write([lying, lying], Convention("mixamo", "ZXY", "cm", "Y", "T"))
+    guessed = bvh.pose_from_bvh(text, frame=1)
+    told = bvh.pose_from_bvh(text, frame=1, up="Y")
+    assert guessed.extra["source"]["up"] != "Y" and told.extra["source"]["up"] == "Y"
+    assert max(angle_errors(told, lying).values()) < 1.0
+    turn = Rotation.from_euler("ZXY", told.root_rotation).inv() * Rotation.from_euler("ZXY", lying.root_rotation)
+    assert turn.magnitude() < np.deg2rad(1.0)
+    assert "pelvis" in {c.body for c in told.contacts}
