@@ -137,6 +137,9 @@ def test_the_command_writes_one_frame_or_a_folder_of_frames(tmp_path, capsys):
     assert max(angle_errors(load_pose(tmp_path / "frames" / "walk-4.json"), poses[4]).values()) < 1.0
     assert main(["import", "bvh", str(src), "--frame", "5", "-o", str(tmp_path / "no.json")]) == 2
     assert "the file has 5 frame(s)" in capsys.readouterr().err
+    (tmp_path / "empty.bvh").write_text(write([], Convention()))
+    assert main(["import", "bvh", str(tmp_path / "empty.bvh"), "--every", "2", "-o", str(tmp_path / "none")]) == 2
+    assert "no MOTION frames" in capsys.readouterr().err
     bad_map = tmp_path / "map.toml"
     bad_map.write_text('[landmarks]\nhip_l = "NoSuchNode"\n')
     assert main(["import", "bvh", str(src), "--map", str(bad_map), "-o", str(tmp_path / "no.json")]) == 2

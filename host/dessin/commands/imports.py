@@ -24,6 +24,8 @@ def _bvh(args) -> int:
             raise UserError("with --every, -o names a folder for the pose files, and this is a file", where=str(out))
         atomic.check_writable(out / "frame.json" if out.is_dir() else out)
         n = bvh.frame_count(args.file)
+        if n == 0:
+            raise UserError("the file has no MOTION frames", where=args.file)
         targets = [(k, out / f"{Path(args.file).stem}-{k}.json") for k in range(0, n, args.every)]
     poses = bvh.load_frames(args.file, [k for k, _ in targets], **kw)
     if args.every is not None:

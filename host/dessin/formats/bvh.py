@@ -24,13 +24,18 @@ Layout (DESIGN.md, pinned):
   then faces Blender's +X.
 - ``MOTION`` holds one frame per exported pose.
 
-Import reads files of this layout (export then import gives back the angles
-exactly, to the printed precision: 1e-9 degrees). It also accepts any other
+Import reads files of this layout exactly (export then import gives back the
+angles to the printed precision: 1e-9 degrees). It also accepts any other
 rotation channel order on a node (the rotation is rebuilt and converted to
-ZXY) and files that leave bodies out (those joints are 0). Offsets in the file
-are not used: the body model's geometry is. Contacts are not part of BVH; the
+ZXY) and files that leave bodies out (those joints are 0); offsets in the file
+are not used, the body model's geometry is. Contacts are not part of BVH; the
 importer puts floor contacts on the bodies whose lowest contact point lies
 within ``FLOOR_TOL`` of the lowest of all.
+
+A file of any other skeleton (Mixamo, CMU, SMPL, Blender ...) is retargeted
+by :mod:`dessin.formats.retarget`; this module only parses it
+(:func:`parse_skeleton`) and places its nodes in each frame
+(:func:`world_positions`).
 """
 
 from __future__ import annotations
