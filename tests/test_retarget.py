@@ -158,3 +158,10 @@ def test_up_is_told_for_a_clip_that_lies_down():
     turn = Rotation.from_euler("ZXY", told.root_rotation).inv() * Rotation.from_euler("ZXY", lying.root_rotation)
     assert turn.magnitude() < np.deg2rad(1.0)
     assert "pelvis" in {c.body for c in told.contacts}
+
+
+def test_a_bad_motion_value_is_named_by_its_line():
+    lines = write([Pose.zero(MODEL), REACHING], Convention()).splitlines()
+    lines[-1] = lines[-1].replace(lines[-1].split()[7], "oops", 1)
+    with pytest.raises(UserError, match=rf"x\.bvh: line {len(lines)}: expected a number, got 'oops'"):
+        bvh.pose_from_bvh("\n".join(lines), where="x.bvh")

@@ -40,7 +40,6 @@ by :mod:`dessin.formats.retarget`; this module only parses it
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -126,7 +125,7 @@ def export(path, pose: Pose, model: BodyModel | None = None) -> None:
 
 class _Tokens:
     def __init__(self, text: str, where: str):
-        self.items = [(m.group(), text.count("\n", 0, m.start()) + 1) for m in re.finditer(r"\S+", text)]
+        self.items = [(tok, n) for n, line in enumerate(text.split("\n"), 1) for tok in line.split()]
         self.pos = 0
         self.where = where
 
@@ -149,6 +148,18 @@ class _Tokens:
 
     def peek(self) -> str | None:
         return self.items[self.pos][0] if self.pos < len(self.items) else None
+
+    def numbers(self, n: int) -> np.ndarray:
+        """The next ``n`` numbers at once (MOTION can hold millions)."""
+        chunk = self.items[self.pos : self.pos + n]
+        try:
+            values = np.array([tok for tok, _ in chunk], dtype=float)
+        except ValueError:
+            values = None
+        if values is None or len(chunk) < n:  # name the first bad or missing value
+            return np.array([self.number() for _ in range(n)])
+        self.pos += n
+        return values
 
     def number(self) -> float:
         tok = self.next()
@@ -234,7 +245,7 @@ def parse_skeleton(text: str, where: str = "bvh") -> Skeleton:
     t.next("Frame")
     t.next("Time:")
     t.number()
-    values = np.array([t.number() for _ in range(n_frames * n_channels[0])])
+    values = t.numbers(n_frames * n_channels[0])
     return Skeleton(
         names=sk["names"], parent=sk["parent"], offset=np.array(sk["offset"], dtype=float).reshape(-1, 3),
         channels=sk["channels"], columns=sk["columns"], frames=values.reshape(n_frames, n_channels[0]), end_site=sk["end_site"],
