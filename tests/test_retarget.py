@@ -165,3 +165,11 @@ def test_a_bad_motion_value_is_named_by_its_line():
     lines[-1] = lines[-1].replace(lines[-1].split()[7], "oops", 1)
     with pytest.raises(UserError, match=rf"x\.bvh: line {len(lines)}: expected a number, got 'oops'"):
         bvh.pose_from_bvh("\n".join(lines), where="x.bvh")
+
+
+def test_a_file_is_parsed_again_when_it_changes(tmp_path):
+    path = tmp_path / "clip.bvh"
+    path.write_text(write([REACHING], Convention()))
+    assert bvh.frame_count(path) == 1 and bvh.skeleton(path) is bvh.skeleton(path)
+    path.write_text(write([REACHING, REACHING], Convention()))
+    assert bvh.frame_count(path) == 2

@@ -40,6 +40,8 @@ by :mod:`dessin.formats.retarget`; this module only parses it
 
 from __future__ import annotations
 
+import functools
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -317,10 +319,14 @@ def pose_from_bvh(text: str, *, where: str = "bvh", frame: int = 0, model: BodyM
     return poses_from_bvh(text, [frame], where=where, model=model, floor=floor, **retarget_kw)[0]
 
 
-def poses_from_bvh(text: str, frames, *, where: str = "bvh", model: BodyModel | None = None, floor: bool = True, scale: float = 1.0, **retarget_kw) -> list[Pose]:
+def poses_from_bvh(text: str, frames, *, where: str = "bvh", **kw) -> list[Pose]:
     """Several frames (indices from 0) of a BVH text, the file parsed once."""
+    return poses_from_skeleton(parse_skeleton(text, where), frames, where=where, **kw)
+
+
+def poses_from_skeleton(sk: Skeleton, frames, *, where: str = "bvh", model: BodyModel | None = None, floor: bool = True, scale: float = 1.0, **retarget_kw) -> list[Pose]:
+    """Poses of a parsed file: dessin's own layout exactly, any other skeleton retargeted (``skeleton_map``, ``up``)."""
     model = model or default_model()
-    sk = parse_skeleton(text, where)
     for k in frames:
         if not 0 <= k < sk.n_frames:
             raise UserError(f"--frame {k}: the file has {sk.n_frames} frame(s), numbered from 0", where=where)
@@ -371,16 +377,32 @@ def read_text(path) -> str:
         raise UserError(cannot_read(e), where=str(path)) from None
 
 
+def skeleton(path) -> Skeleton:
+    """The parsed file, kept while the file is unchanged: one frame at a time (``dessin batch``) parses it once."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise UserError("no such file", where=str(path)) from None
+    except OSError as e:
+        raise UserError(cannot_read(e), where=str(path)) from None
+    return _parsed(os.path.abspath(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=4)
+def _parsed(path: str, mtime_ns: int, size: int) -> Skeleton:
+    return parse_skeleton(read_text(path), path)
+
+
 def load(path, frame: int = 0, **kw) -> Pose:
-    """Frame ``frame`` (from 0) of a BVH file as a pose (see :func:`poses_from_bvh` for the options)."""
-    return pose_from_bvh(read_text(path), where=str(path), frame=frame, **kw)
+    """Frame ``frame`` (from 0) of a BVH file as a pose (see :func:`poses_from_skeleton` for the options)."""
+    return poses_from_skeleton(skeleton(path), [frame], where=str(path), **kw)[0]
 
 
 def load_frames(path, frames, **kw) -> list[Pose]:
-    """Several frames of a BVH file, parsed once."""
-    return poses_from_bvh(read_text(path), list(frames), where=str(path), **kw)
+    """Several frames of a BVH file."""
+    return poses_from_skeleton(skeleton(path), list(frames), where=str(path), **kw)
 
 
 def frame_count(path) -> int:
     """How many MOTION frames a BVH file holds."""
-    return parse_skeleton(read_text(path), str(path)).n_frames
+    return skeleton(path).n_frames
