@@ -141,8 +141,8 @@ class Source:
     units: str
     turn: np.ndarray  # (3, 3) file axes -> dessin axes
     scale: float  # file units -> dessin metres (leg-length ratio)
+    fractions: tuple[float, float]  # where dessin's abdomen and thorax joints lie along the spine chain
     foot_floor: dict[str, float] = field(default_factory=dict)  # lowest height in the clip (dessin m) of ankle, toe
-    fractions: tuple[float, float] = (0.34, 0.73)
 
     def landmarks(self, frames) -> dict[str, np.ndarray]:
         """Landmarks ``(F, 3)`` in dessin's axes and scale (heights from the file's zero), plus ``abdomen``, ``thorax``."""
@@ -159,6 +159,29 @@ class Source:
         return lm
 
 
+# Optional landmarks and the landmark their segment starts from.
+SEGMENT_BASE = {"toe": "ankle", "toe_end": "ankle", "hand": "wrist", "clavicle": "shoulder", "head_top": "head"}
+
+
+def _lengthy(sk: Skeleton, nodes: dict[str, int], raw: np.ndarray, leg: float) -> dict[str, int]:
+    """``nodes`` without optional landmarks at their segment's base (a finger base at the wrist), which tell
+    no direction; such a node's only child stands in for it where there is one."""
+    out = dict(nodes)
+    for lm in nodes:
+        side = lm[-2:] if lm[-2:] in ("_l", "_r") else ""
+        base = SEGMENT_BASE.get(lm[: len(lm) - len(side)])
+        ref = nodes.get(f"{base}{side}") if base else None
+        if ref is None:
+            continue
+        while np.median(np.linalg.norm(raw[:, out[lm]] - raw[:, ref], axis=-1)) < MIN_SEGMENT * leg:
+            child = only_child(sk, out[lm]) if not lm.startswith("clavicle") else None
+            if child is None:
+                del out[lm]
+                break
+            out[lm] = child
+    return out
+
+
 def analyse(sk: Skeleton, model: BodyModel, *, where: str, skeleton_map: dict | None = None, up: str | None = None) -> Source:
     scheme, nodes = match(sk, where=where, skeleton_map=skeleton_map)
     spine = spine_chain(sk, nodes, where)
@@ -170,19 +193,7 @@ def analyse(sk: Skeleton, model: BodyModel, *, where: str, skeleton_map: dict | 
     leg = _leg_length(raw, nodes)
     if leg <= 0:
         raise UserError("the legs have no length (hip, knee and ankle at one point)", where=where)
-    src = Source(sk, where, scheme, nodes, spine, up, detect_units(leg), axes_turn(up), model_leg_length(model) / leg, fractions=_spine_fractions(model))
-    # An optional landmark at its segment's base (a finger base at the wrist) tells no direction:
-    # its only child may, else it is dropped.
-    base = {"toe": "ankle", "toe_end": "ankle", "hand": "wrist", "clavicle": "shoulder"}
-    for lm in list(nodes):
-        stem = lm[:-2] if lm[-2:] in ("_l", "_r") else lm
-        ref = f"{base[stem]}{lm[-2:]}" if stem in base else ("head" if lm == "head_top" else None)
-        while ref and np.median(np.linalg.norm(raw[:, src.nodes[lm]] - raw[:, nodes[ref]], axis=-1)) < MIN_SEGMENT * leg:
-            child = only_child(sk, src.nodes[lm]) if stem != "clavicle" else None
-            if child is None:
-                del src.nodes[lm]
-                break
-            src.nodes[lm] = child
+    src = Source(sk, where, scheme, _lengthy(sk, nodes, raw, leg), spine, up, detect_units(leg), axes_turn(up), model_leg_length(model) / leg, _spine_fractions(model))
     heights = np.einsum("j,fnj->fn", src.turn[2], raw) * src.scale
     for lm in ("ankle", "toe", "toe_end"):
         cols = [src.nodes[f"{lm}_{s}"] for s in SIDES if f"{lm}_{s}" in src.nodes]
