@@ -38,16 +38,20 @@ NAMES = {
 # Where each tip (End Site) lies in its body's frame.
 TIPS = {"head": [0.0, 0.0, 0.185], "hand_l": [0.0, 0.0, -0.17], "hand_r": [0.0, 0.0, -0.17], "foot_l": [0.19, 0.0, -0.064], "foot_r": [0.19, 0.0, -0.064]}
 UNITS = {"m": 1.0, "cm": 0.01, "inch": 0.0254}
+MIXED = ("ZXY", "XYZ", "ZYX", "YXZ", "YZX", "XZY")
 
 
 @dataclass
 class Convention:
     names: str = "mixamo"
-    order: str = "ZXY"  # rotation channel order, intrinsic (BVH's reading)
+    order: str = "ZXY"  # rotation channel order, intrinsic (BVH's reading); "mixed": a different one node by node
     unit: str = "cm"
     up: str = "Y"  # Y: the file's X is dessin's Y, its Y dessin's Z, its Z dessin's X (forward)
     rest: str = "T"
     size: float = 1.0  # the performer's size relative to dessin's body
+
+    def order_of(self, i: int) -> str:
+        return MIXED[i % len(MIXED)] if self.order == "mixed" else self.order
 
     def node(self, body: str) -> str:
         prefix, names, sides = NAMES[self.names]
@@ -81,7 +85,6 @@ def write(poses, conv: Convention) -> str:
     children = {i: [k for k in range(MODEL.n_bodies) if MODEL.parent[k] == i] for i in range(MODEL.n_bodies)}
     order: list[int] = []
     lines = ["HIERARCHY"]
-    chans = " ".join(f"{a}rotation" for a in conv.order)
 
     def vec(v):
         return " ".join(f"{x:.10f}" for x in v)
@@ -94,6 +97,7 @@ def write(poses, conv: Convention) -> str:
         lines.append(f"{pad}{'ROOT' if i == 0 else 'JOINT'} {conv.node(name)}")
         lines.append(pad + "{")
         lines.append(f"{pad}  OFFSET {vec(to_file @ offset * per)}")
+        chans = " ".join(f"{a}rotation" for a in conv.order_of(i))
         lines.append(f"{pad}  CHANNELS {6 if i == 0 else 3} {'Xposition Yposition Zposition ' if i == 0 else ''}{chans}")
         for k in children[i]:
             node(k, depth + 1)
@@ -113,6 +117,6 @@ def write(poses, conv: Convention) -> str:
             local = world[i] if i == 0 else world[MODEL.parent[i]].inv() * world[i]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # gimbal lock in some orders: any one solution is the same rotation
-                values += list(local.as_euler(conv.order, degrees=True))
+                values += list(local.as_euler(conv.order_of(i), degrees=True))
         lines.append(" ".join(f"{v:.10f}" for v in values))
     return "\n".join(lines) + "\n"

@@ -65,6 +65,7 @@ CONVENTIONS = [
     Convention("biovision", "ZXY", "inch", "Y", "zero"),
     Convention("smpl", "XYZ", "m", "Y", "A"),
     Convention("blender", "YXZ", "m", "Z", "A"),
+    Convention("biped", "mixed", "cm", "Y", "random"),
 ]
 
 
