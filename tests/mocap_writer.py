@@ -28,7 +28,7 @@ MODEL = default_model()
 
 # dessin body -> node name, per naming scheme ({s}: the scheme's side word).
 NAMES = {
-    "mixamo": ("mixamorig:", {"pelvis": "Hips", "abdomen": "Spine", "thorax": "Spine1", "neck": "Neck", "head": "Head", "clavicle": "{s}Shoulder", "upper_arm": "{s}Arm", "forearm": "{s}ForeArm", "hand": "{s}Hand", "thigh": "{s}UpLeg", "shank": "{s}Leg", "foot": "{s}Foot"}, ("Left", "Right")),
+    "mixamo": ("mixamorig:", {"pelvis": "Hips", "abdomen": "Spine", "thorax": "Spine1", "neck": "Neck", "head": "Head", "clavicle": "{s}Shoulder", "upper_arm": "{s}Arm", "forearm": "{s}ForeArm", "hand": "{s}Hand", "thigh": "{s}UpLeg", "shank": "{s}Leg", "foot": "{s}Foot", "eye": "{s}Eye"}, ("Left", "Right")),
     "biovision": ("", {"pelvis": "Hips", "abdomen": "Chest", "thorax": "Chest2", "neck": "Neck", "head": "Head", "clavicle": "{s}Collar", "upper_arm": "{s}Shoulder", "forearm": "{s}Elbow", "hand": "{s}Wrist", "thigh": "{s}Hip", "shank": "{s}Knee", "foot": "{s}Ankle"}, ("Left", "Right")),
     "smpl": ("", {"pelvis": "Pelvis", "abdomen": "Spine1", "thorax": "Spine3", "neck": "Neck", "head": "Head", "clavicle": "{s}_Collar", "upper_arm": "{s}_Shoulder", "forearm": "{s}_Elbow", "hand": "{s}_Wrist", "thigh": "{s}_Hip", "shank": "{s}_Knee", "foot": "{s}_Ankle"}, ("L", "R")),
     "blender": ("", {"pelvis": "spine", "abdomen": "spine.001", "thorax": "spine.003", "neck": "neck", "head": "head", "clavicle": "shoulder.{s}", "upper_arm": "upper_arm.{s}", "forearm": "forearm.{s}", "hand": "hand.{s}", "thigh": "thigh.{s}", "shank": "shin.{s}", "foot": "foot.{s}"}, ("L", "R")),
@@ -37,6 +37,7 @@ NAMES = {
 }
 # Where each tip (End Site) lies in its body's frame.
 TIPS = {"head": [0.0, 0.0, 0.185], "hand_l": [0.0, 0.0, -0.17], "hand_r": [0.0, 0.0, -0.17], "foot_l": [0.19, 0.0, -0.064], "foot_r": [0.19, 0.0, -0.064]}
+EYE = [0.08, 0.032, 0.075]  # the left eye in the head's frame
 UNITS = {"m": 1.0, "cm": 0.01, "inch": 0.0254}
 MIXED = ("ZXY", "XYZ", "ZYX", "YXZ", "YZX", "XZY")
 
@@ -101,6 +102,10 @@ def write(poses, conv: Convention) -> str:
         lines.append(f"{pad}  CHANNELS {6 if i == 0 else 3} {'Xposition Yposition Zposition ' if i == 0 else ''}{chans}")
         for k in children[i]:
             node(k, depth + 1)
+        if name == "head" and "eye" in NAMES[conv.names][1]:  # eyes: joints without channels, as Mixamo's never turn
+            for s, sign in (("l", 1.0), ("r", -1.0)):
+                eye = rest[i].apply(np.multiply(EYE, [1.0, sign, 1.0]))
+                lines.extend([f"{pad}  JOINT {conv.node('eye_' + s)}", pad + "  {", f"{pad}    OFFSET {vec(to_file @ eye * per)}", f"{pad}    CHANNELS 0", pad + "  }"])
         if name in TIPS:
             tip = rest[i].apply(TIPS[name])
             lines.extend([f"{pad}  End Site", pad + "  {", f"{pad}    OFFSET {vec(to_file @ tip * per)}", pad + "  }"])

@@ -85,6 +85,17 @@ def test_every_segment_points_as_in_the_mocap(conv):
     assert (src["units"], src["up"]) == (conv.unit, conv.up)
 
 
+def test_the_eyes_turn_the_head():
+    """Mixamo's eyes fix the head's turn, which its top alone leaves open."""
+    rot, _ = scalar_fk(REACHING.root_position, REACHING.root_rotation, REACHING.joints)
+    got = imported(Convention("mixamo", "ZXY", "cm", "Y", "T"))
+    mine, _ = scalar_fk(got.root_position, got.root_rotation, got.joints)
+    head = MODEL.body_index("head")
+    assert ((mine[0].inv() * mine[head]).inv() * (rot[0].inv() * rot[head])).magnitude() < np.deg2rad(1.0)
+    blind = imported(Convention("biovision", "ZXY", "cm", "Y", "T"))  # no eyes: the head keeps the neck's turn
+    assert abs(blind.joint(MODEL, "head")[0]) < np.deg2rad(1.0)
+
+
 def test_the_rest_pose_does_not_leak_in():
     """The same motion from T-pose, A-pose, arms-down and randomly turned rest skeletons gives one dessin pose."""
     poses = [imported(Convention("mixamo", "ZXY", "cm", "Y", rest)) for rest in ("T", "A", "zero", "random")]

@@ -4,9 +4,9 @@ A naming scheme of ``data/bvh_skeletons.toml`` (Mixamo, Biovision, SMPL,
 Blender ...) is recognised by its patterns, or a ``--map`` file names the
 nodes. Landmarks are named like dessin's joints: ``hip_l``, ``knee_l``,
 ``ankle_l``, ``shoulder_l``, ``elbow_l``, ``wrist_l`` (required, both sides),
-``neck``, ``head``, ``head_top``, ``clavicle_l``, ``toe_l`` (the ball of the
-foot; ``toe_end_l`` when only the foot's End Site is known) and ``hand_l``
-(the knuckles). The spine is the chain of nodes from the joint above both
+``neck``, ``head``, ``head_top``, ``eye_l``, ``clavicle_l``, ``toe_l`` (the
+ball of the foot; ``toe_end_l`` when only the foot's End Site is known) and
+``hand_l`` (the knuckles). The spine is the chain of nodes from the joint above both
 hips up to the neck, whatever its length.
 """
 
@@ -95,19 +95,25 @@ def only_child(sk: Skeleton, i: int) -> int | None:
     return kids[0] if len(kids) == 1 else None
 
 
+def tip(sk: Skeleton, i: int) -> int | None:
+    """What lies beyond node ``i``: its End Site, else its only child."""
+    ends = [k for k, p in enumerate(sk.parent) if p == i and sk.end_site[k]]
+    return ends[0] if ends else only_child(sk, i)
+
+
 def _complete(sk: Skeleton, nodes: dict[str, int]) -> dict[str, int]:
     """Optional landmarks the names did not give, from the tree: an End Site or only child, a clavicle as the shoulder's parent."""
     nodes = dict(nodes)
     spine = set(_ancestors(sk, spine_top(sk, nodes)))
     for s in SIDES:
-        if f"toe_{s}" not in nodes and (k := only_child(sk, nodes[f"ankle_{s}"])) is not None:
+        if f"toe_{s}" not in nodes and (k := tip(sk, nodes[f"ankle_{s}"])) is not None:
             nodes[f"toe_end_{s}"] = k
-        if f"hand_{s}" not in nodes and (k := only_child(sk, nodes[f"wrist_{s}"])) is not None:
+        if f"hand_{s}" not in nodes and (k := tip(sk, nodes[f"wrist_{s}"])) is not None:
             nodes[f"hand_{s}"] = k
         parent = sk.parent[nodes[f"shoulder_{s}"]]
         if f"clavicle_{s}" not in nodes and parent >= 0 and parent not in spine:
             nodes[f"clavicle_{s}"] = parent
-    if "head" in nodes and "head_top" not in nodes and (k := only_child(sk, nodes["head"])) is not None:
+    if "head" in nodes and "head_top" not in nodes and (k := tip(sk, nodes["head"])) is not None:
         nodes["head_top"] = k
     return nodes
 

@@ -242,7 +242,8 @@ def _pairs(model: BodyModel, body: str, lm: dict[str, np.ndarray], points: dict)
     if body == "neck":
         return [(ez, _unit(lm["head"] - lm["neck"]), 1.0)] if "head" in lm else []
     if body == "head":
-        return [(ez, _unit(lm["head_top"] - lm["head"]), 1.0)] if "head_top" in lm and "head" in lm else []
+        out = [(ez, _unit(lm["head_top"] - lm["head"]), 1.0)] if "head_top" in lm and "head" in lm else []
+        return out + ([(ey, _unit(lm["eye_l"] - lm["eye_r"]), 0.5)] if "eye_l" in lm and "eye_r" in lm else [])
     stem = body[:-2]
     if stem == "clavicle":
         along = _unit(model.offset[model.body_index(f"upper_arm_{side}")])  # the clavicle's own line to the shoulder
