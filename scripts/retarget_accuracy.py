@@ -50,6 +50,7 @@ def measure(path: Path, n_frames: int, model) -> dict:
         "skeleton": src.scheme,
         "units": src.units,
         "up": src.up,
+        "mirrored": src.mirrored,
         "channel_orders": sorted({"".join(c[0] for c in ch if c.endswith("rotation")) for ch in sk.channels if ch}),
         "frames": frames,
         "median_deg": float(np.median(every)),

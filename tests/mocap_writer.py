@@ -50,6 +50,7 @@ class Convention:
     up: str = "Y"  # Y: the file's X is dessin's Y, its Y dessin's Z, its Z dessin's X (forward)
     rest: str = "T"
     size: float = 1.0  # the performer's size relative to dessin's body
+    mirrored: bool = False  # a left-handed file: its first axis negated
 
     def order_of(self, i: int) -> str:
         return MIXED[i % len(MIXED)] if self.order == "mixed" else self.order
@@ -61,8 +62,9 @@ class Convention:
         return prefix + names[stem].replace("{s}", word)
 
     def file_axes(self) -> np.ndarray:
-        """Rows: dessin's X, Y, Z in the file's axes (dessin = turn @ file)."""
-        return {"Y": np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float), "Z": np.eye(3)}[self.up]
+        """``M`` with file coordinates = ``M @`` dessin coordinates."""
+        turn = {"Y": np.array([[0, 0, 1], [1, 0, 0], [0, 1, 0]], float), "Z": np.eye(3)}[self.up]
+        return np.diag([-1.0 if self.mirrored else 1.0, 1.0, 1.0]) @ turn.T
 
 
 def rest_rotations(rest: str, seed: int = 0) -> list[Rotation]:
@@ -80,7 +82,7 @@ def rest_rotations(rest: str, seed: int = 0) -> list[Rotation]:
 
 def write(poses, conv: Convention) -> str:
     """BVH text of ``poses`` (dessin Pose objects), one frame each, in the convention."""
-    to_file = conv.file_axes().T  # dessin -> file axes
+    to_file = conv.file_axes()
     per = conv.size / UNITS[conv.unit]
     rest = rest_rotations(conv.rest)
     children = {i: [k for k in range(MODEL.n_bodies) if MODEL.parent[k] == i] for i in range(MODEL.n_bodies)}
@@ -113,10 +115,10 @@ def write(poses, conv: Convention) -> str:
 
     node(0, 0)
     lines += ["MOTION", f"Frames: {len(poses)}", "Frame Time: 0.033333"]
-    turn = Rotation.from_matrix(conv.file_axes())
     for pose in poses:
         rot, org = scalar_fk(pose.root_position, pose.root_rotation, pose.joints)
-        world = [turn.inv() * rot[i] * rest[i].inv() * turn for i in range(MODEL.n_bodies)]  # the file's node frames
+        # The file's node frames: world rotations seen in the file's axes (a rotation even in mirrored axes).
+        world = [Rotation.from_matrix(to_file @ (rot[i] * rest[i].inv()).as_matrix() @ to_file.T) for i in range(MODEL.n_bodies)]
         values = list(to_file @ np.asarray(org[0]) * per)
         for i in order:
             local = world[i] if i == 0 else world[MODEL.parent[i]].inv() * world[i]

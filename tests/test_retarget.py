@@ -66,10 +66,11 @@ CONVENTIONS = [
     Convention("smpl", "XYZ", "m", "Y", "A"),
     Convention("blender", "YXZ", "m", "Z", "A"),
     Convention("biped", "mixed", "cm", "Y", "random"),
+    Convention("mixamo", "ZYX", "cm", "Y", "A", mirrored=True),
 ]
 
 
-@pytest.mark.parametrize("conv", CONVENTIONS, ids=lambda c: f"{c.names}-{c.order}-{c.unit}-{c.up}up-{c.rest}")
+@pytest.mark.parametrize("conv", CONVENTIONS, ids=lambda c: f"{c.names}-{c.order}-{c.unit}-{c.up}up-{c.rest}{'-mirrored' if c.mirrored else ''}")
 def test_every_segment_points_as_in_the_mocap(conv):
     got = imported(conv)
     errors = angle_errors(got, REACHING)
@@ -82,7 +83,7 @@ def test_every_segment_points_as_in_the_mocap(conv):
     assert turn.magnitude() < np.deg2rad(1.0)
     assert np.allclose(got.root_position, REACHING.root_position, atol=0.005)
     src = got.extra["source"]
-    assert (src["units"], src["up"]) == (conv.unit, conv.up)
+    assert (src["units"], src["up"], src["mirrored"]) == (conv.unit, conv.up, conv.mirrored)
 
 
 def test_the_eyes_turn_the_head():

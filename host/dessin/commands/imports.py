@@ -41,7 +41,7 @@ def _bvh(args) -> int:
 
 def _summary(file: str, poses, targets) -> str:
     src = poses[0].extra.get("source")
-    how = f"{src['skeleton']} skeleton, {src['units']}, {src['up']} up" if src else "dessin's own layout"
+    how = f"{src['skeleton']} skeleton, {src['units']}, {src['up']} up{', mirrored' if src['mirrored'] else ''}" if src else "dessin's own layout"
     if len(poses) == 1:
         contacts = ", ".join(c.body for c in poses[0].contacts) or "none"
         return f"{file}: {how}; frame {targets[0][0]} -> {targets[0][1]} (floor contacts: {contacts})"

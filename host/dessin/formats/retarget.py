@@ -15,6 +15,8 @@ the same motion:
    so that it becomes Z (a Y-up file's Z, its usual forward, becomes X). The
    file is scaled by the ratio of dessin's leg length (hip to ankle) to the
    skeleton's, so units never matter (the nearest common unit is reported).
+   A left-handed file (toes pointing backwards in its hips-and-spine frame)
+   is mirrored back.
 3. Fit: body by body from the pelvis outwards, each joint's ZXY angles are
    the least-squares fit of its segment's direction to the landmarks' (with a
    weaker pair fixing the twist: the bend plane of the next joint, the line
@@ -87,6 +89,15 @@ def detect_up(trunk: np.ndarray) -> str:
     return ("-" if d[k] < 0 else "") + AXIS_NAMES[k]
 
 
+def is_mirrored(raw: np.ndarray, nodes: dict[str, int]) -> bool:
+    """True when the file is left-handed: its toes point backwards in the frame its hips and
+    spine make (X = left x up), as in some exports from left-handed tools."""
+    left, right = raw[:, nodes["hip_l"]], raw[:, nodes["hip_r"]]
+    forward = np.cross(left - right, raw[:, nodes.get("neck", nodes["shoulder_l"])] - 0.5 * (left + right))
+    toes = [raw[:, nodes[f"{t}_{s}"]] - raw[:, nodes[f"ankle_{s}"]] for s in SIDES for t in ("toe", "toe_end") if f"{t}_{s}" in nodes]
+    return bool(toes) and float(np.mean([np.sum(forward * t, axis=-1) for t in toes])) < 0
+
+
 def detect_units(leg_file_units: float) -> str:
     units = dict(schemes()["units"])
     typical = units.pop("typical_leg_m")
@@ -139,10 +150,14 @@ class Source:
     spine: list[int]
     up: str
     units: str
-    turn: np.ndarray  # (3, 3) file axes -> dessin axes
+    turn: np.ndarray  # (3, 3) file axes -> dessin axes (a reflection for a left-handed file)
     scale: float  # file units -> dessin metres (leg-length ratio)
     fractions: tuple[float, float]  # where dessin's abdomen and thorax joints lie along the spine chain
     foot_floor: dict[str, float] = field(default_factory=dict)  # lowest height in the clip (dessin m) of ankle, toe
+
+    @property
+    def mirrored(self) -> bool:
+        return bool(np.linalg.det(self.turn) < 0)
 
     def landmarks(self, frames) -> dict[str, np.ndarray]:
         """Landmarks ``(F, 3)`` in dessin's axes and scale (heights from the file's zero), plus ``abdomen``, ``thorax``."""
@@ -193,7 +208,11 @@ def analyse(sk: Skeleton, model: BodyModel, *, where: str, skeleton_map: dict | 
     leg = _leg_length(raw, nodes)
     if leg <= 0:
         raise UserError("the legs have no length (hip, knee and ankle at one point)", where=where)
-    src = Source(sk, where, scheme, _lengthy(sk, nodes, raw, leg), spine, up, detect_units(leg), axes_turn(up), model_leg_length(model) / leg, _spine_fractions(model))
+    nodes = _lengthy(sk, nodes, raw, leg)
+    turn = axes_turn(up)
+    if is_mirrored(raw, nodes):  # mirror it back across the file's left-right plane
+        turn = turn @ np.diag(np.where(np.abs(turn[1]) > 0.5, -1.0, 1.0))
+    src = Source(sk, where, scheme, nodes, spine, up, detect_units(leg), turn, model_leg_length(model) / leg, _spine_fractions(model))
     heights = np.einsum("j,fnj->fn", src.turn[2], raw) * src.scale
     for lm in ("ankle", "toe", "toe_end"):
         cols = [src.nodes[f"{lm}_{s}"] for s in SIDES if f"{lm}_{s}" in src.nodes]
@@ -389,6 +408,6 @@ def poses(sk: Skeleton, frames: list[int], *, model: BodyModel, where: str, floo
         if floor:
             pose.contacts = contacts
         pose.name = f"frame {k} of {where}"
-        pose.extra["source"] = {"file": where, "frame": k, "skeleton": src.scheme, "units": src.units, "up": src.up}
+        pose.extra["source"] = {"file": where, "frame": k, "skeleton": src.scheme, "units": src.units, "up": src.up, "mirrored": src.mirrored}
         out.append(pose)
     return out
