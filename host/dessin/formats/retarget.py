@@ -283,8 +283,11 @@ def _pairs(model: BodyModel, body: str, lm: dict[str, np.ndarray], points: dict)
         out = [(-ez, a, 1.0), (ey, _unit(bend), float(np.linalg.norm(bend)))]
         return out + ([(ex, _unit(foot - a * (foot @ a)), 0.2)] if foot is not None else [])
     if stem == "shank":
+        # The knee is a hinge: once bent, the shank's direction fixes its twist, and the foot would
+        # only pull it off; nearly straight, the knee's z turns the shank about itself and the foot tells how far.
         a = _unit(g("ankle") - g("knee"))
-        return [(-ez, a, 1.0)] + ([(ex, _unit(foot - a * (foot @ a)), 0.2)] if foot is not None else [])
+        straight = max(0.0, 1.0 - float(np.linalg.norm(np.cross(_unit(g("knee") - g("hip")), a))) / 0.2)
+        return [(-ez, a, 1.0)] + ([(ex, _unit(foot - a * (foot @ a)), 0.2 * straight)] if foot is not None and straight > 0 else [])
     if stem == "foot" and toe:
         return [(_unit(points[toe[0]][1]), foot, 1.0)]
     return []
