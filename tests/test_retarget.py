@@ -118,9 +118,14 @@ def test_feet_on_the_floor_become_contacts():
     assert [c.body for c in imported(Convention(), lifted).contacts] == ["foot_l"]
 
 
-@pytest.mark.parametrize("names, scheme", [("mixamo", "mixamo/cmu"), ("biovision", "biovision"), ("smpl", "smpl"), ("blender", "blender"), ("biped", "3ds max biped")])
+@pytest.mark.parametrize(
+    "names, scheme",
+    [("mixamo", "mixamo/cmu"), ("biovision", "biovision"), ("smpl", "smpl"), ("blender", "blender"), ("biped", "3ds max biped"), ("unity", "unity"), ("daz", "daz"), ("smpl-x", "smpl-x"), ("cmu-asf", "cmu-asf")],
+)
 def test_each_naming_scheme_is_recognised(names, scheme):
-    assert imported(Convention(names, "ZXY", "cm", "Y", "T")).extra["source"]["skeleton"] == scheme
+    got = imported(Convention(names, "ZXY", "cm", "Y", "T"))
+    assert got.extra["source"]["skeleton"] == scheme
+    assert max(angle_errors(got, REACHING).values()) < 1.0
 
 
 def test_unknown_names_are_named_in_the_error_and_a_map_fixes_them(tmp_path):
