@@ -69,11 +69,13 @@ def _corners(bounds: np.ndarray) -> np.ndarray:
     return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 
 
-def fit(bounds, view: str = "front", aspect: float = 1.0, *, margin: float = 0.1, fov_deg: float = 28.0) -> Camera:
-    """A camera of the named ``view`` framing the box ``bounds`` ((2, 3) min, max)."""
+def fit(bounds, view: str = "front", aspect: float = 1.0, *, margin: float = 0.1, fov_deg: float = 28.0, direction=None) -> Camera:
+    """A camera of the named ``view`` framing the box ``bounds`` ((2, 3) min, max);
+    ``direction`` (target to eye) replaces the view's own where a scene needs another."""
     if view not in VIEWS:
         raise ValueError(f"unknown view {view!r}")
-    direction, up = (np.asarray(v, dtype=float) for v in VIEWS[view])
+    own, up = (np.asarray(v, dtype=float) for v in VIEWS[view])
+    direction = own if direction is None else np.array(direction, dtype=float)
     direction /= np.linalg.norm(direction)
     bounds = np.asarray(bounds, dtype=float)
     centre = bounds.mean(axis=0)

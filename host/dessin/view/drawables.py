@@ -4,19 +4,25 @@
 statics) into drawable layers, independent of OpenGL:
 
 - ``solid``: the figure (the suggested pose when there is one, else the input
-  pose) with joint balls coloured by effort, force arrows at the contact
-  points, the whole-body centre of mass and its drop line;
-- ``ghost``: the input pose, drawn translucent over the suggestion;
-- ``overlay``: flat translucent patches: the support polygon on the floor, the
-  non-floor contact surfaces, the COM's floor mark;
-- ``lines``: the floor grid and outlines.
+  pose) with joint balls coloured by effort, the loads it carries (a box, a
+  bag: view/props.py) and, with the statics shown, the contact points and the
+  centre of mass's drop line;
+- ``ghost``: the input pose, drawn translucent under the suggestion;
+- ``props``: the furniture the pose leans on (desk, chair, wall), translucent;
+- ``overlay``: flat translucent patches on the floor: the support polygon and
+  the centre of mass's floor mark (statics);
+- ``marks``: drawn through everything: force arrows, the centre of mass;
+- ``lines``: the floor grid and the support polygon's outline.
+
+``grid`` and ``show_statics`` leave out only the grid and only the statics
+(forces, contact points, centre of mass, its drop line and floor mark, the
+support polygon) respectively.
 
 World frame (DESIGN.md): X forward, Y left, Z up, metres. The floor is the
-lowest horizontal contact plane of the pose (z = 0 when it has none); other
-contact planes are drawn as patches around their contact points. A contact's
-plane passes through the body's lowest point along its normal (DESIGN.md);
-without statics the contact points drawn are the body's points within
-``ON_PLANE`` of that plane.
+lowest horizontal contact plane of the pose (z = 0 when it has none). A
+contact's plane passes through the body's lowest point along its normal
+(DESIGN.md); without statics the contact points drawn are the body's points
+within ``ON_PLANE`` of that plane.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.view import mesh as shapes
+from dessin.view.props import scene_props
 from dessin.model.body import BodyModel, default_model
 from dessin.model.kinematics import Frames, forward, whole_body_com
 from dessin.view.mannequin import BALL, Mannequin, default_mannequin, drawing_data
@@ -90,16 +97,21 @@ class ContactPlane:
 class Drawing:
     solid: Layer
     ghost: Layer | None
+    props: Layer  # translucent furniture
     overlay: Layer
     marks: Layer  # drawn last, through the figure: force arrows, the centre of mass
     lines: np.ndarray  # (L, 2, 3) segment end points
     line_colors: np.ndarray  # (L, 4)
-    bounds: np.ndarray  # (2, 3) figure bounding box (min, max), for the camera
+    bounds: np.ndarray  # (2, 3) the figures' bounding box (min, max)
+    scene_bounds: np.ndarray  # (2, 3) the figures, props and floor marks: what a camera frames
     floor_z: float
     com: np.ndarray  # (3,)
     support: np.ndarray  # (S, 3) support polygon on the floor, counter-clockwise (may be empty)
     com_inside: bool | None
     planes: list[ContactPlane] = field(default_factory=list)
+    figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the solid figure's vertices
+    focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # which of them belong to a target's body
+    focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # ... or to its parent
     has_effort: bool = False  # joint balls coloured by effort (statics known)
 
 
@@ -193,6 +205,8 @@ def build_drawing(
     *,
     statics: PoseStatics | None = None,
     ghost: bool = True,
+    grid: bool = True,
+    show_statics: bool = True,
     model: BodyModel | None = None,
     mannequin: Mannequin | None = None,
 ) -> Drawing:
@@ -209,7 +223,8 @@ def build_drawing(
     ball_rgb = np.broadcast_to(np.asarray(colors["ball"], float), (model.n_joints, 3))
     if statics is not None and statics.torque is not None:
         ball_rgb = effort_color(effort_ratio(model, statics.torque, statics.passive))
-    solid = [_figure(man, frames, [*colors["body"], 1.0], ball_rgb, 1)]
+    figure = _figure(man, frames, [*colors["body"], 1.0], ball_rgb, 1)
+    solid = [figure]
     extra_id = len(man.part_names) + 1
 
     ghost_layer = input_layer = None
@@ -220,7 +235,7 @@ def build_drawing(
         if ghost:
             ghost_layer = input_layer
 
-    pos = solid[0].positions
+    pos = figure.positions
     if input_layer is not None:
         pos = np.concatenate([pos, input_layer.positions])
     bounds = np.stack([pos.min(0), pos.max(0)])
@@ -228,7 +243,65 @@ def build_drawing(
     floor_z = min((float(p.point[2]) for p in planes if p.horizontal), default=0.0)
     floors = [p for p in planes if p.horizontal and abs(p.point[2] - floor_z) < ON_PLANE]
 
-    # Contact points, and one arrow per contact: the resultant at the centre of pressure.
+    furniture, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
+    com = whole_body_com(model, frames)[0]
+    overlay, lines, line_colors = [], [], []
+    if grid:
+        g, gc = _grid(com[:2], max(1.0, 0.6 + 0.5 * np.ptp(bounds[:, :2], axis=0).max()), floor_z)
+        lines.append(g)
+        line_colors.append(gc)
+    marks = Layer.empty()
+    support, com_inside = np.zeros((0, 3)), None
+    if show_statics:
+        arrows, extra_id = _contacts(statics, planes, solid, extra_id)
+        marks = Layer.join(arrows + [_com_marker(com, 0.028, extra_id)])
+        support, com_inside = _balance(com, floor_z, planes, floors, solid, overlay, lines, line_colors, extra_id)
+
+    scene_box = np.stack([bounds[0], bounds[1]])
+    scene_box[0, 2] = min(scene_box[0, 2], floor_z)
+    for la in (furniture, *solid[1:]):
+        if len(la.positions):
+            scene_box = np.stack([np.minimum(scene_box[0], la.positions.min(0)), np.maximum(scene_box[1], la.positions.max(0))])
+    if len(support):
+        scene_box[0, :2] = np.minimum(scene_box[0, :2], support[:, :2].min(0))
+        scene_box[1, :2] = np.maximum(scene_box[1, :2], support[:, :2].max(0))
+
+    held = [model.body_index(t.body) for t in pose.targets]
+    return Drawing(
+        solid=Layer.join(solid),
+        ghost=ghost_layer,
+        props=furniture,
+        overlay=Layer.join(overlay),
+        marks=marks,
+        lines=np.concatenate(lines) if lines else np.zeros((0, 2, 3)),
+        line_colors=np.concatenate(line_colors) if line_colors else np.zeros((0, 4)),
+        bounds=bounds,
+        scene_bounds=scene_box,
+        floor_z=floor_z,
+        com=com,
+        support=support,
+        com_inside=com_inside,
+        planes=planes,
+        has_effort=statics is not None and statics.torque is not None,
+        figure_points=figure.positions,
+        focus=np.isin(man.body, held),
+        focus_limb=np.isin(man.body, [*held, *model.parent[held]]),
+    )
+
+
+def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, int]:
+    """The props as layers: loads join ``solid``; furniture is returned (translucent). One part number per cuboid."""
+    furniture = []
+    for prop in scene_props(model, pose, frames, planes, floor_z, figure, figure_body):
+        for part in prop.parts:
+            layer = _layer(part, (*prop.rgb, prop.alpha), extra_id)
+            (solid if prop.solid else furniture).append(layer)
+            extra_id += 1
+    return Layer.join(furniture), extra_id
+
+
+def _contacts(statics, planes, solid, extra_id) -> tuple[list[Layer], int]:
+    """Contact points (into ``solid``) and one arrow per contact: the resultant at the centre of pressure."""
     if statics is not None:
         points, forces = np.asarray(statics.points), np.asarray(statics.forces)
         which = np.asarray(statics.contact) if statics.contact is not None else np.arange(len(points))
@@ -247,11 +320,11 @@ def build_drawing(
             continue
         centre = (w[:, None] * points[which == c]).sum(0) / w.sum()
         arrows.append(_layer(shapes.arrow(centre, centre + total * ARROW_M_PER_N, 0.008), ARROW_RGBA, extra_id + 1 + k))
-    extra_id += 2 + len(points)
+    return arrows, extra_id + 2 + len(points)
 
-    # Whole-body centre of mass, its drop line and floor mark, the support polygon.
-    com = whole_body_com(model, frames)[0]
-    marks = Layer.join(arrows + [_com_marker(com, 0.028, extra_id)])
+
+def _balance(com, floor_z, planes, floors, solid, overlay, lines, line_colors, extra_id):
+    """The centre of mass's drop line and floor mark and the support polygon; (support, com inside it)."""
     foot = np.array([com[0], com[1], floor_z])
     if com[2] - floor_z > 0.05:
         solid.append(_layer(shapes.arrow(com, foot + [0, 0, 0.004], 0.0035, head_fraction=0.04), (0.25, 0.25, 0.28, 1.0), extra_id + 1))
@@ -259,10 +332,6 @@ def build_drawing(
     on_floor = on_floor[np.abs(on_floor[:, 2] - floor_z) < ON_PLANE] if len(on_floor) else on_floor
     support = np.zeros((0, 3))
     com_inside = None
-    overlay = []
-    lines, line_colors = [_grid(com[:2], max(1.0, 0.6 + 0.5 * np.ptp(bounds[:, :2], axis=0).max()), floor_z)], []
-    line_colors = [lines[0][1]]
-    lines = [lines[0][0]]
     if len(on_floor) >= 3:
         hull = convex_hull_2d(on_floor[:, :2])
         if len(hull) >= 3:
@@ -275,32 +344,4 @@ def build_drawing(
             line_colors.append(col)
     mark = (0.15, 0.55, 0.30, 0.9) if com_inside in (True, None) else (0.85, 0.15, 0.12, 0.9)
     overlay.append(_layer(shapes.disc(foot + [0, 0, 0.003], (0, 0, 1), 0.03), mark, extra_id + 3))
-
-    for p in planes:
-        if p.horizontal and abs(p.point[2] - floor_z) < ON_PLANE:
-            continue
-        u, v, _ = shapes.frame_of(p.normal)
-        c = p.point + 0.002 * p.normal
-        corners = np.array([c + 0.22 * (a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-        if np.dot(np.cross(corners[1] - corners[0], corners[2] - corners[0]), p.normal) < 0:
-            corners = corners[::-1]
-        overlay.append(_layer(shapes.polygon(corners, p.normal), (0.55, 0.60, 0.70, 0.35), extra_id + 4))
-        seg, col = _ring(corners, (0.40, 0.44, 0.52, 1.0))
-        lines.append(seg)
-        line_colors.append(col)
-
-    return Drawing(
-        solid=Layer.join(solid),
-        ghost=ghost_layer,
-        overlay=Layer.join(overlay),
-        marks=marks,
-        lines=np.concatenate(lines),
-        line_colors=np.concatenate(line_colors),
-        bounds=bounds,
-        floor_z=floor_z,
-        com=com,
-        support=support,
-        com_inside=com_inside,
-        planes=planes,
-        has_effort=statics is not None and statics.torque is not None,
-    )
+    return support, com_inside

@@ -182,3 +182,23 @@ def polygon(points, normal) -> Mesh:
     n = len(pts)
     idx = np.stack([np.zeros(n - 2, int), np.arange(1, n - 1), np.arange(2, n)], -1)
     return Mesh(pts, np.broadcast_to(np.asarray(normal, float), pts.shape).copy(), idx)
+
+
+def cuboid(centre, half, frame=np.eye(3)) -> Mesh:
+    """A box of half-extents ``half`` along the rows of ``frame`` (flat faces: 4 vertices each, so
+    every edge is a crease)."""
+    c, h, f = np.asarray(centre, float), np.asarray(half, float), np.asarray(frame, float)
+    pos, nrm, idx = [], [], []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            n = sign * f[axis]
+            a, b = f[(axis + 1) % 3] * h[(axis + 1) % 3], f[(axis + 2) % 3] * h[(axis + 2) % 3]
+            centre_face = c + n * h[axis]
+            quad = [centre_face - a - b, centre_face + a - b, centre_face + a + b, centre_face - a + b]
+            if sign < 0:
+                quad = quad[::-1]  # counter-clockwise seen from outside
+            base = len(pos)
+            pos += quad
+            nrm += [n] * 4
+            idx += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    return Mesh(np.array(pos), np.array(nrm), np.array(idx, dtype=np.int64))

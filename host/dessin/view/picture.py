@@ -1,8 +1,9 @@
 """One call from poses to a picture: scene, camera, headless context, pixels.
 
-:func:`picture` is what ``dessin render`` and the tests use. The EGL context
-and the renderer are made once per process and reused (context creation is
-the slow part: ~0.3 s on llvmpipe; a picture is then tens of milliseconds).
+:func:`picture` is what ``dessin render`` and the tests use; :func:`sheet` puts
+the five named views of one scene into one picture. The EGL context and the
+renderer are made once per process and reused (context creation is the slow
+part: ~0.3 s on llvmpipe; a picture is then tens of milliseconds).
 """
 
 from __future__ import annotations
@@ -17,25 +18,71 @@ from dessin.view.render import Renderer, headless
 from dessin.optimize.objective import pose_statics
 from dessin.view.drawables import Drawing, build_drawing
 
+SHEET_VIEWS = ("front", "side", "back", "three-quarter", "top")
+
 
 @functools.cache
 def shared_renderer() -> Renderer:
     return Renderer(headless())
 
 
-def scene_for(pose: Pose, suggested: Pose | None = None, *, ghost: bool = True, statics: bool = True) -> Drawing:
+def scene_for(pose: Pose, suggested: Pose | None = None, *, ghost: bool = True, statics: bool = True, grid: bool = True) -> Drawing:
     shown = suggested if suggested is not None else pose
-    return build_drawing(pose, suggested, ghost=ghost, statics=pose_statics(pose, shown) if statics else None)
+    return build_drawing(pose, suggested, ghost=ghost, statics=pose_statics(pose, shown) if statics else None, show_statics=statics, grid=grid)
 
 
 def camera_for(scene: Drawing, view: str, size) -> cameras.Camera:
-    """A named view framing the figure and its floor marks."""
-    box = scene.bounds.copy()
-    box[0, 2] = min(box[0, 2], scene.floor_z)
-    if len(scene.support):
-        box[0, :2] = np.minimum(box[0, :2], scene.support[:, :2].min(0))
-        box[1, :2] = np.maximum(box[1, :2], scene.support[:, :2].max(0))
-    return cameras.fit(box, view, size[0] / size[1])
+    """A named view framing the whole scene: the figures, the props and the floor marks."""
+    return cameras.fit(scene.scene_bounds, view, size[0] / size[1], direction=view_direction(scene, view))
+
+
+TURNS_DEG = (0.0, 20.0, -20.0, 35.0, -35.0, 50.0, -50.0)  # a front, back or side view turns this far about Z ...
+HIDDEN = 0.35  # ... until no more than this fraction of the target bodies is behind the rest
+COVER_M = 0.03  # a vertex nearer the camera within this distance across the view hides one behind it
+
+
+def view_direction(scene: Drawing, view: str) -> np.ndarray:
+    """The named view's direction, turned where the scene needs it: the three-quarter view looks
+    from behind when a wall in front of the figure would stand between it and the camera; the
+    front, back and side views turn a little when the bodies the pose holds in place (its
+    targets: pose5's lifted foot) would hide behind the rest of the figure."""
+    direction = np.asarray(cameras.VIEWS[view][0], dtype=float)
+    if view == "three-quarter" and any(_faces_away(p.normal, direction) for p in scene.planes if not p.horizontal):
+        direction = direction * [-1.0, 1.0, 1.0]
+    if view in ("front", "back", "side") and scene.focus.any():
+        tried = []
+        for turn in TURNS_DEG:
+            d = _turned(direction, turn)
+            tried.append((_hidden_fraction(scene.figure_points, scene.focus, scene.focus_limb, d), d))
+            if tried[-1][0] <= HIDDEN:
+                break
+        direction = min(tried, key=lambda t: t[0])[1]
+    return direction
+
+
+def _turned(direction, degrees: float) -> np.ndarray:
+    a = np.deg2rad(degrees)
+    c, s = np.cos(a), np.sin(a)
+    return np.array([c * direction[0] - s * direction[1], s * direction[0] + c * direction[1], direction[2]])
+
+
+def _hidden_fraction(points: np.ndarray, focus: np.ndarray, limb: np.ndarray, direction) -> float:
+    """The fraction of the focus vertices that the vertices of bodies off its limb (``limb``: the
+    focus bodies and their parents, which meet them at the joint) cover seen from ``direction``."""
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    u = np.cross(d, [0.0, 0.0, 1.0])
+    u = u / np.linalg.norm(u) if np.linalg.norm(u) > 1e-9 else np.array([0.0, 1.0, 0.0])
+    v = np.cross(u, d)
+    plane = points @ np.stack([u, v]).T
+    depth = points @ d  # larger: nearer the camera
+    mine, rest = np.nonzero(focus)[0][::6], np.nonzero(~limb)[0][::3]
+    gap = np.linalg.norm(plane[mine, None, :] - plane[None, rest, :], axis=2)
+    covered = (gap < COVER_M) & (depth[None, rest] > depth[mine, None] + COVER_M)
+    return float(covered.any(axis=1).mean())
+
+
+def _faces_away(normal, direction) -> bool:
+    return float(np.dot(normal[:2], direction[:2])) < -0.3
 
 
 def picture(
@@ -47,12 +94,14 @@ def picture(
     style: str = "shaded",
     ghost: bool = True,
     statics: bool = True,
+    grid: bool | None = None,
     legend: bool = True,
 ) -> np.ndarray:
     """``(H, W, 3)`` uint8 picture of ``pose`` (ghosted under ``suggested`` if given).
 
-    With statics (the pose has contacts) the shaded style gets the effort legend."""
-    scene = scene_for(pose, suggested, ghost=ghost, statics=statics)
+    ``grid``: the floor grid; by default in the shaded style only (line art has none unless
+    asked). With statics (the pose has contacts) the shaded style gets the effort legend."""
+    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=style == "shaded" if grid is None else grid)
     image = shared_renderer().image(scene, camera_for(scene, camera, size), size, style)
     if legend and style == "shaded" and scene.has_effort:
         from dessin.view.legend import draw_legend

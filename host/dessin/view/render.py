@@ -137,31 +137,42 @@ void main() {
 _EDGE_FS = """
 #version 330
 uniform sampler2D g;
-uniform sampler2D cover;   // the solid figure's buffer: the ghost's lines stay out of it
-uniform int use_cover;
+uniform sampler2D cover;   // the solid figure's buffer
+uniform int use_cover;     // 1: no lines inside the solid figure (the ghost); 2: none behind it (props)
+uniform int own_side;      // 1: silhouettes on the object's side only (thin lines)
+uniform int dashed;        // 1: dashes along the line
 uniform vec3 ink;
+uniform float strength;    // the lines' opacity
 uniform float crease;   // cos of the angle between neighbouring normals that counts as an edge
 in vec2 uv;
 out vec4 f_color;
 vec3 normal_of(vec4 s) { return vec3(s.xy, sqrt(max(0.0, 1.0 - dot(s.xy, s.xy)))); }
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
-    if (use_cover == 1 && texelFetch(cover, p, 0).w != 0.0) discard;
     vec4 c = texelFetch(g, p, 0);
+    vec4 s = texelFetch(cover, p, 0);
+    if (use_cover == 1 && s.w != 0.0) discard;
+    if (use_cover == 2 && s.w != 0.0 && (c.w == 0.0 || s.z < c.z)) discard;
+    if (own_side == 1 && c.w == 0.0) discard;
     vec3 cn = normal_of(c);
-    float e = 0.0;
+    float across_x = 0.0, across_y = 0.0;   // edge found towards the x / the y neighbours
     for (int i = 0; i < 4; i++) {
         ivec2 o = (i == 0) ? ivec2(1, 0) : (i == 1) ? ivec2(-1, 0) : (i == 2) ? ivec2(0, 1) : ivec2(0, -1);
         vec4 q = texelFetch(g, p + o, 0);
+        float e = 0.0;
         if (q.w != c.w) {
             // silhouettes, and part boundaries on the nearer side only (one line, not two)
-            if (c.w == 0.0 || q.w == 0.0 || c.z <= q.z + 1e-4) e += 0.5;
+            if (c.w == 0.0 || q.w == 0.0 || c.z <= q.z + 1e-4) e = 0.5;
         } else if (c.w != 0.0) {
-            if (abs(q.z - c.z) > 0.04 * c.z) e += 0.5;
-            else if (dot(normal_of(q), cn) < crease) e += 0.35;
+            if (abs(q.z - c.z) > 0.04 * c.z) e = 0.5;
+            else if (dot(normal_of(q), cn) < crease) e = 0.35;
         }
+        if (i < 2) across_x += e; else across_y += e;
     }
-    f_color = vec4(ink, min(e, 1.0));
+    float e = min(across_x + across_y, 1.0);
+    // A line found across x runs along y: dash it by y (and the other way), so any direction is dashed.
+    if (dashed == 1 && e > 0.0 && ((across_x >= across_y ? p.y : p.x) / 5) % 2 == 1) discard;
+    f_color = vec4(ink, e * strength);
 }
 """
 
@@ -280,7 +291,7 @@ class Renderer:
         self.far = ctx.program(vertex_shader=_FAR_VS, fragment_shader=_FAR_FS)
         self.far_vao = ctx.vertex_array(self.far, [(quad, "2f", "in_xy")])
         programs = {"shaded": self.shaded, "gbuffer": self.gbuffer}
-        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "overlay", "lines", "marks")}
+        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "overlay", "lines", "marks")}
         self._targets = {}
 
     # ------------------------------------------------------------ buffers
@@ -288,6 +299,7 @@ class Renderer:
     def _upload(self, scene: Drawing) -> None:
         self.meshes["solid"].upload(scene.solid)
         self.meshes["ghost"].upload(scene.ghost if scene.ghost is not None else Layer.empty())
+        self.meshes["props"].upload(scene.props)
         self.meshes["overlay"].upload(scene.overlay)
         self.meshes["marks"].upload(scene.marks)
         n = len(scene.lines)
@@ -339,13 +351,14 @@ class Renderer:
         self._upload(scene)
         self._uniforms(camera, size, scene)
         if style == "shaded":
-            self._draw_shaded(fbo, scene)
+            self._draw_shaded(fbo, size, scene, camera.matrix(size[0] / size[1]))
         else:
             self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]))
         ctx.disable(mgl.BLEND | mgl.DEPTH_TEST)
 
-    def _draw_shaded(self, fbo, scene: Drawing) -> None:
+    def _draw_shaded(self, fbo, size, scene: Drawing, camera_matrix) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
+        edges = self._gbuffers(size, ("props", "solid")) if m["props"].count else {}
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
         ctx.disable(mgl.DEPTH_TEST | mgl.CULL_FACE)
@@ -371,19 +384,31 @@ class Renderer:
         self.shaded["flat_color"].value = 0
         ctx.enable(mgl.CULL_FACE)
         if m["ghost"].count:
-            # The ghost's front-most surface, blended once (a depth pre-pass that keeps the
-            # colour, then an equal-depth pass); then the depth is cleared so that the
-            # solid figure lies wholly over it.
-            ctx.blend_func = mgl.ZERO, mgl.ONE
-            m["ghost"].draw("shaded", mgl.TRIANGLES)
-            ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
-            ctx.depth_func = "<="
-            m["ghost"].draw("shaded", mgl.TRIANGLES)
-            ctx.depth_func = "<"
+            # The ghost lies under the solid figure: drawn first, then the depth is cleared so
+            # that the solid figure covers it wholly.
+            self._front_surface("ghost")
             self._clear_depth(fbo)
         m["solid"].draw("shaded", mgl.TRIANGLES)
+        if m["props"].count:
+            # Furniture after the solid figure, against its depth: in front of the figure it
+            # tints it, behind the figure it is hidden; its edges make it readable.
+            self._front_surface("props")
+            ctx.disable(mgl.DEPTH_TEST)
+            self._edge_pass(fbo, edges["props"], edges["solid"], scene, camera_matrix, size, ink=(0.22, 0.24, 0.28), strength=0.75, cover_mode=2, own_side=True)
+            ctx.enable(mgl.DEPTH_TEST)
         ctx.disable(mgl.CULL_FACE)
         self._draw_marks()
+
+    def _front_surface(self, name: str) -> None:
+        """A translucent mesh as one blended layer: its front-most surface (a depth pre-pass that
+        keeps the colour, then an equal-depth pass), so where it overlaps itself it is not darker."""
+        ctx, mgl = self.ctx, self.mgl
+        ctx.blend_func = mgl.ZERO, mgl.ONE
+        self.meshes[name].draw("shaded", mgl.TRIANGLES)
+        ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
+        ctx.depth_func = "<="
+        self.meshes[name].draw("shaded", mgl.TRIANGLES)
+        ctx.depth_func = "<"
 
     def _clear_depth(self, fbo) -> None:
         # moderngl clears colour and depth together; a full-screen quad at the far plane
@@ -405,48 +430,60 @@ class Renderer:
         ctx.disable(mgl.CULL_FACE)
         ctx.enable(mgl.DEPTH_TEST)
 
-    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix) -> None:
-        ctx, mgl, m = self.ctx, self.mgl, self.meshes
-        ctx.disable(mgl.BLEND | mgl.CULL_FACE)
-        ctx.enable(mgl.DEPTH_TEST)
-        layers = [("ghost", (0.55, 0.65, 0.85), 0.5)] if m["ghost"].count else []
-        layers.append(("solid", (0.0, 0.0, 0.0), 0.35))
-        gbufs = []
-        ctx.enable(mgl.CULL_FACE)
-        for name, ink, crease in layers:
+    def _gbuffers(self, size, names) -> dict:
+        """Normal/depth/part-number buffers of the named meshes, each on its own (its own depth)."""
+        ctx, mgl = self.ctx, self.mgl
+        ctx.disable(mgl.BLEND)
+        ctx.enable(mgl.DEPTH_TEST | mgl.CULL_FACE)
+        out = {}
+        for name in names:
             gfbo, tex = self._gbuffer_target(size, name)
             gfbo.use()
             gfbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            m[name].draw("gbuffer", mgl.TRIANGLES)
-            gbufs.append((tex, ink, crease))
+            self.meshes[name].draw("gbuffer", mgl.TRIANGLES)
+            out[name] = tex
         ctx.disable(mgl.CULL_FACE)
+        return out
+
+    def _edge_pass(self, fbo, tex, cover, scene, camera_matrix, size, *, ink, crease=0.35, strength=1.0, cover_mode=0, own_side=False, dashed=False) -> None:
+        """Lines where ``tex``'s parts meet, turn or end; ``cover`` (the solid figure's buffer) hides some."""
+        mgl = self.mgl
+        fbo.use()
+        # Edges only where the scene is: a scissor box around its projected bounds.
+        fbo.scissor = _screen_box(scene.scene_bounds, camera_matrix, size)
+        tex.use(0)
+        cover.use(1)
+        e = self.edges
+        e["g"].value, e["cover"].value = 0, 1
+        e["use_cover"].value = cover_mode
+        e["own_side"].value, e["dashed"].value = int(own_side), int(dashed)
+        e["ink"].value, e["strength"].value, e["crease"].value = tuple(ink), strength, crease
+        self.edge_vao.render(mgl.TRIANGLE_STRIP)
+        fbo.scissor = None
+
+    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix) -> None:
+        ctx, mgl, m = self.ctx, self.mgl, self.meshes
+        names = [n for n in ("ghost", "props") if m[n].count] + ["solid"]
+        g = self._gbuffers(size, names)
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
+        ctx.enable(mgl.DEPTH_TEST)
         # The figure in white fills the depth buffer, so the grid hides behind it.
         self.shaded["flat_color"].value = 2
         self.shaded["flat_rgba"].value = (1.0, 1.0, 1.0, 1.0)
         m["solid"].draw("shaded", mgl.TRIANGLES)
-        self.shaded["flat_color"].value = 3  # the overlays in grey: a tracing picture is monochrome
+        self.shaded["flat_color"].value = 3  # line art: the grid and the support polygon's outline in grey
         ctx.enable(mgl.BLEND)
         ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
         ctx.depth_mask = False
-        m["lines"].draw("shaded", mgl.LINES)
-        m["overlay"].draw("shaded", mgl.TRIANGLES)
+        m["lines"].draw("shaded", mgl.LINES)  # (no fills: the overlay's patches are left out)
         ctx.depth_mask = True
         ctx.disable(mgl.DEPTH_TEST)
-        # Edges only where the figures are: a scissor box around their projected bounds.
-        fbo.scissor = _screen_box(scene.bounds, camera_matrix, size)
-        solid_tex = gbufs[-1][0]
-        for tex, ink, crease in gbufs:
-            tex.use(0)
-            solid_tex.use(1)
-            self.edges["g"].value = 0
-            self.edges["cover"].value = 1
-            self.edges["use_cover"].value = int(tex is not solid_tex)
-            self.edges["ink"].value = ink
-            self.edges["crease"].value = crease
-            self.edge_vao.render(mgl.TRIANGLE_STRIP)
-        fbo.scissor = None
+        if "ghost" in g:  # dashed grey, only outside the solid figure: what is traced inside it is the suggestion
+            self._edge_pass(fbo, g["ghost"], g["solid"], scene, camera_matrix, size, ink=(0.5, 0.5, 0.5), crease=0.5, cover_mode=1, dashed=True)
+        if "props" in g:  # thin grey lines, through the figure (props are see-through) but hidden behind it
+            self._edge_pass(fbo, g["props"], g["solid"], scene, camera_matrix, size, ink=(0.35, 0.35, 0.35), cover_mode=2, own_side=True)
+        self._edge_pass(fbo, g["solid"], g["solid"], scene, camera_matrix, size, ink=(0.0, 0.0, 0.0))
         self._draw_marks(flat_color=3)
 
     # ------------------------------------------------------------ offscreen
