@@ -94,6 +94,13 @@ root, J = build(base, [0, 0, 0.8], rot, STAND, FEET)
 out["pose2"] = doc("pose2", "2: holding a 10 kg box in front, spine upright", root, rot, J,
     [floor("foot_l"), floor("foot_r")], loads=[{"body": "hand_l", "mass": 5.0}, {"body": "hand_r", "mass": 5.0}])
 
+# 2b: the same box, carried: both hands held where they are (targets in x, y, z), so the
+# suggestion keeps the box in front of the body; the paper's pose2 lets the arms drop.
+out["pose2b"] = doc("pose2b", "2b: carrying a 10 kg box in front, the hands held in place", root, rot, J,
+    [floor("foot_l"), floor("foot_r")],
+    targets=[{"body": "hand_l", "axes": [1, 1, 1], "weight": 1000}, {"body": "hand_r", "axes": [1, 1, 1], "weight": 1000}],
+    loads=[{"body": "hand_l", "mass": 5.0}, {"body": "hand_r", "mass": 5.0}])
+
 # 3: reaching up with the right hand (held in z), leaning forward off balance.
 rot = [0, 0, 10]
 base = {"abdomen": [0, -5, 10], "thorax": [0, -5, 5], "shoulder_r": [0, -20, -150], "elbow_r": [0, 0, -10],

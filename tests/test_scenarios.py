@@ -86,3 +86,24 @@ def test_pose6_sits_on_the_thighs():
     f6 = _frames(load_pose("pose6"))
     seat = np.concatenate([_points(f6, t, ["back_upper", "back_lower"])[:, 2] for t in ("thigh_l", "thigh_r")])
     assert np.ptp(seat) < 0.02 and 0.35 < seat.mean() < 0.5
+
+
+def test_pose2b_keeps_the_box_carried_in_front():
+    """pose2b is pose2 with both hands held: its suggestion keeps the box out in front of the
+    body (the paper's pose2 lets the arms drop), and the picture draws it as one box."""
+    from dessin.optimize.methods import optimize
+    from dessin.view.drawables import build_drawing
+    from dessin.view.props import prop_data
+
+    before = load_pose("pose2b")
+    assert before.loads == load_pose("pose2").loads and not load_pose("pose2").targets
+    assert {t.body for t in before.targets} == {"hand_l", "hand_r"}
+    after = optimize(before)
+    f = _frames(after)
+    pelvis = f.origin[0, MODEL.body_index("pelvis")]
+    for hand in ("hand_l", "hand_r"):
+        grasp = _points(f, hand, ["grasp"])[0]
+        assert grasp[0] - pelvis[0] > 0.3, "the box stays out in front"
+        assert grasp[2] > pelvis[2] + 0.2, "at chest height, not dropped"
+    colors = build_drawing(before, after).solid.colors[:, :3]
+    assert np.isclose(colors, prop_data()["box"]["rgb"]).all(axis=1).sum() == 24, "one box (24 vertices), not two bags"
