@@ -111,6 +111,7 @@ class Drawing:
     planes: list[ContactPlane] = field(default_factory=list)
     figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the solid figure's vertices
     focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # which of them belong to a target's body
+    furniture: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (F, 2, 3) each piece's box
     focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # ... or to its parent
     has_effort: bool = False  # joint balls coloured by effort (statics known)
 
@@ -243,7 +244,7 @@ def build_drawing(
     floor_z = min((float(p.point[2]) for p in planes if p.horizontal), default=0.0)
     floors = [p for p in planes if p.horizontal and abs(p.point[2] - floor_z) < ON_PLANE]
 
-    furniture, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
+    furniture, boxes, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
     com = whole_body_com(model, frames)[0]
     overlay, lines, line_colors = [], [], []
     if grid:
@@ -284,20 +285,25 @@ def build_drawing(
         planes=planes,
         has_effort=statics is not None and statics.torque is not None,
         figure_points=figure.positions,
+        furniture=boxes,
         focus=np.isin(man.body, held),
         focus_limb=np.isin(man.body, [*held, *model.parent[held]]),
     )
 
 
-def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, int]:
-    """The props as layers: loads join ``solid``; furniture is returned (translucent). One part number per cuboid."""
-    furniture = []
+def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, np.ndarray, int]:
+    """The props as layers: loads join ``solid``; the furniture (translucent) is returned with each
+    piece's bounding box. One part number per cuboid."""
+    furniture, boxes = [], []
     for prop in scene_props(model, pose, frames, planes, floor_z, figure, figure_body):
         for part in prop.parts:
             layer = _layer(part, (*prop.rgb, prop.alpha), extra_id)
             (solid if prop.solid else furniture).append(layer)
             extra_id += 1
-    return Layer.join(furniture), extra_id
+        if not prop.solid:
+            pts = np.concatenate([part.positions for part in prop.parts])
+            boxes.append([pts.min(0), pts.max(0)])
+    return Layer.join(furniture), np.array(boxes).reshape(-1, 2, 3), extra_id
 
 
 def _contacts(statics, planes, solid, extra_id) -> tuple[list[Layer], int]:

@@ -29,7 +29,8 @@ def _font() -> dict[str, np.ndarray]:
     return glyphs
 
 
-def _text(img: np.ndarray, text: str, x: int, y: int, scale: int) -> None:
+def draw_text(img: np.ndarray, text: str, x: int, y: int, scale: int) -> None:
+    """``text`` in the 5x7 font into ``img`` (in place), top left at pixel (x, y)."""
     font = _font()
     for ch in text:
         g = font.get(ch)
@@ -50,7 +51,7 @@ def draw_legend(image: np.ndarray) -> np.ndarray:
     x0, y0 = 10 * s, h - 30 * s
     if x0 + bar_w + 20 * s > w or y0 < 12 * s:
         return img  # too small a picture for a legend
-    _text(img, "effort", x0, y0 - 10 * s, s)
+    draw_text(img, "effort", x0, y0 - 10 * s, s)
     ramp = (effort_color(np.linspace(0.0, 1.0, bar_w)) * 255).astype(np.uint8)
     img[y0 : y0 + bar_h, x0 : x0 + bar_w] = ramp[None]
     img[y0 - 1, x0 - 1 : x0 + bar_w + 1] = INK
@@ -61,5 +62,5 @@ def draw_legend(image: np.ndarray) -> np.ndarray:
         tx = x0 + int(frac * (bar_w - 1))
         img[y0 + bar_h : y0 + bar_h + 2 * s, tx] = INK
         width = len(label) * 6 * s - s
-        _text(img, label, min(max(tx - width // 2, 0), w - width), y0 + bar_h + 3 * s, s)
+        draw_text(img, label, min(max(tx - width // 2, 0), w - width), y0 + bar_h + 3 * s, s)
     return img

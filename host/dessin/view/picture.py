@@ -43,11 +43,11 @@ COVER_M = 0.03  # a vertex nearer the camera within this distance across the vie
 
 def view_direction(scene: Drawing, view: str) -> np.ndarray:
     """The named view's direction, turned where the scene needs it: the three-quarter view looks
-    from behind when a wall in front of the figure would stand between it and the camera; the
+    from behind when a desk or wall in front of the figure would stand between it and the camera; the
     front, back and side views turn a little when the bodies the pose holds in place (its
     targets: pose5's lifted foot) would hide behind the rest of the figure."""
     direction = np.asarray(cameras.VIEWS[view][0], dtype=float)
-    if view == "three-quarter" and any(_faces_away(p.normal, direction) for p in scene.planes if not p.horizontal):
+    if view == "three-quarter" and _in_the_way(scene, direction):
         direction = direction * [-1.0, 1.0, 1.0]
     if view in ("front", "back", "side") and scene.focus.any():
         tried = []
@@ -81,8 +81,14 @@ def _hidden_fraction(points: np.ndarray, focus: np.ndarray, limb: np.ndarray, di
     return float(covered.any(axis=1).mean())
 
 
-def _faces_away(normal, direction) -> bool:
-    return float(np.dot(normal[:2], direction[:2])) < -0.3
+IN_THE_WAY_M = 0.2  # furniture whose middle is this much nearer the camera than the figure's
+
+
+def _in_the_way(scene: Drawing, direction) -> bool:
+    """Whether a piece of furniture (a desk, a wall) stands between the figure and a camera looking from ``direction``."""
+    d = np.array([direction[0], direction[1], 0.0])
+    middle = scene.bounds.mean(0)
+    return any(float((box.mean(0) - middle) @ d) / np.linalg.norm(d) > IN_THE_WAY_M for box in scene.furniture)
 
 
 def picture(
@@ -108,3 +114,26 @@ def picture(
 
         image = draw_legend(image)
     return image
+
+
+def sheet(pose: Pose, suggested: Pose | None = None, *, size=(1280, 720), style: str = "shaded", ghost: bool = True, statics: bool = True, grid: bool | None = None, legend: bool = True) -> np.ndarray:
+    """The five named views of one scene in one ``(H, W, 3)`` picture: front, side and back
+    above, three-quarter (twice as wide) and top below, each labelled."""
+    from dessin.view.legend import draw_legend, draw_text
+
+    w, h = int(size[0]) // 3, int(size[1]) // 2
+    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=style == "shaded" if grid is None else grid)
+    renderer = shared_renderer()
+    out = np.full((2 * h, 3 * w, 3), 255, dtype=np.uint8)
+    tiles = [("front", 0, 0, w), ("side", 0, w, w), ("back", 0, 2 * w, w), ("three-quarter", h, 0, 2 * w), ("top", h, 2 * w, w)]
+    for view, y, x, tw in tiles:
+        out[y : y + h, x : x + tw] = renderer.image(scene, camera_for(scene, view, (tw, h)), (tw, h), style)
+        scale = max(1, round(h / 240))
+        draw_text(out, view, x + 6 * scale, y + 6 * scale, scale)
+    out[h - 1 : h + 1] = 160  # the tiles' borders, in grey (no colour in line art)
+    for x in (w, 2 * w):
+        out[:h, x - 1 : x + 1] = 160
+    out[h:, 2 * w - 1 : 2 * w + 1] = 160
+    if legend and style == "shaded" and scene.has_effort:
+        out[h:, : 2 * w] = draw_legend(out[h:, : 2 * w])
+    return out
