@@ -10,17 +10,23 @@ Styles:
 
 - ``shaded``: a key light from the viewer's upper left, a fill, a sky/ground
   ambient and a rim, on a soft gradient; a flat shadow of the figure on the
-  floor (MIN blending, so overlapping limbs do not darken it twice); the ghost
-  (input pose) drawn once at its front-most surface (a depth pre-pass),
-  blended, under the solid suggestion (the depth is reset between them); the
-  force arrows and the centre-of-mass sign last, through the figure.
-- ``outline``: black silhouette and part lines on white, for tracing: the
-  figure is drawn into a normal/depth/part-number buffer, and a screen pass
-  marks pixels whose neighbours belong to another part, lie at another depth
-  or turn sharply; the ghost's lines are drawn light blue-grey, only outside
-  the solid figure (so what is traced inside it is the suggestion alone);
-  the force arrows, support polygon, centre of mass and grid are drawn in
-  grey (their colours' luma, darkened), so the picture stays monochrome.
+  floor (MIN blending, so overlapping limbs do not darken it twice). Draw
+  order: the grid and floor patches; the ghost (input pose) as one blended
+  layer (its front-most surface: a depth pre-pass, then an equal-depth pass)
+  and the depth reset, so the solid suggestion lies wholly over it; the solid
+  figure and its loads; the furniture as one blended layer against the
+  figure's depth (in front of the figure it tints it, behind it it is
+  hidden), with its edges traced; the force arrows and the centre-of-mass sign
+  last, through the figure.
+- ``outline``: line art, black and grey on white: the figure, the ghost and
+  the furniture are each drawn into a normal/depth/part-number buffer, and a
+  screen pass marks pixels whose neighbours belong to another part, lie at
+  another depth or turn sharply: the figure's silhouette and creases in black;
+  the furniture's in thin grey (on its own side of each edge, hidden behind the
+  figure, seen through in front of it); the ghost's dashed grey, only outside
+  the solid figure (so what is traced inside it is the suggestion alone). No
+  fills: the statics marks in grey (their colours' luma, darkened), the grid
+  only when asked for.
 """
 
 from __future__ import annotations
