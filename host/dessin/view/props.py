@@ -35,7 +35,9 @@ from dessin.physics.constraints import compile_constraints
 from dessin.view import mesh as shapes
 
 SEAT_BODIES = ("pelvis", "thigh_l", "thigh_r")
+SEAT_FRONT_BODIES = ("shank_l", "shank_r")
 SAME_PLANE = 0.03  # m: contacts on parallel planes this close are one surface
+UPRIGHT = 0.3  # a wall whose normal's z is below this stands on the floor
 
 
 @functools.cache
@@ -149,16 +151,20 @@ def chair(seat: Plane, front: Plane | None, forward, figure: np.ndarray, floor_z
 
 
 def wall(surface: Plane, figure: np.ndarray, floor_z: float) -> Prop:
+    """A slab behind the contact plane, wider than the figure: standing on the floor when the plane
+    is upright (within UPRIGHT), else a board centred on the contacts (a ramp, a slanted wall)."""
     d = prop_data()["wall"]
     n = surface.normal
-    frame = np.stack([-n, *shapes.frame_of(-n)[:2]]) if abs(n[2]) > 0.3 else _frame(-n)
-    local = surface.touching @ frame.T
-    fl = figure @ frame.T
+    upright = abs(n[2]) < UPRIGHT
+    frame = _frame(-n) if upright else np.stack([-n, *shapes.frame_of(-n)[:2]])  # rows: into the wall, across, up it
+    local, fl = surface.touching @ frame.T, figure @ frame.T
     x0 = float(local[:, 0].mean())
     y_lo = min(local[:, 1].min(), fl[:, 1].min()) - d["margin_side"]
     y_hi = max(local[:, 1].max(), fl[:, 1].max()) + d["margin_side"]
-    z_lo = floor_z if abs(n[2]) <= 0.3 else local[:, 2].min() - d["height"] / 2
-    z_hi = max(floor_z + d["height"], local[:, 2].max() + 0.3) if abs(n[2]) <= 0.3 else local[:, 2].max() + d["height"] / 2
+    if upright:
+        z_lo, z_hi = floor_z, max(floor_z + d["height"], local[:, 2].max() + d["above_contact"])
+    else:
+        z_lo, z_hi = local[:, 2].min() - d["height"] / 2, local[:, 2].max() + d["height"] / 2
     slab = _box(frame, [x0, y_lo, z_lo], [x0 + d["thickness"], y_hi, z_hi])
     return Prop("wall", [slab], tuple(d["rgb"]), d["alpha"])
 
@@ -226,10 +232,12 @@ def scene_props(model: BodyModel, pose: Pose, frames: Frames, planes, floor_z: f
     forward = frames.rotation[0, 0][:, 0]  # the pelvis's X: the way the body faces
     props: list[Prop] = []
     for seat in seats:
-        fronts = [s for s in upright if {b[:5] for b in s.bodies} == {"shank"} and s.normal @ forward > 0.5]
-        front = min(fronts, key=lambda s: s.offset, default=None) if fronts else None
-        if front is not None:
-            front = Plane(front.normal, False, [b for s in fronts for b in s.bodies], np.vstack([s.touching for s in fronts]))
+        # The shanks against upright planes facing the way the sitter faces: the seat's front
+        # (both legs' planes as one; the front is at the rearmost of their points, so no shank goes into the seat).
+        fronts = [s for s in upright if set(s.bodies) <= set(SEAT_FRONT_BODIES) and s.normal @ forward > 0.5]
+        front = None
+        if fronts:
+            front = Plane(fronts[0].normal, False, [b for s in fronts for b in s.bodies], np.vstack([s.touching for s in fronts]))
             upright = [s for s in upright if s not in fronts]
         props.append(chair(seat, front, forward, figure, floor_z))
     com_xy = figure.mean(0)
