@@ -84,6 +84,9 @@ def test_render_options_on_the_command_line(tmp_path):
     bare = render("--no-statics")
     cyan = lambda im: ((im[..., 2] - im[..., 0] > 60) & (im[..., 1] - im[..., 0] > 40)).sum()  # noqa: E731  the force arrows
     assert cyan(shaded) > 30 and cyan(bare) == 0
+    whole = render("--sheet")
+    assert whole.shape == shaded.shape and (np.abs(whole - shaded).max(axis=2) > 30).mean() > 0.1
+    assert main(["render", "pose2", "--gallery", str(tmp_path)]) == 2, "the gallery makes its own file names"
 
 
 def test_sheet_has_the_five_views_of_the_scene():

@@ -121,14 +121,16 @@ def sheet(pose: Pose, suggested: Pose | None = None, *, size=(1280, 720), style:
     above, three-quarter (twice as wide) and top below, each labelled."""
     from dessin.view.legend import draw_legend, draw_text
 
-    w, h = int(size[0]) // 3, int(size[1]) // 2
+    width, height = int(size[0]), int(size[1])
+    w, h = width // 3, height // 2  # the last column and row take what the division leaves
     scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=style == "shaded" if grid is None else grid)
     renderer = shared_renderer()
-    out = np.full((2 * h, 3 * w, 3), 255, dtype=np.uint8)
-    tiles = [("front", 0, 0, w), ("side", 0, w, w), ("back", 0, 2 * w, w), ("three-quarter", h, 0, 2 * w), ("top", h, 2 * w, w)]
-    for view, y, x, tw in tiles:
-        out[y : y + h, x : x + tw] = renderer.image(scene, camera_for(scene, view, (tw, h)), (tw, h), style)
-        scale = max(1, round(h / 240))
+    out = np.full((height, width, 3), 255, dtype=np.uint8)
+    tiles = [("front", 0, 0, w, h), ("side", 0, w, w, h), ("back", 0, 2 * w, width - 2 * w, h),
+             ("three-quarter", h, 0, 2 * w, height - h), ("top", h, 2 * w, width - 2 * w, height - h)]
+    scale = max(1, round(h / 240))
+    for view, y, x, tw, th in tiles:
+        out[y : y + th, x : x + tw] = renderer.image(scene, camera_for(scene, view, (tw, th)), (tw, th), style)
         draw_text(out, view, x + 6 * scale, y + 6 * scale, scale)
     out[h - 1 : h + 1] = 160  # the tiles' borders, in grey (no colour in line art)
     for x in (w, 2 * w):
