@@ -96,3 +96,17 @@ def test_a_wall_in_front_tints_the_figure_and_a_wall_behind_does_not(renderer):
             assert np.abs(inside - a[wall_only].astype(int).mean(0)).max() > 20, "the figure stays visible through the wall"
         else:
             assert change.max() <= 1, "the wall behind the figure does not cover it"
+
+
+def test_pose4_three_quarter_view_shows_the_figure_and_its_hand_in_front_of_the_wall(renderer):
+    """The default view of pose4 looks from behind the figure, so the wall is the backdrop: the
+    figure's pixels, the hand on the wall among them, are as if there were no wall."""
+    from dessin.view.picture import camera_for
+
+    scene = build_drawing(load_pose("pose4"), grid=False, show_statics=False)
+    cam = camera_for(scene, "three-quarter", SIZE)
+    a, b = renderer.image(scene, cam, SIZE), renderer.image(_without_props(scene), cam, SIZE)
+    figure = binary_erosion(figure_mask(b), iterations=2)
+    assert figure.sum() > 1000
+    assert np.abs(a[figure].astype(int) - b[figure]).max() <= 1
+    assert _changed(a, b).mean() > 0.1, "and the wall is drawn behind it"

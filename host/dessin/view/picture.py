@@ -31,6 +31,11 @@ def scene_for(pose: Pose, suggested: Pose | None = None, *, ghost: bool = True, 
     return build_drawing(pose, suggested, ghost=ghost, statics=pose_statics(pose, shown) if statics else None, show_statics=statics, grid=grid)
 
 
+def default_grid(style: str, grid: bool | None) -> bool:
+    """The floor grid unless told: in the shaded style only (line art has none unless asked)."""
+    return style == "shaded" if grid is None else grid
+
+
 def camera_for(scene: Drawing, view: str, size) -> cameras.Camera:
     """A named view framing the whole scene: the figures, the props and the floor marks."""
     return cameras.fit(scene.scene_bounds, view, size[0] / size[1], direction=view_direction(scene, view))
@@ -107,7 +112,7 @@ def picture(
 
     ``grid``: the floor grid; by default in the shaded style only (line art has none unless
     asked). With statics (the pose has contacts) the shaded style gets the effort legend."""
-    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=style == "shaded" if grid is None else grid)
+    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=default_grid(style, grid))
     image = shared_renderer().image(scene, camera_for(scene, camera, size), size, style)
     if legend and style == "shaded" and scene.has_effort:
         from dessin.view.legend import draw_legend
@@ -123,7 +128,7 @@ def sheet(pose: Pose, suggested: Pose | None = None, *, size=(1280, 720), style:
 
     width, height = int(size[0]), int(size[1])
     w, h = width // 3, height // 2  # the last column and row take what the division leaves
-    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=style == "shaded" if grid is None else grid)
+    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=default_grid(style, grid))
     renderer = shared_renderer()
     out = np.full((height, width, 3), 255, dtype=np.uint8)
     tiles = [("front", 0, 0, w, h), ("side", 0, w, w, h), ("back", 0, 2 * w, width - 2 * w, h),
