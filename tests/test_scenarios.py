@@ -1,4 +1,4 @@
-"""The six shipped scenarios (the paper's Figure 4): they load cleanly and their contacts touch."""
+"""The shipped scenarios: the six of the paper's Figure 4 load cleanly and their contacts touch; pose2b carries pose2's box."""
 
 import warnings
 
