@@ -81,6 +81,8 @@ def _hidden_fraction(points: np.ndarray, focus: np.ndarray, limb: np.ndarray, di
     plane = points @ np.stack([u, v]).T
     depth = points @ d  # larger: nearer the camera
     mine, rest = np.nonzero(focus)[0][::6], np.nonzero(~limb)[0][::3]
+    lo, hi = plane[mine].min(0) - COVER_M, plane[mine].max(0) + COVER_M
+    rest = rest[np.all((plane[rest] > lo) & (plane[rest] < hi), axis=1)]  # only what can cover the focus
     gap = np.linalg.norm(plane[mine, None, :] - plane[None, rest, :], axis=2)
     covered = (gap < COVER_M) & (depth[None, rest] > depth[mine, None] + COVER_M)
     return float(covered.any(axis=1).mean())
