@@ -6,6 +6,7 @@ import numpy as np
 
 from dessin.view import png
 from dessin.model.body import default_model
+from dessin.model.kinematics import forward
 from dessin.optimize.objective import pose_statics
 from dessin.view.drawables import build_drawing, convex_hull_2d, inside_polygon
 from dessin.model.strength import effort_color, effort_ratio, joint_strengths
@@ -67,3 +68,17 @@ def test_png_round_trip(tmp_path):
     data = (tmp_path / "a.png").read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     assert np.array_equal(png.decode(data), img)
+
+
+def test_the_ghost_shows_the_parts_that_moved_and_nothing_else():
+    from dessin.view.mannequin import default_mannequin
+
+    model, man = default_model(), default_mannequin()
+    pose = standing()
+    moved = standing(hip_l=(0, 0, -60), knee_l=(0, 0, 80))
+    ghost = build_drawing(pose, moved).ghost
+    leg = np.isin(man.body, [model.body_index(b) for b in ("thigh_l", "shank_l", "foot_l")])
+    assert 0.8 * leg.sum() <= len(ghost.positions) <= leg.sum()
+    hip = forward(model, pose.root_position, pose.root_rotation, pose.joints).origin[0, model.body_index("thigh_l")]
+    assert (ghost.positions[:, 2] < hip[2] + 0.1).all(), "only the left leg: no fringe around the rest"
+    assert build_drawing(pose, pose.copy()).ghost is None, "nothing moved, no ghost"

@@ -7,7 +7,8 @@ statics) into drawable layers, independent of OpenGL:
   pose) with joint balls coloured by effort, the loads it carries (a box, a
   bag: view/props.py) and, with the statics shown, the contact points and the
   centre of mass's drop line;
-- ``ghost``: the input pose, drawn translucent under the suggestion;
+- ``ghost``: the input pose, drawn translucent under the suggestion: the parts
+  of it that moved (where the two poses agree it would be a fringe);
 - ``props``: the furniture the pose leans on (desk, chair, wall), translucent;
 - ``overlay``: flat translucent patches on the floor: the support polygon and
   the centre of mass's floor mark (statics);
@@ -45,6 +46,7 @@ ON_PLANE = 0.02  # m: a contact point this close to the floor counts for the sup
 HORIZONTAL = 0.95  # a contact normal with z above this is a floor-like plane
 ARROW_M_PER_N = 0.45 / 517.0  # body weight (52.7 kg) draws as a 0.45 m arrow
 GRID_STEP = 0.1  # m
+GHOST_MOVED_M = 0.02  # a part of the ghost shows when some point of it is this far from the suggestion's
 ARROW_RGBA = (0.05, 0.60, 0.66, 1.0)
 
 
@@ -171,6 +173,19 @@ def _figure(man: Mannequin, frames: Frames, rgba_body, ball_rgb, id_base: int) -
     return Layer(pos, nrm, colors, man.part + float(id_base), man.local.indices)
 
 
+def _moved(ghost: Layer, shown: Layer, part: np.ndarray) -> Layer | None:
+    """The ghost's parts that lie away from the same parts of the shown figure (the same mannequin,
+    so vertex k is the same point of both): where the two poses agree the ghost would only be a
+    fringe around the figure."""
+    far = np.linalg.norm(ghost.positions - shown.positions[: len(ghost.positions)], axis=1) > GHOST_MOVED_M
+    keep = np.isin(part, np.unique(part[far]))
+    if not keep.any():
+        return None
+    index = np.cumsum(keep) - 1
+    faces = ghost.indices[np.all(keep[ghost.indices], axis=1)]
+    return Layer(ghost.positions[keep], ghost.normals[keep], ghost.colors[keep], ghost.ids[keep], index[faces])
+
+
 def _grid(center_xy, half: float, z: float) -> tuple[np.ndarray, np.ndarray]:
     n = int(round(half / GRID_STEP))
     c = np.round(np.asarray(center_xy) / GRID_STEP) * GRID_STEP
@@ -234,7 +249,7 @@ def build_drawing(
         rgba = [*colors["ghost"], colors["ghost_alpha"]]
         input_layer = _figure(man, gframes, rgba, np.broadcast_to(np.asarray(colors["ghost"]), (model.n_joints, 3)), 1)
         if ghost:
-            ghost_layer = input_layer
+            ghost_layer = _moved(input_layer, figure, man.part)
 
     pos = figure.positions
     if input_layer is not None:
