@@ -111,10 +111,11 @@ class Drawing:
     support: np.ndarray  # (S, 3) support polygon on the floor, counter-clockwise (may be empty)
     com_inside: bool | None
     planes: list[ContactPlane] = field(default_factory=list)
-    figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # the solid figure's vertices
-    focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # which of them belong to a target's body
     furniture: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (F, 2, 3) each piece's box
-    focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # ... or to its parent
+    # For choosing a view: the solid figure's vertices, and which belong to a target's body or its parent.
+    figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     has_effort: bool = False  # joint balls coloured by effort (statics known)
 
 
@@ -273,15 +274,6 @@ def build_drawing(
         marks = Layer.join(arrows + [_com_marker(com, 0.028, extra_id)])
         support, com_inside = _balance(com, floor_z, planes, floors, solid, overlay, lines, line_colors, extra_id)
 
-    scene_box = np.stack([bounds[0], bounds[1]])
-    scene_box[0, 2] = min(scene_box[0, 2], floor_z)
-    for la in (furniture, *solid[1:]):
-        if len(la.positions):
-            scene_box = np.stack([np.minimum(scene_box[0], la.positions.min(0)), np.maximum(scene_box[1], la.positions.max(0))])
-    if len(support):
-        scene_box[0, :2] = np.minimum(scene_box[0, :2], support[:, :2].min(0))
-        scene_box[1, :2] = np.maximum(scene_box[1, :2], support[:, :2].max(0))
-
     held = [model.body_index(t.body) for t in pose.targets]
     return Drawing(
         solid=Layer.join(solid),
@@ -292,7 +284,7 @@ def build_drawing(
         lines=np.concatenate(lines) if lines else np.zeros((0, 2, 3)),
         line_colors=np.concatenate(line_colors) if line_colors else np.zeros((0, 4)),
         bounds=bounds,
-        scene_bounds=scene_box,
+        scene_bounds=_scene_box(bounds, floor_z, [furniture, *solid[1:]], support),
         floor_z=floor_z,
         com=com,
         support=support,
@@ -304,6 +296,14 @@ def build_drawing(
         focus=np.isin(man.body, held),
         focus_limb=np.isin(man.body, [*held, *model.parent[held]]),
     )
+
+
+def _scene_box(bounds, floor_z: float, layers: list[Layer], support: np.ndarray) -> np.ndarray:
+    """The box a camera frames: the figures down to the floor, the props and loads, the support polygon."""
+    pts = [bounds, [[bounds[0, 0], bounds[0, 1], min(floor_z, bounds[0, 2])]], support.reshape(-1, 3)]
+    pts += [la.positions for la in layers]
+    pts = np.concatenate(pts)
+    return np.stack([pts.min(0), pts.max(0)])
 
 
 def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, np.ndarray, int]:
