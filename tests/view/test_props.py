@@ -101,3 +101,17 @@ def test_pose2_box_between_the_hands_and_bags_when_the_arms_drop():
         assert hi[2] < g[2] and lo[0] < g[0] < hi[0], "hanging below the hand"
         inside = np.all((figure[legs] > lo) & (figure[legs] < hi), axis=1)
         assert not inside.any(), "beside the leg, not through it"
+
+
+def test_the_furniture_edges_are_the_edges_of_its_pieces():
+    from dessin.view.drawables import build_drawing
+
+    scene = build_drawing(load_pose("pose1"))
+    desk, _, _ = props_of(load_pose("pose1"))
+    pieces = desk["desk"].parts
+    assert scene.prop_lines.shape == (12 * len(pieces), 2, 3)
+    corners = np.concatenate([p.positions for p in pieces])
+    for end in scene.prop_lines.reshape(-1, 3):
+        assert np.linalg.norm(corners - end, axis=1).min() < 1e-5, "every edge runs between corners"
+    lengths = np.linalg.norm(scene.prop_lines[:, 1] - scene.prop_lines[:, 0], axis=1)
+    assert len(np.unique(np.round(scene.prop_lines.reshape(-1, 6), 6), axis=0)) == len(lengths), "each edge once"

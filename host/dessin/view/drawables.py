@@ -9,7 +9,8 @@ statics) into drawable layers, independent of OpenGL:
   centre of mass's drop line;
 - ``ghost``: the input pose, drawn translucent under the suggestion: the parts
   of it that moved (where the two poses agree it would be a fringe);
-- ``props``: the furniture the pose leans on (desk, chair, wall), translucent;
+- ``props``: the furniture the pose leans on (desk, chair, wall), translucent,
+  and ``prop_lines`` its edges;
 - ``overlay``: flat translucent patches on the floor: the support polygon and
   the centre of mass's floor mark (statics);
 - ``marks``: drawn through everything: force arrows, the centre of mass;
@@ -100,6 +101,7 @@ class Drawing:
     solid: Layer
     ghost: Layer | None
     props: Layer  # translucent furniture
+    prop_lines: np.ndarray  # (E, 2, 3) the furniture's edges
     overlay: Layer
     marks: Layer  # drawn last, through the figure: force arrows, the centre of mass
     lines: np.ndarray  # (L, 2, 3) segment end points
@@ -260,7 +262,7 @@ def build_drawing(
     floor_z = min((float(p.point[2]) for p in planes if p.horizontal), default=0.0)
     floors = [p for p in planes if p.horizontal and abs(p.point[2] - floor_z) < ON_PLANE]
 
-    furniture, boxes, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
+    furniture, edges, boxes, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
     com = whole_body_com(model, frames)[0]
     overlay, lines, line_colors = [], [], []
     if grid:
@@ -279,6 +281,7 @@ def build_drawing(
         solid=Layer.join(solid),
         ghost=ghost_layer,
         props=furniture,
+        prop_lines=edges,
         overlay=Layer.join(overlay),
         marks=marks,
         lines=np.concatenate(lines) if lines else np.zeros((0, 2, 3)),
@@ -306,10 +309,10 @@ def _scene_box(bounds, floor_z: float, layers: list[Layer], support: np.ndarray)
     return np.stack([pts.min(0), pts.max(0)])
 
 
-def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, np.ndarray, int]:
-    """The props as layers: loads join ``solid``; the furniture (translucent) is returned with each
-    piece's bounding box. One part number per cuboid."""
-    furniture, boxes = [], []
+def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, np.ndarray, np.ndarray, int]:
+    """The props as layers: loads join ``solid``; the furniture (translucent) is returned with its
+    edges and each piece's bounding box. One part number per cuboid."""
+    furniture, edges, boxes = [], [np.zeros((0, 2, 3))], []
     for prop in scene_props(model, pose, frames, planes, floor_z, figure, figure_body):
         for part in prop.parts:
             layer = _layer(part, (*prop.rgb, prop.alpha), extra_id)
@@ -318,7 +321,8 @@ def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, ext
         if not prop.solid:
             pts = np.concatenate([part.positions for part in prop.parts])
             boxes.append([pts.min(0), pts.max(0)])
-    return Layer.join(furniture), np.array(boxes).reshape(-1, 2, 3), extra_id
+            edges += [shapes.cuboid_edges(part) for part in prop.parts]
+    return Layer.join(furniture), np.concatenate(edges), np.array(boxes).reshape(-1, 2, 3), extra_id
 
 
 def _contacts(statics, planes, solid, extra_id) -> tuple[list[Layer], int]:

@@ -16,17 +16,17 @@ Styles:
   and the depth reset, so the solid suggestion lies wholly over it; the solid
   figure and its loads; the furniture as one blended layer against the
   figure's depth (in front of the figure it tints it, behind it it is
-  hidden), with its edges traced; the force arrows and the centre-of-mass sign
-  last, through the figure.
-- ``outline``: line art, black and grey on white: the figure, the ghost and
-  the furniture are each drawn into a normal/depth/part-number buffer, and a
-  screen pass marks pixels whose neighbours belong to another part, lie at
-  another depth or turn sharply: the figure's silhouette and creases in black;
-  the furniture's in thin grey (on its own side of each edge, hidden behind the
-  figure, seen through in front of it); the ghost's dashed grey, only outside
-  the solid figure (so what is traced inside it is the suggestion alone). No
-  fills: the statics marks in grey (their colours' luma, darkened), the grid
-  only when asked for.
+  hidden), with its edges drawn as lines; the force arrows and the
+  centre-of-mass sign last, through the figure.
+- ``outline``: line art, black and grey on white: the figure and the ghost
+  are each drawn into a normal/depth/part-number buffer, and a screen pass
+  marks pixels whose neighbours belong to another part, lie at another depth
+  or turn sharply: the figure's silhouette and creases in black; the ghost's
+  dashed grey, only outside the solid figure (so what is traced inside it is
+  the suggestion alone). The furniture's edges are thin grey lines, hidden
+  behind the figure and behind the furniture's own faces, seen through in
+  front of the figure. No fills: the statics marks in grey (their colours'
+  luma, darkened), the grid only when asked for.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ STYLES = ("shaded", "outline")
 # found by luma contrast, blended along them); SAMPLES > 0 uses MSAA instead.
 SAMPLES = 0
 SHADOW_RGBA = (0.70, 0.72, 0.76, 1.0)  # the floor shadow's colour (MIN-blended)
+PROP_LINE_BIAS = 2e-4  # NDC depth: a furniture edge drawn on its own faces stays in front of them
 
 _MESH_VS = """
 #version 330
@@ -50,6 +51,7 @@ uniform mat4 view;
 uniform vec3 shadow_dir;   // light direction (towards the light), world
 uniform float shadow_z;    // floor height; shadow_dir.z > 0 projects onto it
 uniform int shadow;
+uniform float depth_bias;  // towards the viewer (NDC): edges drawn on their own faces
 in vec3 in_pos;
 in vec3 in_nrm;
 in vec4 in_col;
@@ -66,6 +68,7 @@ void main() {
         p.z = shadow_z + 0.001;
     }
     gl_Position = mvp * vec4(p, 1.0);
+    gl_Position.z -= depth_bias * gl_Position.w;
     v_view = (view * vec4(p, 1.0)).xyz;
     v_nrm = mat3(view) * in_nrm;
     v_wnrm = in_nrm;
@@ -144,22 +147,17 @@ _EDGE_FS = """
 #version 330
 uniform sampler2D g;
 uniform sampler2D cover;   // the solid figure's buffer
-uniform int use_cover;     // 1: no lines inside the solid figure (the ghost); 2: none behind it (props)
-uniform int own_side;      // 1: silhouettes on the object's side only (thin lines)
+uniform int use_cover;     // 1: no lines inside the solid figure (the ghost)
 uniform int dashed;        // 1: dashes along the line
 uniform vec3 ink;
-uniform float strength;    // the lines' opacity
 uniform float crease;   // cos of the angle between neighbouring normals that counts as an edge
 in vec2 uv;
 out vec4 f_color;
 vec3 normal_of(vec4 s) { return vec3(s.xy, sqrt(max(0.0, 1.0 - dot(s.xy, s.xy)))); }
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
+    if (use_cover == 1 && texelFetch(cover, p, 0).w != 0.0) discard;
     vec4 c = texelFetch(g, p, 0);
-    vec4 s = texelFetch(cover, p, 0);
-    if (use_cover == 1 && s.w != 0.0) discard;
-    if (use_cover == 2 && s.w != 0.0 && (c.w == 0.0 || s.z < c.z)) discard;
-    if (own_side == 1 && c.w == 0.0) discard;
     vec3 cn = normal_of(c);
     float across_x = 0.0, across_y = 0.0;   // edge found towards the x / the y neighbours
     for (int i = 0; i < 4; i++) {
@@ -178,7 +176,7 @@ void main() {
     float e = min(across_x + across_y, 1.0);
     // A line found across x runs along y: dash it by y (and the other way), so any direction is dashed.
     if (dashed == 1 && e > 0.0 && ((across_x >= across_y ? p.y : p.x) / 5) % 2 == 1) discard;
-    f_color = vec4(ink, e * strength);
+    f_color = vec4(ink, e);
 }
 """
 
@@ -297,7 +295,7 @@ class Renderer:
         self.far = ctx.program(vertex_shader=_FAR_VS, fragment_shader=_FAR_FS)
         self.far_vao = ctx.vertex_array(self.far, [(quad, "2f", "in_xy")])
         programs = {"shaded": self.shaded, "gbuffer": self.gbuffer}
-        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "overlay", "lines", "marks")}
+        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "prop_lines", "overlay", "lines", "marks")}
         self._targets = {}
 
     # ------------------------------------------------------------ buffers
@@ -308,15 +306,9 @@ class Renderer:
         self.meshes["props"].upload(scene.props)
         self.meshes["overlay"].upload(scene.overlay)
         self.meshes["marks"].upload(scene.marks)
-        n = len(scene.lines)
-        lines = Layer(
-            scene.lines.reshape(-1, 3),
-            np.tile([0.0, 0.0, 1.0], (2 * n, 1)),
-            np.repeat(scene.line_colors, 2, axis=0),
-            np.zeros(2 * n),
-            np.zeros((0, 3), dtype=np.int64),
-        )
+        lines = _segments(scene.lines, scene.line_colors)
         self.meshes["lines"].upload(lines, mode="lines")
+        self.meshes["prop_lines"].upload(_segments(scene.prop_lines, np.ones((len(scene.prop_lines), 4))), mode="lines")
 
     def _gbuffer_target(self, size, key):
         t = self._targets.get((key, size))
@@ -357,14 +349,13 @@ class Renderer:
         self._upload(scene)
         self._uniforms(camera, size, scene)
         if style == "shaded":
-            self._draw_shaded(fbo, size, scene, camera.matrix(size[0] / size[1]))
+            self._draw_shaded(fbo, scene)
         else:
             self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]))
         ctx.disable(mgl.BLEND | mgl.DEPTH_TEST)
 
-    def _draw_shaded(self, fbo, size, scene: Drawing, camera_matrix) -> None:
+    def _draw_shaded(self, fbo, scene: Drawing) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
-        edges = self._gbuffers(size, ("props", "solid")) if m["props"].count else {}
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
         ctx.disable(mgl.DEPTH_TEST | mgl.CULL_FACE)
@@ -399,11 +390,22 @@ class Renderer:
             # Furniture after the solid figure, against its depth: in front of the figure it
             # tints it, behind the figure it is hidden; its edges make it readable.
             self._front_surface("props")
-            ctx.disable(mgl.DEPTH_TEST)
-            self._edge_pass(fbo, edges["props"], edges["solid"], scene, camera_matrix, size, ink=(0.22, 0.24, 0.28), strength=0.75, cover_mode=2, own_side=True)
-            ctx.enable(mgl.DEPTH_TEST)
+            ctx.disable(mgl.CULL_FACE)
+            self._prop_lines((0.22, 0.24, 0.28, 0.75))
         ctx.disable(mgl.CULL_FACE)
         self._draw_marks()
+
+    def _prop_lines(self, rgba) -> None:
+        """The furniture's edges, against the depth drawn so far (the furniture's own front faces
+        among it: so its hidden edges stay hidden), nudged towards the viewer to win over those faces."""
+        self.shaded["flat_color"].value = 2
+        self.shaded["flat_rgba"].value = rgba
+        self.shaded["depth_bias"].value = PROP_LINE_BIAS
+        self.ctx.depth_func = "<="
+        self.meshes["prop_lines"].draw("shaded", self.mgl.LINES)
+        self.ctx.depth_func = "<"
+        self.shaded["depth_bias"].value = 0.0
+        self.shaded["flat_color"].value = 0
 
     def _front_surface(self, name: str) -> None:
         """A translucent mesh as one blended layer: its front-most surface (a depth pre-pass that
@@ -451,7 +453,7 @@ class Renderer:
         ctx.disable(mgl.CULL_FACE)
         return out
 
-    def _edge_pass(self, fbo, tex, cover, scene, camera_matrix, size, *, ink, crease=0.35, strength=1.0, cover_mode=0, own_side=False, dashed=False) -> None:
+    def _edge_pass(self, fbo, tex, cover, scene, camera_matrix, size, *, ink, crease=0.35, cover_mode=0, dashed=False) -> None:
         """Lines where ``tex``'s parts meet, turn or end; ``cover`` (the solid figure's buffer) hides some."""
         mgl = self.mgl
         fbo.use()
@@ -462,15 +464,14 @@ class Renderer:
         e = self.edges
         e["g"].value, e["cover"].value = 0, 1
         e["use_cover"].value = cover_mode
-        e["own_side"].value, e["dashed"].value = int(own_side), int(dashed)
-        e["ink"].value, e["strength"].value, e["crease"].value = tuple(ink), strength, crease
+        e["dashed"].value = int(dashed)
+        e["ink"].value, e["crease"].value = tuple(ink), crease
         self.edge_vao.render(mgl.TRIANGLE_STRIP)
         fbo.scissor = None
 
     def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
-        names = [n for n in ("ghost", "props") if m[n].count] + ["solid"]
-        g = self._gbuffers(size, names)
+        g = self._gbuffers(size, [n for n in ("ghost",) if m[n].count] + ["solid"])
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
         ctx.enable(mgl.DEPTH_TEST)
@@ -484,11 +485,18 @@ class Renderer:
         ctx.depth_mask = False
         m["lines"].draw("shaded", mgl.LINES)  # (no fills: the overlay's patches are left out)
         ctx.depth_mask = True
+        if m["props"].count:
+            # The furniture's edges in thin grey: hidden behind the figure and behind the
+            # furniture's own faces (their depth, no colour), seen through in front of the figure.
+            ctx.enable(mgl.CULL_FACE)
+            ctx.blend_func = mgl.ZERO, mgl.ONE
+            m["props"].draw("shaded", mgl.TRIANGLES)
+            ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
+            ctx.disable(mgl.CULL_FACE)
+            self._prop_lines((0.35, 0.35, 0.35, 1.0))
         ctx.disable(mgl.DEPTH_TEST)
         if "ghost" in g:  # dashed grey, only outside the solid figure: what is traced inside it is the suggestion
             self._edge_pass(fbo, g["ghost"], g["solid"], scene, camera_matrix, size, ink=(0.5, 0.5, 0.5), crease=0.5, cover_mode=1, dashed=True)
-        if "props" in g:  # thin grey lines, through the figure (props are see-through) but hidden behind it
-            self._edge_pass(fbo, g["props"], g["solid"], scene, camera_matrix, size, ink=(0.35, 0.35, 0.35), cover_mode=2, own_side=True)
         self._edge_pass(fbo, g["solid"], g["solid"], scene, camera_matrix, size, ink=(0.0, 0.0, 0.0))
         self._draw_marks(flat_color=3)
 
@@ -553,6 +561,12 @@ class Renderer:
         self._finish(fbo, done, size, style)
         raw = done.read(components=3, alignment=1)
         return np.frombuffer(raw, dtype=np.uint8).reshape(size[1], size[0], 3)[::-1]
+
+
+def _segments(segments: np.ndarray, colors: np.ndarray) -> Layer:
+    """Line segments ``(L, 2, 3)`` with a colour each as a layer of vertex pairs."""
+    n = len(segments)
+    return Layer(segments.reshape(-1, 3), np.tile([0.0, 0.0, 1.0], (2 * n, 1)), np.repeat(colors, 2, axis=0), np.zeros(2 * n), np.zeros((0, 3), dtype=np.int64))
 
 
 def _screen_box(bounds: np.ndarray, matrix: np.ndarray, size, margin: int = 4):
