@@ -207,8 +207,6 @@ def cuboid(centre, half, frame=np.eye(3)) -> Mesh:
 def cuboid_edges(box: Mesh) -> np.ndarray:
     """The 12 edges ``(12, 2, 3)`` of a :func:`cuboid` (its faces are consecutive quads)."""
     quads = box.positions.reshape(6, 4, 3)
-    seg = np.stack([quads, np.roll(quads, -1, axis=1)], axis=2).reshape(-1, 2, 3)
-    flip = np.array([tuple(np.round(a, 9)) > tuple(np.round(b, 9)) for a, b in seg])  # each edge one way round
-    seg[flip] = seg[flip][:, ::-1]
-    _, keep = np.unique(np.round(seg.reshape(-1, 6), 9), axis=0, return_index=True)
+    seg = np.stack([quads, np.roll(quads, -1, axis=1)], axis=2).reshape(-1, 2, 3)  # each edge twice
+    _, keep = np.unique(np.round(seg.mean(axis=1), 7), axis=0, return_index=True)  # a box's edges have distinct middles
     return seg[np.sort(keep)]
