@@ -110,3 +110,31 @@ def test_pose4_three_quarter_view_shows_the_figure_and_its_hand_in_front_of_the_
     assert figure.sum() > 1000
     assert np.abs(a[figure].astype(int) - b[figure]).max() <= 1
     assert _changed(a, b).mean() > 0.1, "and the wall is drawn behind it"
+
+
+def test_furniture_lines_stop_behind_the_figure(renderer):
+    """Line art of pose4 from its default view (the figure in front of the wall): the wall's edges
+    run behind the legs and are hidden there, not drawn across the figure."""
+    from dessin.view.picture import camera_for
+
+    scene = build_drawing(load_pose("pose4"), grid=False, show_statics=False)
+    bare = _without_props(scene)
+    bare.prop_lines = np.zeros((0, 2, 3))
+    cam = camera_for(scene, "three-quarter", SIZE)
+    lines = _changed(renderer.image(scene, cam, SIZE, "outline"), renderer.image(bare, cam, SIZE, "outline"), tol=30)
+    figure = binary_erosion(figure_mask(renderer.image(bare, cam, SIZE)), iterations=2)
+    assert lines.sum() > 300, "the wall is drawn"
+    assert (lines & figure).sum() == 0
+    # ... and does pass behind it: its bottom edge, from corner to corner, crosses the figure
+    edge = scene.prop_lines[np.argmax(np.ptp(scene.prop_lines[:, :, 1], axis=1) - scene.prop_lines[:, :, 2].max(axis=1))]
+    ends = _projected(cam, edge)
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+    px = np.round(ends[0] + t * (ends[1] - ends[0])).astype(int)
+    inside = (px[:, 0] >= 0) & (px[:, 0] < SIZE[0]) & (px[:, 1] >= 0) & (px[:, 1] < SIZE[1])
+    assert figure[px[inside, 1], px[inside, 0]].any()
+
+
+def _projected(cam, points):
+    h = np.c_[points, np.ones(len(points))] @ cam.matrix(SIZE[0] / SIZE[1]).T
+    ndc = h[:, :2] / h[:, 3:4]
+    return np.c_[(ndc[:, 0] + 1) / 2 * SIZE[0], (1 - ndc[:, 1]) / 2 * SIZE[1]]
