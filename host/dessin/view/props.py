@@ -117,7 +117,7 @@ def desk(surface: Plane, towards_body, floor_z: float) -> Prop:
     d = prop_data()["desk"]
     frame = _frame(-np.asarray(towards_body))  # forward: away from the body
     local = surface.touching @ frame.T
-    top_z = float(surface.touching[:, 2].mean())
+    top_z = float(surface.touching[:, 2].min())  # the contact plane: through the lowest touching point
     x0 = local[:, 0].min() - d["margin_near"]
     x1 = x0 + d["depth"]
     mid = (local[:, 1].min() + local[:, 1].max()) / 2
