@@ -156,6 +156,16 @@ def default_mannequin_body():
     return default_mannequin().body
 
 
+def test_gallery_into_an_unwritable_place_is_one_clear_error(tmp_path, capsys):
+    from dessin.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["render", "--gallery", str(blocker / "pictures")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("dessin: error:") and "pictures" in err[-1] and "Traceback" not in "".join(err)
+
+
 def test_gallery_writes_before_and_after_in_both_styles(tmp_path):
     from dessin.view.gallery import gallery
 
