@@ -40,7 +40,7 @@ def test_a_ghost_overlapping_itself_is_one_blended_layer(renderer):
     colors = drawing_data()["colors"]
     rgba = [*colors["ghost"], colors["ghost_alpha"]]
     near, far = _sphere([0.5, 0.6, 1.0], 0.10, rgba), _sphere([0.2, 0.65, 1.0], 0.14, rgba)
-    scene = build_drawing(standing(), grid=False, show_statics=False)
+    scene = build_drawing(standing(), show_statics=False)
     cam = cameras.fit([[-0.2, -0.3, 0.0], [0.6, 0.9, 1.8]], "front", SIZE[0] / SIZE[1])
 
     def render(ghost):
@@ -81,7 +81,7 @@ def _without_props(scene):
 def test_a_wall_in_front_tints_the_figure_and_a_wall_behind_does_not(renderer):
     """pose4's wall: seen from the front it stands between the camera and the figure (the figure
     shows through it, tinted); from the back the figure stands in front of it, untouched."""
-    scene = build_drawing(load_pose("pose4"), grid=False, show_statics=False)
+    scene = build_drawing(load_pose("pose4"), show_statics=False)
     bare = _without_props(scene)
     for view, tinted in (("front", True), ("back", False)):
         cam = cameras.fit(scene.scene_bounds, view, SIZE[0] / SIZE[1])
@@ -103,7 +103,7 @@ def test_pose4_three_quarter_view_shows_the_figure_and_its_hand_in_front_of_the_
     figure's pixels, the hand on the wall among them, are as if there were no wall."""
     from dessin.view.picture import camera_for
 
-    scene = build_drawing(load_pose("pose4"), grid=False, show_statics=False)
+    scene = build_drawing(load_pose("pose4"), show_statics=False)
     cam = camera_for(scene, "three-quarter", SIZE)
     a, b = renderer.image(scene, cam, SIZE), renderer.image(_without_props(scene), cam, SIZE)
     figure = binary_erosion(figure_mask(b), iterations=2)
@@ -117,7 +117,7 @@ def test_furniture_lines_stop_behind_the_figure(renderer):
     run behind the legs and are hidden there, not drawn across the figure."""
     from dessin.view.picture import camera_for
 
-    scene = build_drawing(load_pose("pose4"), grid=False, show_statics=False)
+    scene = build_drawing(load_pose("pose4"), show_statics=False)
     bare = _without_props(scene)
     bare.prop_lines = np.zeros((0, 2, 3))
     cam = camera_for(scene, "three-quarter", SIZE)

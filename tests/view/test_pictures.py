@@ -6,7 +6,7 @@ import copy
 
 import numpy as np
 import pytest
-from scipy.ndimage import label
+from scipy.ndimage import binary_erosion, label
 
 from dessin.model.pose import load_pose
 from dessin.view import camera as cameras
@@ -53,19 +53,23 @@ def test_outline_ghost_is_dashed(pose4_suggestion):
 def test_no_grid_no_ghost_no_statics_each_leave_out_only_their_part(pose4_suggestion):
     pose = load_pose("pose4")
     full = build_drawing(pose, pose4_suggestion)
-    no_grid = build_drawing(pose, pose4_suggestion, grid=False)
     no_statics = build_drawing(pose, pose4_suggestion, show_statics=False)
     no_ghost = build_drawing(pose, pose4_suggestion, ghost=False)
-    n_grid = len(full.lines) - len(no_grid.lines)
-    assert n_grid > 20 and len(no_grid.lines) > 0, "the grid goes, the support polygon's outline stays"
-    assert np.array_equal(no_grid.solid.positions, full.solid.positions) and len(no_grid.marks.positions) == len(full.marks.positions)
+    assert len(full.lines) > 0 and len(full.grid) > 20
     assert len(no_statics.marks.positions) == 0 and len(no_statics.overlay.positions) == 0 and len(no_statics.support) == 0
-    assert len(no_statics.lines) == n_grid, "only the grid is left of the lines"
+    assert len(no_statics.lines) == 0 and np.array_equal(no_statics.grid, full.grid), "the grid stays"
     assert len(no_statics.solid.positions) < len(full.solid.positions), "no contact points, no drop line"
     assert np.array_equal(no_statics.ghost.positions, full.ghost.positions)
     assert np.array_equal(no_statics.props.positions, full.props.positions), "the wall stays"
     assert no_ghost.ghost is None and np.array_equal(no_ghost.solid.positions, full.solid.positions)
     assert np.array_equal(no_ghost.scene_bounds, full.scene_bounds), "the same framing"
+    # The grid is the renderer's to leave out: only floor pixels change, not the figure's.
+    from dessin.view.picture import shared_renderer
+
+    cam = camera_for(full, "three-quarter", SIZE)
+    with_grid, without = (shared_renderer().image(full, cam, SIZE, grid=g) for g in (True, False))
+    changed = np.abs(with_grid.astype(int) - without).max(axis=2) > 10
+    assert changed.mean() > 0.02 and not (changed & binary_erosion(figure_mask(without), iterations=2)).any()
 
 
 def test_render_options_on_the_command_line(tmp_path):
@@ -135,14 +139,14 @@ def test_pose5_front_view_shows_the_lifted_foot():
     # The left thigh drawn in by 20 degrees (the suggestion on main draws it in 8, and stands over
     # the right foot): the lifted foot hangs right behind the standing leg seen from the front.
     pose.joints[default_model().joint_index("hip_l")] = np.deg2rad([0.0, -20.0, 0.0])
-    scene = scene_for(pose, statics=False, grid=False)
+    scene = scene_for(pose, statics=False)
     away = copy.deepcopy(scene)
     foot = np.isin(default_mannequin_body(), [default_model().body_index("foot_l")])
     away.solid.positions[: len(foot)][foot] += [0.0, 0.0, 50.0]
 
     def foot_pixels(cam):
         r = shared_renderer()
-        return (np.abs(r.image(scene, cam, SIZE).astype(int) - r.image(away, cam, SIZE)).max(axis=2) > 20).sum()
+        return (np.abs(r.image(scene, cam, SIZE, grid=False).astype(int) - r.image(away, cam, SIZE, grid=False)).max(axis=2) > 20).sum()
 
     plain = cameras.fit(scene.scene_bounds, "front", SIZE[0] / SIZE[1])
     chosen = camera_for(scene, "front", SIZE)

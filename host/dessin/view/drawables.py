@@ -14,11 +14,12 @@ statics) into drawable layers, independent of OpenGL:
 - ``overlay``: flat translucent patches on the floor: the support polygon and
   the centre of mass's floor mark (statics);
 - ``marks``: drawn through everything: force arrows, the centre of mass;
-- ``lines``: the floor grid and the support polygon's outline.
+- ``lines``: the support polygon's outline; ``grid``: the floor grid (the
+  renderer draws it or not: a view option, like the style).
 
-``grid`` and ``show_statics`` leave out only the grid and only the statics
-(forces, contact points, centre of mass, its drop line and floor mark, the
-support polygon) respectively.
+``show_statics=False`` leaves out the statics and nothing else (forces,
+contact points, centre of mass, its drop line and floor mark, the support
+polygon).
 
 World frame (DESIGN.md): X forward, Y left, Z up, metres. The floor is the
 lowest horizontal contact plane of the pose (z = 0 when it has none). A
@@ -106,6 +107,8 @@ class Drawing:
     marks: Layer  # drawn last, through the figure: force arrows, the centre of mass
     lines: np.ndarray  # (L, 2, 3) segment end points
     line_colors: np.ndarray  # (L, 4)
+    grid: np.ndarray  # (G, 2, 3) the floor grid's segments
+    grid_colors: np.ndarray  # (G, 4)
     bounds: np.ndarray  # (2, 3) the figures' bounding box (min, max)
     scene_bounds: np.ndarray  # (2, 3) the figures, props and floor marks: what a camera frames
     floor_z: float
@@ -224,7 +227,6 @@ def build_drawing(
     *,
     statics: PoseStatics | None = None,
     ghost: bool = True,
-    grid: bool = True,
     show_statics: bool = True,
     model: BodyModel | None = None,
     mannequin: Mannequin | None = None,
@@ -265,10 +267,7 @@ def build_drawing(
     furniture, edges, boxes, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
     com = whole_body_com(model, frames)[0]
     overlay, lines, line_colors = [], [], []
-    if grid:
-        g, gc = _grid(com[:2], max(1.0, 0.6 + 0.5 * np.ptp(bounds[:, :2], axis=0).max()), floor_z)
-        lines.append(g)
-        line_colors.append(gc)
+    grid, grid_colors = _grid(com[:2], max(1.0, 0.6 + 0.5 * np.ptp(bounds[:, :2], axis=0).max()), floor_z)
     marks = Layer.empty()
     support, com_inside = np.zeros((0, 3)), None
     if show_statics:
@@ -286,6 +285,8 @@ def build_drawing(
         marks=marks,
         lines=np.concatenate(lines) if lines else np.zeros((0, 2, 3)),
         line_colors=np.concatenate(line_colors) if line_colors else np.zeros((0, 4)),
+        grid=grid,
+        grid_colors=grid_colors,
         bounds=bounds,
         scene_bounds=_scene_box(bounds, floor_z, [furniture, *solid[1:]], support),
         floor_z=floor_z,

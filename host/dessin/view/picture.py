@@ -26,14 +26,9 @@ def shared_renderer() -> Renderer:
     return Renderer(headless())
 
 
-def scene_for(pose: Pose, suggested: Pose | None = None, *, ghost: bool = True, statics: bool = True, grid: bool = True) -> Drawing:
+def scene_for(pose: Pose, suggested: Pose | None = None, *, ghost: bool = True, statics: bool = True) -> Drawing:
     shown = suggested if suggested is not None else pose
-    return build_drawing(pose, suggested, ghost=ghost, statics=pose_statics(pose, shown) if statics else None, show_statics=statics, grid=grid)
-
-
-def default_grid(style: str, grid: bool | None) -> bool:
-    """The floor grid unless told: in the shaded style only (line art has none unless asked)."""
-    return style == "shaded" if grid is None else grid
+    return build_drawing(pose, suggested, ghost=ghost, statics=pose_statics(pose, shown) if statics else None, show_statics=statics)
 
 
 def camera_for(scene: Drawing, view: str, size) -> cameras.Camera:
@@ -114,8 +109,8 @@ def picture(
 
     ``grid``: the floor grid; by default in the shaded style only (line art has none unless
     asked). With statics (the pose has contacts) the shaded style gets the effort legend."""
-    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=default_grid(style, grid))
-    image = shared_renderer().image(scene, camera_for(scene, camera, size), size, style)
+    scene = scene_for(pose, suggested, ghost=ghost, statics=statics)
+    image = shared_renderer().image(scene, camera_for(scene, camera, size), size, style, grid)
     if legend and style == "shaded" and scene.has_effort:
         from dessin.view.legend import draw_legend
 
@@ -130,14 +125,14 @@ def sheet(pose: Pose, suggested: Pose | None = None, *, size=(1280, 720), style:
 
     width, height = int(size[0]), int(size[1])
     w, h = width // 3, height // 2  # the last column and row take what the division leaves
-    scene = scene_for(pose, suggested, ghost=ghost, statics=statics, grid=default_grid(style, grid))
+    scene = scene_for(pose, suggested, ghost=ghost, statics=statics)
     renderer = shared_renderer()
     out = np.full((height, width, 3), 255, dtype=np.uint8)
     tiles = [("front", 0, 0, w, h), ("side", 0, w, w, h), ("back", 0, 2 * w, width - 2 * w, h),
              ("three-quarter", h, 0, 2 * w, height - h), ("top", h, 2 * w, width - 2 * w, height - h)]
     scale = max(1, round(h / 240))
     for view, y, x, tw, th in tiles:
-        out[y : y + th, x : x + tw] = renderer.image(scene, camera_for(scene, view, (tw, th)), (tw, th), style)
+        out[y : y + th, x : x + tw] = renderer.image(scene, camera_for(scene, view, (tw, th)), (tw, th), style, grid)
         draw_text(out, view, x + 6 * scale, y + 6 * scale, scale)
     out[h - 1 : h + 1] = 160  # the tiles' borders, in grey (no colour in line art)
     for x in (w, 2 * w):

@@ -295,7 +295,7 @@ class Renderer:
         self.far = ctx.program(vertex_shader=_FAR_VS, fragment_shader=_FAR_FS)
         self.far_vao = ctx.vertex_array(self.far, [(quad, "2f", "in_xy")])
         programs = {"shaded": self.shaded, "gbuffer": self.gbuffer}
-        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "prop_lines", "overlay", "lines", "marks")}
+        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "prop_lines", "overlay", "lines", "grid", "marks")}
         self._targets = {}
 
     # ------------------------------------------------------------ buffers
@@ -307,6 +307,7 @@ class Renderer:
         self.meshes["overlay"].upload(scene.overlay)
         self.meshes["marks"].upload(scene.marks)
         lines = _segments(scene.lines, scene.line_colors)
+        self.meshes["grid"].upload(_segments(scene.grid, scene.grid_colors), mode="lines")
         self.meshes["lines"].upload(lines, mode="lines")
         self.meshes["prop_lines"].upload(_segments(scene.prop_lines, np.ones((len(scene.prop_lines), 4))), mode="lines")
 
@@ -341,20 +342,22 @@ class Renderer:
         self.shaded["key"].value = tuple(key)
         self.shaded["fill"].value = tuple(fill)
 
-    def draw(self, scene: Drawing, camera: Camera, fbo, size, style: str = "shaded") -> None:
-        """Draw ``scene`` into framebuffer ``fbo`` of ``size`` (w, h) pixels."""
+    def draw(self, scene: Drawing, camera: Camera, fbo, size, style: str = "shaded", grid: bool | None = None) -> None:
+        """Draw ``scene`` into framebuffer ``fbo`` of ``size`` (w, h) pixels; the floor grid when
+        ``grid`` says so, by default in the shaded style only (line art has none unless asked)."""
         if style not in STYLES:
             raise ValueError(f"unknown style {style!r}")
         ctx, mgl = self.ctx, self.mgl
         self._upload(scene)
+        grid = style == "shaded" if grid is None else grid
         self._uniforms(camera, size, scene)
         if style == "shaded":
-            self._draw_shaded(fbo, scene)
+            self._draw_shaded(fbo, scene, grid)
         else:
-            self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]))
+            self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]), grid)
         ctx.disable(mgl.BLEND | mgl.DEPTH_TEST)
 
-    def _draw_shaded(self, fbo, scene: Drawing) -> None:
+    def _draw_shaded(self, fbo, scene: Drawing, grid: bool) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
@@ -375,6 +378,8 @@ class Renderer:
         self.shaded["flat_color"].value = 1
         ctx.enable(mgl.DEPTH_TEST)
         ctx.depth_mask = False
+        if grid:
+            m["grid"].draw("shaded", mgl.LINES)
         m["lines"].draw("shaded", mgl.LINES)
         m["overlay"].draw("shaded", mgl.TRIANGLES)
         ctx.depth_mask = True
@@ -469,7 +474,7 @@ class Renderer:
         self.edge_vao.render(mgl.TRIANGLE_STRIP)
         fbo.scissor = None
 
-    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix) -> None:
+    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix, grid: bool) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
         g = self._gbuffers(size, [n for n in ("ghost",) if m[n].count] + ["solid"])
         fbo.use()
@@ -483,6 +488,8 @@ class Renderer:
         ctx.enable(mgl.BLEND)
         ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
         ctx.depth_mask = False
+        if grid:
+            m["grid"].draw("shaded", mgl.LINES)
         m["lines"].draw("shaded", mgl.LINES)  # (no fills: the overlay's patches are left out)
         ctx.depth_mask = True
         if m["props"].count:
@@ -553,11 +560,11 @@ class Renderer:
         else:
             self._finish(fbo, screen, inner, style, out_size=size)
 
-    def image(self, scene: Drawing, camera: Camera, size=(1280, 720), style: str = "shaded") -> np.ndarray:
-        """The picture as ``(H, W, 3)`` uint8, top row first."""
+    def image(self, scene: Drawing, camera: Camera, size=(1280, 720), style: str = "shaded", grid: bool | None = None) -> np.ndarray:
+        """The picture as ``(H, W, 3)`` uint8, top row first (``grid``: as :meth:`draw`)."""
         size = (int(size[0]), int(size[1]))
         fbo, done = self._final_target(size, style)
-        self.draw(scene, camera, fbo, size, style)
+        self.draw(scene, camera, fbo, size, style, grid)
         self._finish(fbo, done, size, style)
         raw = done.read(components=3, alignment=1)
         return np.frombuffer(raw, dtype=np.uint8).reshape(size[1], size[0], 3)[::-1]

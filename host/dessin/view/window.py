@@ -130,9 +130,9 @@ class Viewer:
         statics = snap.statics if snap is not None else None
         if snap is not None and suggestion is None and snap.statics_of_input is not pose:
             statics = None if snap.statics_of_input is None else statics  # the input's own, maybe a frame old
-        key = (id(pose), id(suggestion), id(statics), self.ghost, self.style)
-        if key != self._scene_key:  # (line art has no grid)
-            self._scene = build_drawing(pose, suggestion, statics=statics, ghost=self.ghost, grid=self.style == "shaded", mannequin=self.mannequin)
+        key = (id(pose), id(suggestion), id(statics), self.ghost)
+        if key != self._scene_key:
+            self._scene = build_drawing(pose, suggestion, statics=statics, ghost=self.ghost, mannequin=self.mannequin)
             self._scene_key = key
             self._keep = (pose, suggestion, statics)  # ids stay valid while we hold them
         return self._scene
