@@ -101,7 +101,7 @@ def test_a_wall_in_front_tints_the_figure_and_a_wall_behind_does_not(renderer):
 def test_pose4_three_quarter_view_shows_the_figure_and_its_hand_in_front_of_the_wall(renderer):
     """The default view of pose4 looks from behind the figure, so the wall is the backdrop: the
     figure's pixels, the hand on the wall among them, are as if there were no wall."""
-    from dessin.view.picture import camera_for
+    from dessin.view.framing import camera_for
 
     scene = build_drawing(load_pose("pose4"), show_statics=False)
     cam = camera_for(scene, "three-quarter", SIZE)
@@ -115,7 +115,7 @@ def test_pose4_three_quarter_view_shows_the_figure_and_its_hand_in_front_of_the_
 def test_furniture_lines_stop_behind_the_figure(renderer):
     """Line art of pose4 from its default view (the figure in front of the wall): the wall's edges
     run behind the legs and are hidden there, not drawn across the figure."""
-    from dessin.view.picture import camera_for
+    from dessin.view.framing import camera_for
 
     scene = build_drawing(load_pose("pose4"), show_statics=False)
     bare = _without_props(scene)

@@ -12,7 +12,8 @@ from dessin.model.pose import load_pose
 from dessin.view import camera as cameras
 from dessin.view import png
 from dessin.view.drawables import build_drawing
-from dessin.view.picture import SHEET_VIEWS, camera_for, picture, scene_for, sheet, view_direction
+from dessin.view.framing import camera_for, view_direction
+from dessin.view.picture import SHEET_VIEWS, picture, scene_for, sheet
 
 from .conftest import figure_mask
 
