@@ -99,11 +99,12 @@ def test_pose2b_keeps_the_box_carried_in_front():
     assert before.loads == load_pose("pose2").loads and not load_pose("pose2").targets
     assert {t.body for t in before.targets} == {"hand_l", "hand_r"}
     after = optimize(before)
-    f = _frames(after)
+    f, f0 = _frames(after), _frames(before)
     pelvis = f.origin[0, MODEL.body_index("pelvis")]
     for hand in ("hand_l", "hand_r"):
         grasp = _points(f, hand, ["grasp"])[0]
-        assert grasp[0] - pelvis[0] > 0.3, "the box stays out in front"
+        assert np.linalg.norm(grasp - _points(f0, hand, ["grasp"])[0]) < 0.02, "the hands hold the box where it was"
+        assert grasp[0] - pelvis[0] > 0.2, "out in front of the body"
         assert grasp[2] > pelvis[2] + 0.2, "at chest height, not dropped"
     colors = build_drawing(before, after).solid.colors[:, :3]
     assert np.isclose(colors, prop_data()["box"]["rgb"]).all(axis=1).sum() == 24, "one box (24 vertices), not two bags"
