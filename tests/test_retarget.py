@@ -158,6 +158,10 @@ def test_the_command_writes_one_frame_or_a_folder_of_frames(tmp_path, capsys):
     (tmp_path / "empty.bvh").write_text(write([], Convention()))
     assert main(["import", "bvh", str(tmp_path / "empty.bvh"), "--every", "2", "-o", str(tmp_path / "none")]) == 2
     assert "no MOTION frames" in capsys.readouterr().err
+    (tmp_path / "odd.bvh").write_text(write([REACHING], Convention("custom")))
+    assert main(["import", "bvh", str(tmp_path / "odd.bvh"), "-o", str(tmp_path / "no.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot match the joints hip_l" in err and "--map" in err
     bad_map = tmp_path / "map.toml"
     bad_map.write_text('[landmarks]\nhip_l = "NoSuchNode"\n')
     assert main(["import", "bvh", str(src), "--map", str(bad_map), "-o", str(tmp_path / "no.json")]) == 2
