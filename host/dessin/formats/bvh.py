@@ -192,9 +192,6 @@ class Skeleton:
     def n_frames(self) -> int:
         return len(self.frames)
 
-    def index(self, name: str) -> int:
-        return self.names.index(name)
-
 
 def _parse_node(t: _Tokens, sk: dict, parent: int, n_channels: list) -> None:
     name = t.name()
