@@ -195,3 +195,9 @@ def test_a_file_is_parsed_again_when_it_changes(tmp_path):
     assert bvh.frame_count(path) == 1 and bvh.skeleton(path) is bvh.skeleton(path)
     path.write_text(write([REACHING, REACHING], Convention()))
     assert bvh.frame_count(path) == 2
+
+
+def test_an_unknown_channel_is_named():
+    text = write([REACHING], Convention()).replace("Zrotation", "Wrotation", 1)
+    with pytest.raises(UserError, match=r"x\.bvh: node 'mixamorig:Hips': unknown channel 'Wrotation'"):
+        bvh.pose_from_bvh(text, where="x.bvh")

@@ -203,6 +203,10 @@ def _parse_node(t: _Tokens, sk: dict, parent: int, n_channels: list) -> None:
         t.next()
         n = int(t.number())
         chans = [t.next() for _ in range(n)]
+        bad = [c for c in chans if c[:1].upper() not in "XYZ" or c[1:].lower() not in ("position", "rotation")]
+        if bad:
+            raise UserError(f"node {name!r}: unknown channel {bad[0]!r} (expected Xposition ... Zrotation)", where=t.where)
+        chans = [c[0].upper() + c[1:].lower() for c in chans]
     me = _add_node(sk, name, parent, offset, chans, n_channels)
     while True:
         tok = t.next()
