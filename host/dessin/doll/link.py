@@ -50,8 +50,7 @@ class DollLink:
         try:
             replies = self.bus.sync_read(address, size, self.read_ids)
         except LostDevices as e:
-            names = ", ".join(self.doll.label(i) for i in e.ids)
-            raise LostDevices(f"lost {names}: no reply after {self.bus.retries} tries (power or cable?)", e.ids) from None
+            raise self.lost(e) from None
         self._check_errors({i: r.error for i, r in replies.items()})
         ticks = np.array(
             [to_signed(int.from_bytes(bytes(replies[i].data), "little"), size) for i in self.servo_ids], dtype=np.int64
@@ -61,6 +60,17 @@ class DollLink:
             data = replies[self.doll.button_id].data
             press, held = data[0] | data[1] << 8, bool(data[2])
         return Reading(ticks, self.ticks.angles(ticks), press, held)
+
+    def lost(self, e: LostDevices) -> LostDevices:
+        """The bus's lost devices named with their joints."""
+        names = ", ".join(self.doll.label(i) for i in e.ids)
+        return LostDevices(f"lost {names}: no reply after {self.bus.retries} tries (power or cable?)", e.ids)
+
+    def _write_verified(self, address: int, size: int, group: dict[int, int], signed: bool = False) -> None:
+        try:
+            self.bus.sync_write_verified(address, size, group, signed=signed)
+        except LostDevices as e:
+            raise self.lost(e) from None
 
     def currents(self) -> dict[int, int]:
         """{id: Present Current (mA, signed)} of the servos that measure current (XL330)."""
@@ -106,7 +116,7 @@ class DollLink:
             by_item.setdefault(item(self.doll.servo(sid).model, name), {})[sid] = int(v)
         for (address, size), group in by_item.items():
             if verify:
-                self.bus.sync_write_verified(address, size, group, signed=signed)
+                self._write_verified(address, size, group, signed)
             else:
                 self.bus.sync_write(address, size, group)
 
@@ -122,7 +132,7 @@ class DollLink:
             packed = b"".join(bytes(to_bytes(int(v), size)) for v, (_, size) in zip(vals, spans))
             by_block.setdefault((address, len(packed)), {})[sid] = int.from_bytes(packed, "little")
         for (address, size), group in by_block.items():
-            self.bus.sync_write_verified(address, size, group)
+            self._write_verified(address, size, group)
 
     def torque(self, on: bool, ids=None) -> None:
         ids = list(ids or self.servo_ids)

@@ -112,8 +112,20 @@ def joint_errors(link: DollLink, goal, final) -> dict[str, float]:
     return out
 
 
-def move(link: DollLink, target_angles, *, torque_on: bool = True) -> MoveResult:
-    """Move every servo to ``target_angles`` (rad, bus order) and verify."""
+def hold_still(link: DollLink):
+    """Goal = Present, read back, then torque on: the doll holds the pose it stands in.
+    Returns the reading: :func:`move` ``held=`` it starts from (the loop does this while it
+    optimizes, so these round trips are not between the press and the first motion)."""
+    start = link.read()
+    link._group("goal_position", dict(zip(link.servo_ids, start.ticks.tolist())), signed=True)
+    link.torque(True)
+    return start
+
+
+def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None) -> MoveResult:
+    """Move every servo to ``target_angles`` (rad, bus order) and verify. ``held``: the reading
+    :func:`hold_still` returned (torque is on already): the profile and the goal then go out
+    together in one Sync Write."""
     doll, ids = link.doll, link.servo_ids
     m = doll.motion
     target = np.asarray(target_angles, dtype=float)
@@ -123,14 +135,14 @@ def move(link: DollLink, target_angles, *, torque_on: bool = True) -> MoveResult
     # Round trips are what a U2D2's latency timer makes slow (16 ms each by
     # default): the profile and Goal = Present go out in one Sync Write of the
     # three consecutive items, verified by one Sync Read, before torque on.
-    start = link.read()
+    start = held if held is not None else link.read()
     goal_ticks = link.ticks.goal_ticks(target, start.ticks)
     goal = link.ticks.angles(goal_ticks)
     duration = plan_duration(link, start.angles, goal)
     ms = int(round(duration * 1000))
-    first = start.ticks if torque_on else goal_ticks
+    first = start.ticks if torque_on and held is None else goal_ticks
     link.write_block(PROFILE_AND_GOAL, {i: [ms // 4, ms, int(t)] for i, t in zip(ids, first)})
-    if torque_on:
+    if torque_on and held is None:
         link.torque(True)
         link._group("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
     t_sent = time.perf_counter()

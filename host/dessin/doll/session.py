@@ -16,6 +16,7 @@ durable as soon as they are written, so nothing already captured is lost.
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -25,7 +26,7 @@ from dessin.doll import scene as scenes
 from dessin.doll.search import suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
-from dessin.doll.motion import MoveResult, NotArrived, configure, move
+from dessin.doll.motion import MoveResult, NotArrived, configure, hold_still, move
 from dessin.model.pose import Pose
 
 PRESS_POLL_S = 0.005
@@ -73,6 +74,27 @@ class CycleReport:
         return out
 
 
+class InBackground(threading.Thread):
+    """``fn()`` on a thread; :meth:`result` waits for it and returns its value or raises its error."""
+
+    def __init__(self, fn):
+        super().__init__(name="dessin-bus", daemon=True)
+        self.fn, self.value, self.error = fn, None, None
+        self.start()
+
+    def run(self):
+        try:
+            self.value = self.fn()
+        except BaseException as e:  # handed to the caller by result()
+            self.error = e
+
+    def result(self):
+        self.join()
+        if self.error is not None:
+            raise self.error
+        return self.value
+
+
 class Session:
     def __init__(self, link: DollLink, history: History, scene: scenes.Scene, *, method: str = "fast",
                  seed: int = 0, budget: str = DEFAULT_BUDGET, log=None, enter_key=None):
@@ -86,6 +108,7 @@ class Session:
         self.enter_key = enter_key or (lambda: sys.stdin.readline())
         self.last_press = None
         self.press_reading = None  # the reading that saw the press (None: the Enter key, or used)
+        self.holding: InBackground | None = None  # the bus work that runs while the optimizer thinks
         self.last_suggested: Pose | None = None
 
     # --- the button ---
@@ -135,11 +158,14 @@ class Session:
         report.scene = scenes.describe(captured, self.scene)
         report.stages_s["read"] = time.perf_counter() - t
 
-        link.led(LED_BUSY)
+        # The bus work before a move (LED busy, Goal = Present, torque on) runs while the
+        # optimizer thinks: behind a U2D2's latency timer each round trip costs up to 16 ms.
+        self.holding = holding = InBackground(lambda: (link.led(LED_BUSY), hold_still(link))[1])
         t = time.perf_counter()
         warm = self.warm_start(captured)
         suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, budget=self.budget,
                                     warm_start=warm)
+        held = holding.result()
         self.last_suggested = suggested
         suggested.name = "suggested for the doll"
         report.suggested = suggested
@@ -147,7 +173,7 @@ class Session:
         self.history.append("suggested", suggested)
 
         t = time.perf_counter()
-        result = move(link, target)
+        result = move(link, target, held=held)
         report.move = result
         report.stages_s["move"] = result.t_done - t
         if result.t_first_motion is not None:
@@ -183,6 +209,8 @@ class Session:
                 if once:
                     return reports
         except BaseException:  # a fault, Ctrl-C or a bug: never leave torque on
+            if self.holding is not None:
+                self.holding.join()  # the bus is one thread's at a time
             link.torque_off_best_effort()
             link.led(LED_ERROR)
             raise
