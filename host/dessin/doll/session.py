@@ -2,8 +2,10 @@
 
 One cycle of :meth:`Session.cycle`:
     torque off -> wait for a press (the board's Press Count; Enter without a
-    board) -> read -> record "captured" -> optimize (LED busy) -> record
-    "suggested" -> move (safe motion) -> verify -> LED done.
+    board; the reading that saw it is the pose) -> record "captured" ->
+    optimize, while a thread sets LED busy and holds the doll still (Goal =
+    Present, torque on) -> record "suggested" -> move (safe motion) ->
+    verify -> LED done.
 Then the doll holds the suggestion until the next press, which releases
 torque so the user can pose again; ``once`` ends there.
 
