@@ -74,8 +74,9 @@ def test_every_joint_arrives_together(rig):
     goal_ticks = np.array([sim.servo(s.id).mem.get("Goal Position") for s in DOLL.servos])
     moved = np.abs(goal_ticks - rec.samples[0][1]) > 50
     arrival = []
+    final = rec.samples[-1][1]  # where each servo came to rest (a loaded one sags short of its goal)
     for k in np.flatnonzero(moved):
-        t = next(t for t, ticks in rec.samples if abs(ticks[k] - goal_ticks[k]) <= 12)  # within 1 degree
+        t = next(t for t, ticks in rec.samples if abs(ticks[k] - final[k]) <= 12)  # within 1 degree
         arrival.append(t)
     assert len(arrival) > 10 and max(arrival) - min(arrival) < 0.2  # together, not each at its own pace (0.05-0.44 s)
 
