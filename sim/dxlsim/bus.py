@@ -118,20 +118,42 @@ class Bus:
                 bus.doll_devices.append(board)
         return bus
 
-    def plug(self) -> dict:
-        """Connect the next device from the box (``from_doll(factory=True)``) to the bus.
+    def plug(self, slot: int | None = None) -> dict:
+        """Connect a device of the doll to the bus: the next one from the box (``from_doll(factory=True)``),
+        or the one in ``slot`` (1 = the first ``[[servo]]``; the button board comes last), e.g. one
+        taken off with :meth:`unplug`.
 
-        Returns ``{"event": "plugged", "slot": k, "model", "id", "left"}``:
-        ``slot`` is its place in the doll file (1 = the first ``[[servo]]``;
-        the button board comes last), ``id`` the ID it answers to now.
+        Returns ``{"event": "plugged", "slot": k, "model", "id", "left"}``: ``id`` is the ID it answers
+        to now, ``left`` how many are still in the box.
         """
         with self.lock:
-            if not self.unplugged:
-                raise RuntimeError("nothing left to plug: every device of the doll is on the bus")
-            dev = self.unplugged.pop(0)
+            if slot is None:
+                if not self.unplugged:
+                    raise RuntimeError("nothing left to plug: every device of the doll has been plugged in")
+                dev = self.unplugged[0]
+            else:
+                dev = self._slot(slot)
+                if dev in self.devices:
+                    raise RuntimeError(f"slot {slot} is already on the bus")
+            if dev in self.unplugged:
+                self.unplugged.remove(dev)
             self.add(dev)
             return {"event": "plugged", "slot": self.doll_devices.index(dev) + 1,
                     "model": getattr(dev, "model", type(dev).__name__), "id": dev.id, "left": len(self.unplugged)}
+
+    def unplug(self, slot: int) -> dict:
+        """Take the device in ``slot`` off the bus; it keeps its settings (``plug(slot)`` brings it back)."""
+        with self.lock:
+            dev = self._slot(slot)
+            if dev not in self.devices:
+                raise RuntimeError(f"slot {slot} is not on the bus")
+            self.remove(dev)
+            return {"event": "unplugged", "slot": slot, "id": dev.id}
+
+    def _slot(self, slot: int):
+        if not 1 <= slot <= len(self.doll_devices):
+            raise ValueError(f"no slot {slot}: the doll has slots 1..{len(self.doll_devices)}")
+        return self.doll_devices[slot - 1]
 
     def add(self, dev) -> None:
         with self.lock:

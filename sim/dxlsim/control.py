@@ -13,7 +13,8 @@ split as a shell does: ``hand 3 45``), one JSON object a line out:
 | ``ticks ID TICKS`` | the hand bends servo ID until Present Position reads TICKS |
 | ``load ID NM`` | load torque on servo ID |
 | ``block ID TICKS`` / ``block ID none`` | an obstacle at Present Position TICKS / removed |
-| ``plug`` | the next device of a factory bus onto the bus: ``{"event": "plugged", "slot", "model", "id", "left"}`` |
+| ``plug [SLOT]`` | the next device of a factory bus (or the one in SLOT) onto the bus: ``{"event": "plugged", "slot", "model", "id", "left"}`` |
+| ``unplug SLOT`` | the device in SLOT off the bus, keeping its settings: ``{"event": "unplugged", "slot", "id"}`` |
 | ``quit`` | ``{"event": "bye"}``, and the channel ends (as it does when input closes) |
 
 A command that fails answers ``{"event": "error", "command": NAME, "message": ...}``
@@ -42,6 +43,7 @@ class ControlChannel:
         self.commands: dict[str, Handler] = {
             "state": self._state, "press": self._press, "fault": self._fault, "hand": self._hand,
             "ticks": self._ticks, "load": self._load, "block": self._block, "plug": self._plug,
+            "unplug": self._unplug,
         }
         self.state_hooks: list[Callable[[dict], None]] = []
 
@@ -111,9 +113,14 @@ class ControlChannel:
         return self.bus.fault(args[0], *args[1:])
 
     def _plug(self, args: list[str]) -> dict:
-        if args:
-            raise ValueError("usage: plug (connects the next device of the doll; no arguments)")
-        return self.bus.plug()
+        if len(args) > 1:
+            raise ValueError("usage: plug [SLOT] (default: the next device of the doll from the box)")
+        return self.bus.plug(int(args[0]) if args else None)
+
+    def _unplug(self, args: list[str]) -> dict:
+        if len(args) != 1:
+            raise ValueError("usage: unplug SLOT (the device's place in the doll file, 1 = the first servo)")
+        return self.bus.unplug(int(args[0]))
 
     def _servo_arg(self, args: list[str], usage: str):
         if len(args) != 2:

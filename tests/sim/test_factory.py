@@ -44,6 +44,30 @@ def test_factory_servos_wait_off_the_bus_and_plug_in_as_shipped(tmp_path):
         ch.proc.wait(timeout=5)
 
 
+def test_unplug_takes_a_device_off_with_its_settings_and_plug_slot_brings_it_back(tmp_path):
+    ch = Channel("--doll", str(DOLL), "--factory")
+    port = PortHandler(ch.ready["port"])
+    ph = PacketHandler(2.0)
+    try:
+        assert port.openPort() and port.setBaudRate(FACTORY_BAUD)
+        ch("plug")
+        assert ph.write1ByteTxRx(port, 1, 7, 1)[:2] == (COMM_SUCCESS, 0)  # setting ID 1 again: harmless
+        assert ph.write1ByteTxRx(port, 1, 9, 0)[:2] == (COMM_SUCCESS, 0)  # Return Delay Time 0
+        assert ch("unplug 1") == {"event": "unplugged", "slot": 1, "id": 1}
+        assert ph.ping(port, 1)[1] == COMM_RX_TIMEOUT  # alone on the bus: nobody
+        assert ch("plug")["slot"] == 2  # the next from the box, alone
+        assert ph.read1ByteTxRx(port, 1, 9)[:2] == (250, COMM_SUCCESS)  # the new one, as shipped
+        ch("unplug 2")
+        assert ch("plug 1")["slot"] == 1
+        assert ph.read1ByteTxRx(port, 1, 9)[:2] == (0, COMM_SUCCESS)  # the first one kept its setting
+        assert ch("plug 1")["event"] == "error" and ch("unplug 5")["event"] == "error"
+        assert ch("plug 99")["event"] == "error"
+    finally:
+        port.closePort()
+        ch("quit")
+        ch.proc.wait(timeout=5)
+
+
 def test_a_factory_bus_of_models_plugs_in_order():
     ch = Channel("--servos", "2", "--model", "XL430-W250", "--factory")
     try:

@@ -29,7 +29,7 @@ from dessin.doll.simulated import SimDoll
 def register(sub) -> None:
     p = sub.add_parser("sim", help="run the simulated doll on a pty (text commands on stdin, JSON replies on stdout)",
                        description="The simulated doll on a pty. Prints a JSON ready line, then reads plain-text "
-                                   "commands on stdin, one a line (state, press, pose FILE, plug, hand ID DEG, "
+                                   "commands on stdin, one a line (state, press, pose FILE, plug [SLOT], unplug SLOT, hand ID DEG, "
                                    "ticks ID TICKS, load ID NM, block ID TICKS|none, fault KIND ARGS, quit; "
                                    "see sim/README.md), and answers each with one JSON object a line.")
     p.add_argument("--doll", help="doll description (default: the shipped reference doll)")
