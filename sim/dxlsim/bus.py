@@ -54,10 +54,13 @@ class Supply:
 
 @dataclass(frozen=True)
 class Reply:
-    """Bytes to send ``delay_s`` after the previous reply (or the instruction) ended."""
+    """Bytes to send ``delay_s`` after the previous reply (or the instruction) ended; ``late_s``
+    (the delay fault) holds them back further without moving the replies after them, which
+    still cannot overtake them."""
 
     delay_s: float
     data: bytes
+    late_s: float = 0.0
 
 
 class Bus:
@@ -308,7 +311,7 @@ class Bus:
         for r in replies:
             data, extra = f.on_reply(r.data)
             if data is not None:
-                out.append(Reply(r.delay_s + extra, data))
+                out.append(Reply(r.delay_s, data, extra))
         return out
 
     # -------------------------------------------------------- embedding

@@ -8,7 +8,10 @@ channel's ``fault KIND ARGS`` uses them):
   probability FRACTION; DIRECTION ``tx`` (replies, default), ``rx``
   (instructions on their way to the devices) or ``both``.
 - ``drop FRACTION [SEED]``: a reply is lost with probability FRACTION.
-- ``delay SECONDS [FRACTION] [SEED]``: a reply comes SECONDS late (with probability FRACTION, default 1).
+- ``delay SECONDS [FRACTION] [SEED]``: a reply comes SECONDS late (with probability FRACTION, default 1);
+  the replies after it in the same exchange keep their own times but cannot overtake it, so the
+  delays do not add up.  The pty thread is busy meanwhile: a reply later than the host's timeout
+  arrives during the host's next exchange, ahead of that exchange's own reply.
 - ``missing ID``: that servo is unpowered: silent, ignores everything.
 - ``model ID NUMBER``: that servo reports Model Number NUMBER (ping and reads).
 - ``duplicate ID OTHER``: servo OTHER's ID is set to ID, so two servos answer as ID.

@@ -231,17 +231,21 @@ class PtyServer:
         Without byte time, replies due at once go out in one write.  With it,
         a packet becomes readable when its last byte would have arrived: the
         instruction's own bytes, then per reply its Return Delay Time and its
-        bytes at 10 bits each.
+        bytes at 10 bits each.  A late reply (``late_s``) goes out that much
+        after its time; the replies after it keep theirs but wait behind it.
         """
         byte_s = self._byte_s() if self.byte_time else 0.0
         t = t_end + instruction_bytes * byte_s
+        sent = t  # when the previous reply went out
         pending = b""
         for r in replies:
-            if pending and (r.delay_s > 0 or byte_s):
+            t += r.delay_s + len(r.data) * byte_s
+            at = max(t + r.late_s, sent)
+            if pending and at > sent:
                 self._write(pending)  # flush what is due before waiting
                 pending = b""
-            t += r.delay_s + len(r.data) * byte_s
-            self._wait_until(t)
+            self._wait_until(at)
+            sent = at
             pending += r.data
         if pending:
             self._write(pending)

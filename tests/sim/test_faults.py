@@ -101,6 +101,20 @@ def test_a_late_reply_arrives_during_the_next_transaction(make_sim):
     assert sim.port.getBytesAvailable() > 0  # and this request's own answer follows
 
 
+def test_late_replies_in_one_sync_read_do_not_add_up(make_sim):
+    """Every reply 50 ms late: the read ends ~50 ms late, not 4 x 50 (the others wait behind, not after)."""
+    sim = bus_of(make_sim, n=4)
+    read = GroupSyncRead(sim.port, sim.ph, PRESENT, 4)
+    for i in (1, 2, 3, 4):
+        read.addParam(i)
+    sim.bus.fault("delay", 0.05)
+    t0 = time.perf_counter()
+    assert read.txRxPacket() == COMM_SUCCESS  # the fixtures' SDK waits ~200 ms a reply
+    elapsed = time.perf_counter() - t0
+    assert [read.getData(i, PRESENT, 4) for i in (1, 2, 3, 4)] == [1001, 1002, 1003, 1004]
+    assert 0.05 <= elapsed < 0.15
+
+
 def test_a_missing_servo_is_silent_and_breaks_a_sync_read(make_sim):
     sim = bus_of(make_sim, n=3)
     sim.bus.fault("missing", 2)
