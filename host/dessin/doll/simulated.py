@@ -55,7 +55,7 @@ class SimDoll:
             self.mechanics = DollMechanics.from_file(self.doll.path)
             configured = {"Baud Rate": dxlsim.baud_code(self.doll.baud_rate), "Return Delay Time": 0}
             self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed, factory=factory, eeprom=configured)
-        except Exception as e:  # the firmware library may fail to build
+        except Exception as e:  # an unreadable doll file, a baud rate no servo has, the firmware library not building
             raise UserError(f"cannot start the simulated doll: {e}") from None
         self.slots = self.bus.doll_devices[:len(self.doll.servos)]  # the servo in each joint slot, bus order
         if not factory:
