@@ -1,8 +1,8 @@
-"""The JSON-lines control channel of a running simulator (what ``dessin sim`` speaks).
+"""The control channel of a running simulator (what ``dessin sim`` speaks).
 
 First line out: ``{"event": "ready", "port": "/dev/pts/N"}`` (plus ``"link"``
-when a symlink was made).  Then one command a line in, one JSON object a
-line out:
+when a symlink was made).  Then one plain-text command a line in (words
+split as a shell does: ``hand 3 45``), one JSON object a line out:
 
 | command | reply |
 |---|---|
@@ -13,6 +13,8 @@ line out:
 | ``ticks ID TICKS`` | the hand bends servo ID until Present Position reads TICKS |
 | ``load ID NM`` | load torque on servo ID |
 | ``block ID TICKS`` / ``block ID none`` | an obstacle at Present Position TICKS / removed |
+| ``plug [SLOT]`` | the next device of a factory bus (or the one in SLOT) onto the bus: ``{"event": "plugged", "slot", "model", "id", "left"}`` |
+| ``unplug SLOT`` | the device in SLOT off the bus, keeping its settings: ``{"event": "unplugged", "slot", "id"}`` |
 | ``quit`` | ``{"event": "bye"}``, and the channel ends (as it does when input closes) |
 
 A command that fails answers ``{"event": "error", "command": NAME, "message": ...}``
@@ -40,7 +42,8 @@ class ControlChannel:
         self.out = out if out is not None else sys.stdout
         self.commands: dict[str, Handler] = {
             "state": self._state, "press": self._press, "fault": self._fault, "hand": self._hand,
-            "ticks": self._ticks, "load": self._load, "block": self._block,
+            "ticks": self._ticks, "load": self._load, "block": self._block, "plug": self._plug,
+            "unplug": self._unplug,
         }
         self.state_hooks: list[Callable[[dict], None]] = []
 
@@ -106,8 +109,18 @@ class ControlChannel:
 
     def _fault(self, args: list[str]) -> dict:
         if not args:
-            raise ValueError("usage: fault KIND [ARGS] (kinds: corrupt, drop, delay, missing, model, duplicate, hwerror, clear)")
+            raise ValueError("usage: fault KIND [ARGS] (kinds: corrupt, drop, delay, missing, model, duplicate, hwerror, supply, clear)")
         return self.bus.fault(args[0], *args[1:])
+
+    def _plug(self, args: list[str]) -> dict:
+        if len(args) > 1:
+            raise ValueError("usage: plug [SLOT] (default: the next device of the doll from the box)")
+        return self.bus.plug(int(args[0]) if args else None)
+
+    def _unplug(self, args: list[str]) -> dict:
+        if len(args) != 1:
+            raise ValueError("usage: unplug SLOT (the device's place in the doll file, 1 = the first servo)")
+        return self.bus.unplug(int(args[0]))
 
     def _servo_arg(self, args: list[str], usage: str):
         if len(args) != 2:

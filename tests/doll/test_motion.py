@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dessin.doll.description import load_doll
-from dessin.doll.motion import move
+from dessin.doll.motion import configure, move
 
 DOLL = load_doll()
 
@@ -35,6 +35,9 @@ class Recorder:
 
 def test_set_up_is_current_based_position_with_the_cap(rig):
     sim, link = rig
+    for s in DOLL.servos:  # as shipped (the simulated doll starts at 0, as `dessin setup` leaves it)
+        sim.servo(s.id).configure("Return Delay Time", 250)
+    configure(link)
     for s in DOLL.servos:
         servo = sim.servo(s.id)
         assert servo.mem.get("Operating Mode") == 5
@@ -50,8 +53,12 @@ def test_no_jump_at_torque_on_even_with_a_stale_goal(rig):
     start = sim.present_ticks()
     with Recorder(sim) as rec:
         result = move(link, link.read().angles)  # stay where you are
-    drift = max(np.abs(t - start).max() for _, t in rec.samples)
-    assert drift <= 1 and result.ok
+    drift = np.max([np.abs(t - start) for _, t in rec.samples], axis=0)
+    # A joint may sag by what its load explains (hold current / (Position P Gain / 128) ticks,
+    # e-manual), never jump towards the stale goal 3900 (hundreds of ticks away).
+    held_ma = np.array([abs(sim.servo(s.id).snapshot()["current"]) for s in DOLL.servos])
+    p_gain = np.array([sim.servo(s.id).mem.get("Position P Gain") for s in DOLL.servos])
+    assert np.all(drift <= held_ma * 128 / p_gain + 1) and result.ok
 
 
 def test_every_joint_arrives_together(rig):
@@ -67,8 +74,9 @@ def test_every_joint_arrives_together(rig):
     goal_ticks = np.array([sim.servo(s.id).mem.get("Goal Position") for s in DOLL.servos])
     moved = np.abs(goal_ticks - rec.samples[0][1]) > 50
     arrival = []
+    final = rec.samples[-1][1]  # where each servo came to rest (a loaded one sags short of its goal)
     for k in np.flatnonzero(moved):
-        t = next(t for t, ticks in rec.samples if abs(ticks[k] - goal_ticks[k]) <= 12)  # within 1 degree
+        t = next(t for t, ticks in rec.samples if abs(ticks[k] - final[k]) <= 12)  # within 1 degree
         arrival.append(t)
     assert len(arrival) > 10 and max(arrival) - min(arrival) < 0.2  # together, not each at its own pace (0.05-0.44 s)
 

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dessin.doll.bus import ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item, to_signed
+from dessin.doll.bus import (ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item,
+                             to_bytes, to_signed)
 from dessin.doll.description import CURRENT_CONTROL, Doll
 from dessin.doll.servo_angles import ServoMap
 from dessin.doll.ticks import Ticks
@@ -49,8 +50,7 @@ class DollLink:
         try:
             replies = self.bus.sync_read(address, size, self.read_ids)
         except LostDevices as e:
-            names = ", ".join(self.doll.label(i) for i in e.ids)
-            raise LostDevices(f"lost {names}: no reply after {self.bus.retries} tries (power or cable?)", e.ids) from None
+            raise self.lost(e) from None
         self._check_errors({i: r.error for i, r in replies.items()})
         ticks = np.array(
             [to_signed(int.from_bytes(bytes(replies[i].data), "little"), size) for i in self.servo_ids], dtype=np.int64
@@ -60,6 +60,17 @@ class DollLink:
             data = replies[self.doll.button_id].data
             press, held = data[0] | data[1] << 8, bool(data[2])
         return Reading(ticks, self.ticks.angles(ticks), press, held)
+
+    def lost(self, e: LostDevices) -> LostDevices:
+        """The bus's lost devices named with their joints."""
+        names = ", ".join(self.doll.label(i) for i in e.ids)
+        return LostDevices(f"lost {names}: no reply after {self.bus.retries} tries (power or cable?)", e.ids)
+
+    def _write_verified(self, address: int, size: int, group: dict[int, int], signed: bool = False) -> None:
+        try:
+            self.bus.sync_write_verified(address, size, group, signed=signed)
+        except LostDevices as e:
+            raise self.lost(e) from None
 
     def currents(self) -> dict[int, int]:
         """{id: Present Current (mA, signed)} of the servos that measure current (XL330)."""
@@ -105,9 +116,23 @@ class DollLink:
             by_item.setdefault(item(self.doll.servo(sid).model, name), {})[sid] = int(v)
         for (address, size), group in by_item.items():
             if verify:
-                self.bus.sync_write_verified(address, size, group, signed=signed)
+                self._write_verified(address, size, group, signed)
             else:
                 self.bus.sync_write(address, size, group)
+
+    def write_block(self, names: tuple[str, ...], values: dict[int, list[int]]) -> None:
+        """Consecutive items (4-byte, signed or not) written together: one verified Sync
+        Write of their bytes per model, instead of one per item."""
+        by_block: dict[tuple[int, int], dict[int, int]] = {}
+        for sid, vals in values.items():
+            spans = [item(self.doll.servo(sid).model, n) for n in names]
+            address = spans[0][0]
+            if any(a != address + sum(size for _, size in spans[:k]) for k, (a, _) in enumerate(spans)):
+                raise ValueError(f"{', '.join(names)} are not consecutive in the {self.doll.servo(sid).model} table")
+            packed = b"".join(bytes(to_bytes(int(v), size)) for v, (_, size) in zip(vals, spans))
+            by_block.setdefault((address, len(packed)), {})[sid] = int.from_bytes(packed, "little")
+        for (address, size), group in by_block.items():
+            self._write_verified(address, size, group)
 
     def torque(self, on: bool, ids=None) -> None:
         ids = list(ids or self.servo_ids)

@@ -4,19 +4,28 @@
 statics) into drawable layers, independent of OpenGL:
 
 - ``solid``: the figure (the suggested pose when there is one, else the input
-  pose) with joint balls coloured by effort, force arrows at the contact
-  points, the whole-body centre of mass and its drop line;
-- ``ghost``: the input pose, drawn translucent over the suggestion;
-- ``overlay``: flat translucent patches: the support polygon on the floor, the
-  non-floor contact surfaces, the COM's floor mark;
-- ``lines``: the floor grid and outlines.
+  pose) with joint balls coloured by effort, the loads it carries (a box, a
+  bag: view/props.py) and, with the statics shown, the contact points and the
+  centre of mass's drop line;
+- ``ghost``: the input pose, drawn translucent under the suggestion: the parts
+  of it that moved (where the two poses agree it would be a fringe);
+- ``props``: the furniture the pose leans on (desk, chair, wall), translucent,
+  and ``prop_lines`` its edges;
+- ``overlay``: flat translucent patches on the floor: the support polygon and
+  the centre of mass's floor mark (statics);
+- ``marks``: drawn through everything: force arrows, the centre of mass;
+- ``lines``: the support polygon's outline; ``grid``: the floor grid (the
+  renderer draws it or not: a view option, like the style).
+
+``show_statics=False`` leaves out the statics and nothing else (forces,
+contact points, centre of mass, its drop line and floor mark, the support
+polygon).
 
 World frame (DESIGN.md): X forward, Y left, Z up, metres. The floor is the
-lowest horizontal contact plane of the pose (z = 0 when it has none); other
-contact planes are drawn as patches around their contact points. A contact's
-plane passes through the body's lowest point along its normal (DESIGN.md);
-without statics the contact points drawn are the body's points within
-``ON_PLANE`` of that plane.
+lowest horizontal contact plane of the pose (z = 0 when it has none). A
+contact's plane passes through the body's lowest point along its normal
+(DESIGN.md); without statics the contact points drawn are the body's points
+within ``ON_PLANE`` of that plane.
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.view import mesh as shapes
+from dessin.view.props import scene_props
 from dessin.model.body import BodyModel, default_model
 from dessin.model.kinematics import Frames, forward, whole_body_com
 from dessin.view.mannequin import BALL, Mannequin, default_mannequin, drawing_data
@@ -38,6 +48,7 @@ ON_PLANE = 0.02  # m: a contact point this close to the floor counts for the sup
 HORIZONTAL = 0.95  # a contact normal with z above this is a floor-like plane
 ARROW_M_PER_N = 0.45 / 517.0  # body weight (52.7 kg) draws as a 0.45 m arrow
 GRID_STEP = 0.1  # m
+GHOST_MOVED_M = 0.02  # a part of the ghost shows when some point of it is this far from the suggestion's
 ARROW_RGBA = (0.05, 0.60, 0.66, 1.0)
 
 
@@ -90,16 +101,26 @@ class ContactPlane:
 class Drawing:
     solid: Layer
     ghost: Layer | None
+    props: Layer  # translucent furniture
+    prop_lines: np.ndarray  # (E, 2, 3) the furniture's edges
     overlay: Layer
     marks: Layer  # drawn last, through the figure: force arrows, the centre of mass
     lines: np.ndarray  # (L, 2, 3) segment end points
     line_colors: np.ndarray  # (L, 4)
-    bounds: np.ndarray  # (2, 3) figure bounding box (min, max), for the camera
+    grid: np.ndarray  # (G, 2, 3) the floor grid's segments
+    grid_colors: np.ndarray  # (G, 4)
+    bounds: np.ndarray  # (2, 3) the figures' bounding box (min, max)
+    scene_bounds: np.ndarray  # (2, 3) the figures, props and floor marks: what a camera frames
     floor_z: float
     com: np.ndarray  # (3,)
     support: np.ndarray  # (S, 3) support polygon on the floor, counter-clockwise (may be empty)
     com_inside: bool | None
     planes: list[ContactPlane] = field(default_factory=list)
+    furniture: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (F, 2, 3) each piece's box
+    # For choosing a view: the solid figure's vertices, and which belong to a target's body or its parent.
+    figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     has_effort: bool = False  # joint balls coloured by effort (statics known)
 
 
@@ -158,6 +179,19 @@ def _figure(man: Mannequin, frames: Frames, rgba_body, ball_rgb, id_base: int) -
     return Layer(pos, nrm, colors, man.part + float(id_base), man.local.indices)
 
 
+def _moved(ghost: Layer, shown: Layer, part: np.ndarray) -> Layer | None:
+    """The ghost's parts that lie away from the same parts of the shown figure (the same mannequin,
+    so vertex k is the same point of both): where the two poses agree the ghost would only be a
+    fringe around the figure."""
+    far = np.linalg.norm(ghost.positions - shown.positions[: len(ghost.positions)], axis=1) > GHOST_MOVED_M
+    keep = np.isin(part, np.unique(part[far]))
+    if not keep.any():
+        return None
+    index = np.cumsum(keep) - 1
+    faces = ghost.indices[np.all(keep[ghost.indices], axis=1)]
+    return Layer(ghost.positions[keep], ghost.normals[keep], ghost.colors[keep], ghost.ids[keep], index[faces])
+
+
 def _grid(center_xy, half: float, z: float) -> tuple[np.ndarray, np.ndarray]:
     n = int(round(half / GRID_STEP))
     c = np.round(np.asarray(center_xy) / GRID_STEP) * GRID_STEP
@@ -193,6 +227,7 @@ def build_drawing(
     *,
     statics: PoseStatics | None = None,
     ghost: bool = True,
+    show_statics: bool = True,
     model: BodyModel | None = None,
     mannequin: Mannequin | None = None,
 ) -> Drawing:
@@ -209,7 +244,8 @@ def build_drawing(
     ball_rgb = np.broadcast_to(np.asarray(colors["ball"], float), (model.n_joints, 3))
     if statics is not None and statics.torque is not None:
         ball_rgb = effort_color(effort_ratio(model, statics.torque, statics.passive))
-    solid = [_figure(man, frames, [*colors["body"], 1.0], ball_rgb, 1)]
+    figure = _figure(man, frames, [*colors["body"], 1.0], ball_rgb, 1)
+    solid = [figure]
     extra_id = len(man.part_names) + 1
 
     ghost_layer = input_layer = None
@@ -218,9 +254,9 @@ def build_drawing(
         rgba = [*colors["ghost"], colors["ghost_alpha"]]
         input_layer = _figure(man, gframes, rgba, np.broadcast_to(np.asarray(colors["ghost"]), (model.n_joints, 3)), 1)
         if ghost:
-            ghost_layer = input_layer
+            ghost_layer = _moved(input_layer, figure, man.part)
 
-    pos = solid[0].positions
+    pos = figure.positions
     if input_layer is not None:
         pos = np.concatenate([pos, input_layer.positions])
     bounds = np.stack([pos.min(0), pos.max(0)])
@@ -228,7 +264,70 @@ def build_drawing(
     floor_z = min((float(p.point[2]) for p in planes if p.horizontal), default=0.0)
     floors = [p for p in planes if p.horizontal and abs(p.point[2] - floor_z) < ON_PLANE]
 
-    # Contact points, and one arrow per contact: the resultant at the centre of pressure.
+    furniture, edges, boxes, extra_id = _props(model, pose, frames, [p for p in planes if not any(p is f for f in floors)], floor_z, figure.positions, man.body, solid, extra_id)
+    com = whole_body_com(model, frames)[0]
+    overlay, lines, line_colors = [], [], []
+    grid, grid_colors = _grid(com[:2], max(1.0, 0.6 + 0.5 * np.ptp(bounds[:, :2], axis=0).max()), floor_z)
+    marks = Layer.empty()
+    support, com_inside = np.zeros((0, 3)), None
+    if show_statics:
+        arrows, extra_id = _contacts(statics, planes, solid, extra_id)
+        marks = Layer.join(arrows + [_com_marker(com, 0.028, extra_id)])
+        support, com_inside = _balance(com, floor_z, planes, floors, solid, overlay, lines, line_colors, extra_id)
+
+    held = [model.body_index(t.body) for t in pose.targets]
+    return Drawing(
+        solid=Layer.join(solid),
+        ghost=ghost_layer,
+        props=furniture,
+        prop_lines=edges,
+        overlay=Layer.join(overlay),
+        marks=marks,
+        lines=np.concatenate(lines) if lines else np.zeros((0, 2, 3)),
+        line_colors=np.concatenate(line_colors) if line_colors else np.zeros((0, 4)),
+        grid=grid,
+        grid_colors=grid_colors,
+        bounds=bounds,
+        scene_bounds=_scene_box(bounds, floor_z, [furniture, *solid[1:]], support),
+        floor_z=floor_z,
+        com=com,
+        support=support,
+        com_inside=com_inside,
+        planes=planes,
+        has_effort=statics is not None and statics.torque is not None,
+        figure_points=figure.positions,
+        furniture=boxes,
+        focus=np.isin(man.body, held),
+        focus_limb=np.isin(man.body, [*held, *model.parent[held]]),
+    )
+
+
+def _scene_box(bounds, floor_z: float, layers: list[Layer], support: np.ndarray) -> np.ndarray:
+    """The box a camera frames: the figures down to the floor, the props and loads, the support polygon."""
+    pts = [bounds, [[bounds[0, 0], bounds[0, 1], min(floor_z, bounds[0, 2])]], support.reshape(-1, 3)]
+    pts += [la.positions for la in layers]
+    pts = np.concatenate(pts)
+    return np.stack([pts.min(0), pts.max(0)])
+
+
+def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, np.ndarray, np.ndarray, int]:
+    """The props as layers: loads join ``solid``; the furniture (translucent) is returned with its
+    edges and each piece's bounding box. One part number per cuboid."""
+    furniture, edges, boxes = [], [np.zeros((0, 2, 3))], []
+    for prop in scene_props(model, pose, frames, planes, floor_z, figure, figure_body):
+        for part in prop.parts:
+            layer = _layer(part, (*prop.rgb, prop.alpha), extra_id)
+            (solid if prop.solid else furniture).append(layer)
+            extra_id += 1
+        if not prop.solid:
+            pts = np.concatenate([part.positions for part in prop.parts])
+            boxes.append([pts.min(0), pts.max(0)])
+            edges += [shapes.cuboid_edges(part) for part in prop.parts]
+    return Layer.join(furniture), np.concatenate(edges), np.array(boxes).reshape(-1, 2, 3), extra_id
+
+
+def _contacts(statics, planes, solid, extra_id) -> tuple[list[Layer], int]:
+    """Contact points (into ``solid``) and one arrow per contact: the resultant at the centre of pressure."""
     if statics is not None:
         points, forces = np.asarray(statics.points), np.asarray(statics.forces)
         which = np.asarray(statics.contact) if statics.contact is not None else np.arange(len(points))
@@ -247,11 +346,11 @@ def build_drawing(
             continue
         centre = (w[:, None] * points[which == c]).sum(0) / w.sum()
         arrows.append(_layer(shapes.arrow(centre, centre + total * ARROW_M_PER_N, 0.008), ARROW_RGBA, extra_id + 1 + k))
-    extra_id += 2 + len(points)
+    return arrows, extra_id + 2 + len(points)
 
-    # Whole-body centre of mass, its drop line and floor mark, the support polygon.
-    com = whole_body_com(model, frames)[0]
-    marks = Layer.join(arrows + [_com_marker(com, 0.028, extra_id)])
+
+def _balance(com, floor_z, planes, floors, solid, overlay, lines, line_colors, extra_id):
+    """The centre of mass's drop line and floor mark and the support polygon; (support, com inside it)."""
     foot = np.array([com[0], com[1], floor_z])
     if com[2] - floor_z > 0.05:
         solid.append(_layer(shapes.arrow(com, foot + [0, 0, 0.004], 0.0035, head_fraction=0.04), (0.25, 0.25, 0.28, 1.0), extra_id + 1))
@@ -259,10 +358,6 @@ def build_drawing(
     on_floor = on_floor[np.abs(on_floor[:, 2] - floor_z) < ON_PLANE] if len(on_floor) else on_floor
     support = np.zeros((0, 3))
     com_inside = None
-    overlay = []
-    lines, line_colors = [_grid(com[:2], max(1.0, 0.6 + 0.5 * np.ptp(bounds[:, :2], axis=0).max()), floor_z)], []
-    line_colors = [lines[0][1]]
-    lines = [lines[0][0]]
     if len(on_floor) >= 3:
         hull = convex_hull_2d(on_floor[:, :2])
         if len(hull) >= 3:
@@ -275,32 +370,4 @@ def build_drawing(
             line_colors.append(col)
     mark = (0.15, 0.55, 0.30, 0.9) if com_inside in (True, None) else (0.85, 0.15, 0.12, 0.9)
     overlay.append(_layer(shapes.disc(foot + [0, 0, 0.003], (0, 0, 1), 0.03), mark, extra_id + 3))
-
-    for p in planes:
-        if p.horizontal and abs(p.point[2] - floor_z) < ON_PLANE:
-            continue
-        u, v, _ = shapes.frame_of(p.normal)
-        c = p.point + 0.002 * p.normal
-        corners = np.array([c + 0.22 * (a * u + b * v) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-        if np.dot(np.cross(corners[1] - corners[0], corners[2] - corners[0]), p.normal) < 0:
-            corners = corners[::-1]
-        overlay.append(_layer(shapes.polygon(corners, p.normal), (0.55, 0.60, 0.70, 0.35), extra_id + 4))
-        seg, col = _ring(corners, (0.40, 0.44, 0.52, 1.0))
-        lines.append(seg)
-        line_colors.append(col)
-
-    return Drawing(
-        solid=Layer.join(solid),
-        ghost=ghost_layer,
-        overlay=Layer.join(overlay),
-        marks=marks,
-        lines=np.concatenate(lines),
-        line_colors=np.concatenate(line_colors),
-        bounds=bounds,
-        floor_z=floor_z,
-        com=com,
-        support=support,
-        com_inside=com_inside,
-        planes=planes,
-        has_effort=statics is not None and statics.torque is not None,
-    )
+    return support, com_inside
