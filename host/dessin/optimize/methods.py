@@ -28,6 +28,7 @@ Seeds: pycma treats seed 0 as "random", so CMA gets ``seed + 1``.
 
 from __future__ import annotations
 
+import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -39,7 +40,7 @@ from dessin.model.pose import Pose
 from dessin.optimize.nlp import MAX_ITER as NLP_MAX_ITER
 from dessin.optimize.search_space import SearchSpace, Space
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 METHODS = ("fast", "paper")
 CONTACT_MODELS = ("friction", "paper")
@@ -294,10 +295,23 @@ def optimize(
     model = model or default_model()
     start = warm_start if warm_start is not None else pose
     space = search_space or SearchSpace(start, model, free_axes=free_axes, free_root=free_root)
-    with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only add overhead
+    with _blas_controller().limit(limits=1, user_api="blas"):  # small matrices: threads only add overhead
         out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings)
     out.report["budget"] = budget
     return out
+
+
+_CONTROLLER: dict = {}
+
+
+def _blas_controller() -> ThreadpoolController:
+    """threadpoolctl's view of the loaded BLAS libraries, made again only when casadi (and its
+    libraries) has been loaded since: making it scans every loaded library, 2-3 ms a call
+    once casadi is in, which was a tenth of a live-view step."""
+    key = "casadi" in sys.modules
+    if key not in _CONTROLLER:
+        _CONTROLLER[key] = ThreadpoolController()
+    return _CONTROLLER[key]
 
 
 def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space | None = None,
@@ -335,7 +349,13 @@ def _optimize(pose, start, space, method, contact_model, seed, warm, model, sett
     # The fast method is never worse than the input, whatever the solver said (NaN too);
     # the paper method reports what its CMA-ES found, as the paper does.
     kept_input = method == "fast" and not measured["objective_after"] <= measured["objective_before"]
+    iterate = None
     if kept_input:
+        if warm and info.get("nlp_status") == "Maximum_Iterations_Exceeded":
+            # A warm step cut short (the live view's) may pass above its input on its way down:
+            # the next step continues from where the solver stood, not from the input, which
+            # would be a cold start (measured: 22-33 iterations instead of 8).
+            iterate = {"root_position": out.root_position.tolist(), "joints": out.joints.tolist()}
         x = space.encode_pose(pose)
         out = space.pose(x, pose)
         measured = measures(problem, pose, out, model)
@@ -353,4 +373,6 @@ def _optimize(pose, start, space, method, contact_model, seed, warm, model, sett
         **info,
         **space.describe(x),
     }
+    if iterate is not None:
+        out.report["iterate"] = iterate
     return out

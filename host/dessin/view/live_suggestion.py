@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import concurrent.futures as futures
 import multiprocessing
-import os
 import threading
 import time
 from dataclasses import dataclass
@@ -97,10 +96,11 @@ class LiveSuggester:
         self._stop = False
         self._snap = Snapshot(None, None, None, None, False, None, 0, None)
         self._steps = 0  # unfinished warm steps in a row on the same input
-        # A lower priority for the solver process keeps the window's frames first in line on a
-        # small machine (measured: 29 -> see the benchmark, with two cores shared).
+        self._continue: Pose | None = None  # where the next warm step starts (see _solve)
+        # The solver process runs at the window's priority: at nice 10 it waited behind every
+        # other program on a shared 2-core machine (measured in docs/optimizer.md).
         self._pool = (
-            futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_be_nice)
+            futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
             if use_process
             else None
         )
@@ -180,11 +180,14 @@ class LiveSuggester:
                 # the force solve holds the interpreter lock the window needs too).
                 self._set(statics=_safe_statics(pose, pose), statics_of_input=pose)
                 last_input_statics = time.monotonic()
-            if fresh:
-                self._solve(pose, None)
-            elif self._due(snap.input, pose, still_since):
-                self._solve(pose, snap.suggestion)
-            time.sleep(LOOK_PERIOD_S)  # leave the interpreter to the window between looks
+            solved = fresh or self._due(snap.input, pose, still_since)
+            if solved:
+                self._solve(pose, None if fresh or snap.suggestion is None else self._continue)
+            if not (solved and self._pool is not None):
+                # Leave the interpreter to the window between looks. Not after a solve in the
+                # solver process: the thread waited on it then, and a pause would only cap the
+                # rate (at most 1 / (solve + 17 ms), under 30 Hz for any solve).
+                time.sleep(LOOK_PERIOD_S)
 
     def _due(self, solved: Pose | None, pose: Pose | None, still_since: float) -> bool:
         """An automatic solve is due when the input differs from the last solved one and has
@@ -213,6 +216,10 @@ class LiveSuggester:
             self._set(busy=False, error=f"{type(e).__name__}: {e}", input=pose)
             return
         same = self.snapshot().input is pose
+        # A step cut short above its input shows the input but continues from the solver's
+        # iterate (the report's "iterate"), which keeps the next step warm.
+        it = (result.report or {}).get("iterate")
+        self._continue = result.with_angles(**it) if it else result
         self._steps = self._steps + 1 if same and (result.report or {}).get("nlp_status") == UNFINISHED else 0
         self._set(
             input=pose,
@@ -229,13 +236,6 @@ def _solve_job(optimize, pose: Pose, warm: Pose | None):
     """One solve and the statics of its result, in the solver process (off the window's lock)."""
     result = optimize(pose, warm)
     return result, _safe_statics(pose, result)
-
-
-def _be_nice() -> None:
-    try:
-        os.nice(10)
-    except OSError:
-        pass
 
 
 def _safe_statics(pose: Pose, shown: Pose) -> PoseStatics | None:
