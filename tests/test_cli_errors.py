@@ -195,3 +195,24 @@ def test_unreadable_inputs_say_why_in_words(tmp_path, capsys, command):
     for f, why in ((binary, "not a text file (UTF-8)"), (tmp_path, "it is a folder")):
         err = _fails(capsys, *[a.format(f=f, o=tmp_path / "o.json") for a in command])
         assert f"{f}: cannot read: {why}" in err and "Errno" not in err and "codec" not in err
+
+
+def test_each_command_module_registers_the_commands_the_cli_maps_to_it():
+    # A run of one command registers only its module (dessin.cli.COMMANDS): a wrong map would
+    # make a command unknown when given first.
+    import argparse
+    import importlib
+
+    from dessin.cli import COMMANDS
+
+    for module, commands in COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(f"dessin.commands.{module}").register(sub)
+        assert tuple(sub.choices) == commands, module
+
+
+def test_a_command_given_first_imports_only_its_module():
+    code = ("import sys; from dessin.cli import main; main(['scenarios']); "
+            "print(sorted(m for m in sys.modules if m.startswith('dessin.commands.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "['dessin.commands.scenarios']"

@@ -18,22 +18,26 @@ import warnings
 from dessin import __version__
 from dessin.errors import EXIT_USAGE, UserError
 
-# Modules under dessin.commands, one per command family, in help order.
-COMMANDS = (
-    "scenarios",
-    "optimize",
-    "bench",
-    "statics",
-    "render",
-    "export",
-    "imports",
-    "view",
-    "doll",
-    "bringup",
-    "sim",
-    "demo",
-    "doll_bench",
-)
+# Modules under dessin.commands, one per command family, in help order, with the commands each
+# registers: a run of one command imports only its own module (the others' imports cost a
+# tenth of a second, a tenth of a one-shot `dessin optimize`); tests/test_cli_errors.py checks
+# the names against what the modules register.
+COMMANDS = {
+    "scenarios": ("scenarios",),
+    "optimize": ("optimize",),
+    "bench": ("bench",),
+    "statics": ("statics",),
+    "render": ("render",),
+    "export": ("export",),
+    "imports": ("import",),
+    "view": ("view",),
+    "doll": ("run", "read", "scan", "history"),
+    "bringup": ("setup", "doctor", "calibrate"),
+    "sim": ("sim",),
+    "demo": ("demo",),
+    "doll_bench": ("bench-doll",),
+}
+_MODULE_OF = {command: module for module, commands in COMMANDS.items() for command in commands}
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
@@ -47,18 +51,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; when ``argv`` starts with a command, only that command's module is registered."""
     parser = _Parser(prog="dessin", description="A drawing doll that suggests natural poses.")
     parser.add_argument("--version", action="version", version=f"dessin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    first = _MODULE_OF.get(argv[0]) if argv else None
+    for name in (first,) if first else COMMANDS:
         importlib.import_module(f"dessin.commands.{name}").register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     warnings.showwarning = _one_line_warning
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
