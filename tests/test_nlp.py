@@ -65,6 +65,25 @@ def test_never_worse_than_the_input_whatever_ipopt_says(suggestions, monkeypatch
     assert r["kept_input"] and r["objective_after"] == r["objective_before"]
 
 
+def test_a_warm_step_cut_short_above_its_input_is_continued_warm_from_the_solvers_iterate(suggestions, monkeypatch):
+    # The live view's case: a warm step stopped at its limit, worse than its (near-optimal)
+    # input, shows the input; the report's iterate keeps the next step warm (else it would
+    # start cold from the input). No iteration allowed and the warm start pushed 0.1 into the
+    # bounds: the step ends worse than its input.
+    monkeypatch.setattr(nlp, "_BUILT", {})
+    monkeypatch.setattr(nlp, "_LAST", {})
+    monkeypatch.setattr(nlp, "WARM_OPTIONS", {**nlp.WARM_OPTIONS, "warm_start_bound_push": 0.1,
+                                              "warm_start_bound_frac": 0.5})
+    pose = suggestions["pose3"]
+    step = FastSettings(warm_max_iter=0)
+    first = optimize(pose)
+    cut = optimize(pose, warm_start=first, fast_settings=step).report
+    assert cut["warm_dual"] and cut["nlp_status"] == "Maximum_Iterations_Exceeded" and cut["kept_input"]
+    assert "iterate" not in first.report
+    again = optimize(pose, warm_start=pose.with_angles(**cut["iterate"]), fast_settings=step).report
+    assert again["warm_dual"]
+
+
 def test_a_warm_start_from_the_last_solution_reuses_its_multipliers(suggestions):
     from dessin.optimize.benchmark import edited
 
