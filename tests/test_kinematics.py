@@ -37,7 +37,7 @@ def test_zero_pose_stands_on_the_floor_and_is_symmetric():
     np.testing.assert_allclose(soles[0, :, 2], 0.0, atol=1e-12)
     com = whole_body_com(M, fr)[0]
     assert abs(com[1]) < 1e-12
-    assert 0.5 * 1.6 < com[2] < 0.6 * 1.6  # about 0.55 H (NOTES.md)
+    assert 0.5 * 1.6 < com[2] < 0.6 * 1.6  # about 0.55 H (docs/REFERENCE.md)
     head_top = fr.point(M.body_index("head"), M.points["head"]["top"])[0]
     assert abs(head_top[2] - 1.605) < 1e-9
 

@@ -23,7 +23,7 @@ BROADCAST_ID = 0xFE
 MAX_ID = 252
 STATUS = 0x55
 
-# Instruction codes (NOTES.md table).
+# Instruction codes (docs/REFERENCE.md table).
 PING = 0x01
 READ = 0x02
 WRITE = 0x03

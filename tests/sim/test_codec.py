@@ -10,7 +10,7 @@ from dxlsim.bus import Bus
 from dxlsim.crc import crc16
 from dxlsim.packet import StreamParser, encode, encode_status, stuff, unstuff
 
-# The e-manual's example packets (NOTES.md: each CRC recomputed and matching).
+# The e-manual's example packets (docs/REFERENCE.md: each CRC recomputed and matching).
 EXAMPLES = {
     "ping": ("ff ff fd 00 01 03 00 01", "19 4e"),
     "ping status": ("ff ff fd 00 01 07 00 55 00 06 04 26", "65 5d"),
@@ -77,7 +77,7 @@ def test_parser_gives_up_a_stalled_partial_packet():
 
 
 def test_parser_rejects_an_unstuffed_header_inside_params():
-    """What the SDK's txPacket sends when a value needs stuffing (NOTES.md): LEN unstuffed."""
+    """What the SDK's txPacket sends when a value needs stuffing (docs/REFERENCE.md): LEN unstuffed."""
     params = bytes([116, 0, 0xFF, 0xFF, 0xFD, 0x00])
     body = bytes([P.WRITE]) + params
     head = P.HEADER + bytes([0, 1, len(body) + 2, 0])

@@ -124,7 +124,7 @@ def test_read_error_has_no_data_and_the_sdk_helpers_raise(sim):
     data, result, error = sim.ph.readTxRx(sim.port, 1, 250, 4)
     assert (result, error) == (COMM_SUCCESS, P.ERR_DATA_RANGE)
     assert len(data) == 2  # SDK fault: with no data its slice returns the status's two CRC bytes
-    with pytest.raises(IndexError):  # SDK fault (NOTES.md): readNByteTxRx indexes missing data
+    with pytest.raises(IndexError):  # SDK fault (docs/REFERENCE.md): readNByteTxRx indexes missing data
         sim.ph.read4ByteTxRx(sim.port, 1, 250)
 
 
@@ -146,7 +146,7 @@ def test_the_sdk_stuffing_bug_reaches_no_device_but_a_stuffed_packet_does(sim):
     assert ph.write1ByteTxRx(port, 1, ADDR_MODE, 4) == (COMM_SUCCESS, 0)  # extended position: any goal
     value = 0xFFFDFFFF  # -131073: little-endian bytes FF FF FD FF need stuffing
     result, _ = ph.write4ByteTxRx(port, 1, ADDR_GOAL, value)
-    assert result != COMM_SUCCESS  # the SDK sent it unstuffed (NOTES.md): the servo dropped it
+    assert result != COMM_SUCCESS  # the SDK sent it unstuffed (docs/REFERENCE.md): the servo dropped it
     assert sim.servo(1).mem.get("Goal Position") != -131073
     status, result = raw_txrx(sim, P.encode(1, P.WRITE, bytes([ADDR_GOAL, 0]) + value.to_bytes(4, "little")))
     assert result == COMM_SUCCESS and status[8] == 0

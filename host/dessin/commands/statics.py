@@ -1,6 +1,6 @@
 """``dessin statics POSE``: contact forces and joint torques of a pose, as JSON.
 
-The output is pinned (DESIGN.md, "Statics output"): world frame, SI units,
+The output is pinned (docs/DESIGN.md, "Statics output"): world frame, SI units,
 torques as generalized torques (z, x, y) about each joint's Euler axes,
 ``passive`` the paper's tau-hat. Added fields: ``feasible``,
 ``contact_model``, the objective's terms, and each contact point's name and

@@ -83,7 +83,7 @@ def to_bytes(value: int, size: int) -> list[int]:
 
 
 def check_unstuffed(params: list[int], what: str) -> None:
-    """dynamixel-sdk 4.1 sends packets needing byte stuffing unstuffed (NOTES.md): refuse them."""
+    """dynamixel-sdk 4.1 sends packets needing byte stuffing unstuffed (docs/REFERENCE.md): refuse them."""
     for i in range(len(params) - 2):
         if params[i] == 0xFF and params[i + 1] == 0xFF and params[i + 2] == 0xFD:
             raise DollFault(f"{what}: the value would put FF FF FD on the wire, which dynamixel-sdk sends malformed")

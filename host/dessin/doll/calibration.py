@@ -1,11 +1,11 @@
 """Calibrating a doll: zero ticks, directions, ranges; and checking a doll against its file.
 
 The procedure (``dessin calibrate``), all with torque off:
-1. zero: the user holds the doll in the zero pose (DESIGN.md: standing, arms
+1. zero: the user holds the doll in the zero pose (docs/DESIGN.md: standing, arms
    at the sides, palms to the thighs); each servo's Present Position, reduced
    to a single turn, becomes ``zero_ticks``. Reduced because Present Position
    counts whole turns while torque is off and falls back to one turn at
-   power-up, reboot, or torque-on in position mode (NOTES.md): a turn count
+   power-up, reboot, or torque-on in position mode (docs/REFERENCE.md): a turn count
    captured now would be wrong after the next restart. ticks.py reduces
    every reading the same way.
 2. directions: for each joint the user makes one named motion ("bend the

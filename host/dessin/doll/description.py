@@ -33,7 +33,7 @@ from dessin.errors import UserError, cannot_read
 
 FORMAT = "dessin.doll/1"
 TICKS_PER_TURN = 4096
-# Model Number of each supported servo (shared/reference/dynamixel/NOTES.md).
+# Model Number of each supported servo (docs/REFERENCE.md).
 MODELS = {"XL330-M288": 1200, "XL430-W250": 1060}
 BUTTON_MODEL_NUMBER = 5100
 # Models that have Goal Current and current-based position mode (5).

@@ -1,6 +1,6 @@
 """Gravity on the doll: the torque each servo must hold in a pose.
 
-The doll stands on its stand at the pelvis (upright, DESIGN.md's world frame,
+The doll stands on its stand at the pelvis (upright, docs/DESIGN.md's world frame,
 Z up), so every joint carries the weight of the bodies beyond it (its child
 subtree) and nothing else: no floor contact. Its mass is laid out like the
 body model's (``data/body.toml``) scaled to the doll's own total,

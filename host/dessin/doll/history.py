@@ -1,7 +1,7 @@
 """The pose history: every captured and suggested pose, one JSON object a line.
 
 ``$XDG_DATA_HOME/dessin/history.jsonl`` (default ``~/.local/share/dessin/``),
-pinned in DESIGN.md::
+pinned in docs/DESIGN.md::
 
     {"time": "2026-12-12T10:00:00+00:00", "kind": "captured" | "suggested", "pose": {...}}
 

@@ -3,7 +3,7 @@
 A joint's servos form a chain about distinct joint-frame axes, in mechanical
 order from the parent body outwards (doll.py), so the joint's rotation is
 ``R = R_a1(q1) @ R_a2(q2) @ R_a3(q3)`` (moving axes). The model's joint angles
-are ZXY Euler angles of that same rotation (rotation.py, DESIGN.md).
+are ZXY Euler angles of that same rotation (rotation.py, docs/DESIGN.md).
 
 Back from ZXY to servo angles:
 - three servos (a full gimbal, Tait-Bryan in the chain's order): closed form,

@@ -6,7 +6,7 @@ whole turns into the half turn around the middle of the servo's limits.
 Why whole turns are dropped: with torque off an X-series servo counts whole
 turns (Present Position can read 4096 k + r), and it falls back to a single
 turn on power-up, reboot, torque-on in position mode or a change into position
-mode (shared/reference/dynamixel/NOTES.md). A doll joint never travels a
+mode (docs/REFERENCE.md). A doll joint never travels a
 whole turn, so the turn count carries no information; the calibration stores
 ``zero_ticks`` as a single-turn value and every reading is reduced.
 

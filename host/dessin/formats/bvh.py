@@ -1,6 +1,6 @@
 """BVH (Biovision hierarchy) export and import of poses.
 
-Layout (DESIGN.md, pinned):
+Layout (docs/DESIGN.md, pinned):
 
 - One node per body, named as the body (``pelvis``, ``thigh_l``, ...), placed
   at its joint centre: ``OFFSET`` is the body model's offset from the parent's

@@ -1,4 +1,4 @@
-"""The body model as URDF (DESIGN.md, "URDF export").
+"""The body model as URDF (docs/DESIGN.md, "URDF export").
 
 The pelvis link is the base (a floating base is implied). Each joint J
 becomes three revolute joints ``J_z``, ``J_x``, ``J_y`` in that order, all at

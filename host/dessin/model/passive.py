@@ -8,7 +8,7 @@ passive structures (tendons, ligaments, capsule) near the ends of its range:
 theta in radians about the model's own axes, tau_hat in N m. It is positive
 near the upper end of an axis (the tissue pushes the joint back down, so the
 joint must push up to stay) and negative near the lower end. A joint's whole
-effort is ``torque + tau_hat`` (DESIGN.md, "Statics output").
+effort is ``torque + tau_hat`` (docs/DESIGN.md, "Statics output").
 
 Arrays follow the model's joint order and the ZXY column order ``(z, x, y)``
 (the paper's Eq. 8 lists x, y, z; ours are z, x, y). Coefficients come from

@@ -3,7 +3,7 @@
 A :class:`Pose` holds the root placement, the 18 joints' ZXY angles (radians,
 ``(18, 3)`` in the model's joint order), and the scene constraints of the
 seed paper: contacts C, position targets P and hanging loads. The pose file
-(``"format": "dessin.pose/1"``, DESIGN.md) stores angles in degrees.
+(``"format": "dessin.pose/1"``, docs/DESIGN.md) stores angles in degrees.
 
 Reading validates everything a person can get wrong and raises
 :class:`~dessin.errors.UserError` naming the file and the field.

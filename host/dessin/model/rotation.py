@@ -137,7 +137,7 @@ def euler_zxy_axes(parent_rotation, theta):
 
     For ``R = R_parent Rz(z) Rx(x) Ry(y)``: ``a_z`` is the parent's Z, ``a_x``
     is X after the Z turn, ``a_y`` is Y after both turns. These are the axes
-    of the generalized torques (DESIGN.md). Returns ``(..., 3, 3)`` with the
+    of the generalized torques (docs/DESIGN.md). Returns ``(..., 3, 3)`` with the
     axes as rows ``[a_z, a_x, a_y]``.
     """
     theta = np.asarray(theta, dtype=float)

@@ -1,7 +1,7 @@
 """Joint strengths and effort ratios for the effort colour.
 
 A joint's *effort* is the magnitude of its whole torque, ``|torque + passive|``
-(N m, the statics' generalized torques, DESIGN.md), divided by its strength
+(N m, the statics' generalized torques, docs/DESIGN.md), divided by its strength
 (N m, ``data/strength.toml``, sources there). 0 is a relaxed joint, 1 is at
 its strength.
 """

@@ -20,7 +20,7 @@ root's rotation is the input's):
         balanced pays 1e6 per N^2 (a 1 mm COM overhang ~ 0.25e6).
     D = sum_C a_j mean_points ((n . (x_p - x_p0)) / s)^2
       + sum_P a_j sum_axes c ((p_j - p_0j) / s)^2                       (Eq. 11)
-        Squared displacements (DESIGN.md: as printed Eq. 11 is unbounded).
+        Squared displacements (docs/DESIGN.md: as printed Eq. 11 is unbounded).
         Contacts: each touching point's displacement along the normal from
         where it was in the input pose (the contact plane through it);
         targets: the held world coordinates of the body's centre of mass.

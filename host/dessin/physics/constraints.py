@@ -11,7 +11,7 @@ while candidate poses are searched:
   uses its centre of mass) that touch the surface in the input pose, i.e.
   lie within ``contact_tolerance`` of the lowest one along ``n``;
 - the contact plane ``n . x = d``, through that lowest point as it is in the
-  input pose (DESIGN.md), and each touching point's own height ``n . x_p``
+  input pose (docs/DESIGN.md), and each touching point's own height ``n . x_p``
   in the input pose (points within the tolerance keep their offsets, so the
   input pose itself has no displacement);
 - each target's body, axes mask, weight and the body's input COM;

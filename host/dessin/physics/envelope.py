@@ -13,7 +13,7 @@ solve at the perturbed candidates: one solve at ``x`` (``Problem.evaluate``,
 B = 1), then the N perturbations from plain kinematics in one batch.
 
 The torques here are computed from scratch (the cut-the-tree moments of
-DESIGN.md: ``m_j = -sum over joint j's subtree of (p - o_j) x F`` for every
+docs/DESIGN.md: ``m_j = -sum over joint j's subtree of (p - o_j) x F`` for every
 force F at point p -- gravity at the centres of mass, loads at their hanging
 points, contact forces at their points; ``tau_jk = a_jk . m_j``), not through
 the statics module's solver; ``tests/test_envelope.py`` checks that both

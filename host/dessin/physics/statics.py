@@ -5,7 +5,7 @@ Everything here is evaluated for a whole batch of candidate poses at once
 masks (a :class:`Plan`, built once per problem), never a loop over
 candidates (the friction solver's fallback excepted, see :mod:`dessin.physics.nnls`).
 
-Conventions (DESIGN.md):
+Conventions (docs/DESIGN.md):
 
 - World frame X forward, Y left, Z up; SI units.
 - Generalized joint torque ``tau_k = a_k . m``: ``m`` is the world moment the

@@ -11,10 +11,10 @@ statics) into drawable layers, independent of OpenGL:
   non-floor contact surfaces, the COM's floor mark;
 - ``lines``: the floor grid and outlines.
 
-World frame (DESIGN.md): X forward, Y left, Z up, metres. The floor is the
+World frame (docs/DESIGN.md): X forward, Y left, Z up, metres. The floor is the
 lowest horizontal contact plane of the pose (z = 0 when it has none); other
 contact planes are drawn as patches around their contact points. A contact's
-plane passes through the body's lowest point along its normal (DESIGN.md);
+plane passes through the body's lowest point along its normal (docs/DESIGN.md);
 without statics the contact points drawn are the body's points within
 ``ON_PLANE`` of that plane.
 """
