@@ -32,6 +32,7 @@ COMMANDS = (
     "sim",
     "demo",
     "doll_bench",
+    "bench_startup",
 )
 
 

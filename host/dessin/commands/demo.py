@@ -20,18 +20,18 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dessin import atomic
 from dessin.doll import scene as doll_scene
-from dessin.doll.bus import DollFault, open_doll_bus
 from dessin.doll.description import load_doll
-from dessin.doll.search import BUDGETS
+from dessin.doll.search import BUDGETS, DEFAULT_BUDGET
 from dessin.doll.history import History
-from dessin.doll.link import DollLink
-from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import DEFAULT_BUDGET, Session
-from dessin.doll.simulated import SimDoll
+
+# The simulator, the bus client and the session are imported by run(), so `--help` starts fast.
+if TYPE_CHECKING:
+    from dessin.doll.simulated import SimDoll
 
 EXIT_FAULT = 3
 
@@ -82,6 +82,11 @@ def _pictures(out: Path) -> list[str]:
 
 
 def run(args) -> int:
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.session import Session
+    from dessin.doll.simulated import SimDoll
+
     if args.scenario not in scenario_names() and not Path(args.scenario).exists():
         from dessin.errors import UserError
 
@@ -147,6 +152,10 @@ def run(args) -> int:
 
 def _read_rate(sim: SimDoll, doll, n: int = 30) -> float:
     """Pose read-backs per second (Sync Read of every servo and the board, decoded to ZXY)."""
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.motion import configure
+
     bus = open_doll_bus(sim.port, doll)
     try:
         link = DollLink(bus, doll)

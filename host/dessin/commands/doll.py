@@ -10,19 +10,21 @@ from __future__ import annotations
 
 import json
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dessin import atomic
-from dessin.doll.bus import Bus, DollFault, model_name, open_doll_bus, scan, find_port
 from dessin.doll.description import load_doll
 from dessin.errors import UserError
 from dessin.doll.scene import resolve
-from dessin.doll.search import BUDGETS
+from dessin.doll.search import BUDGETS, DEFAULT_BUDGET
 from dessin.doll.history import History
-from dessin.doll.link import DollLink
-from dessin.doll.motion import configure, move
-from dessin.doll.session import DEFAULT_BUDGET, Session
+
+# The bus, link, motion and session modules (dynamixel-sdk, the optimizer) are
+# imported inside the commands that drive the doll, so `--help` starts fast.
+if TYPE_CHECKING:
+    from dessin.doll.link import DollLink
 
 EXIT_FAULT = 3
 
@@ -82,6 +84,10 @@ def fault_exit(e: BaseException) -> int:
 
 
 def run(args) -> int:
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.session import Session
+
     doll = load_doll(args.doll)
     scene = resolve(args.scene)
     history = History(args.history)
@@ -100,6 +106,8 @@ def run(args) -> int:
 
 
 def read(args) -> int:
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
     from dessin.doll.scene import place
 
     doll = load_doll(args.doll)
@@ -124,6 +132,8 @@ def read(args) -> int:
 
 
 def scan_cmd(args) -> int:
+    from dessin.doll.bus import Bus, find_port, model_name, scan
+
     port = find_port(args.port)
     with Bus(port, args.baud, retries=2) as bus:
         found = scan(bus, range(0, args.max_id + 1))
@@ -155,6 +165,9 @@ def history_cmd(args) -> int:
     pose = history.entry(args.send).to_pose()
 
     def send(link: DollLink) -> int:
+        from dessin.doll.bus import DollFault
+        from dessin.doll.motion import configure, move
+
         configure(link)
         reading = link.read()
         target = link.map.servos_from_joints(pose.joints, reference=reading.angles)
@@ -173,6 +186,9 @@ def history_cmd(args) -> int:
 def _drive(args, action) -> int:
     """Open the doll with torque off and run ``action(link)``; whatever happens, torque
     off at the end; a fault is one error line and exit 3."""
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
+
     doll = load_doll(args.doll)
     bus = open_doll_bus(args.port, doll)
     link = DollLink(bus, doll)

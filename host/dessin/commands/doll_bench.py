@@ -23,15 +23,12 @@ import time
 
 from dessin import atomic
 from dessin.doll import scene as doll_scene
-from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll
-from dessin.doll.search import BUDGETS
+from dessin.doll.search import BUDGETS, DEFAULT_BUDGET
 from dessin.doll.history import History
-from dessin.doll.link import DollLink
-from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import DEFAULT_BUDGET, Session
-from dessin.doll.simulated import SimDoll
+
+# The simulator, the bus client and the session are imported where they run, so `--help` starts fast.
 
 PRESS_TO_MOTION_TARGET_S = 1.0
 READ_BACK_TARGET_HZ = 50.0
@@ -47,6 +44,11 @@ def register(sub) -> None:
 
 
 def press_to_motion(name: str, budget: str, history_path) -> dict:
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.session import Session
+    from dessin.doll.simulated import SimDoll
+
     doll = load_doll()
     with SimDoll(doll) as sim:
         sim.pose(load_pose(name).joints)
@@ -82,6 +84,10 @@ def press_to_motion(name: str, budget: str, history_path) -> dict:
 
 def read_back(seconds: float) -> dict:
     """Pose read-backs per second against `dessin sim` running as a separate process."""
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.motion import configure
+
     doll = load_doll()
     sim = subprocess.Popen([sys.executable, "-m", "dessin", "sim"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:

@@ -14,10 +14,15 @@ Runs until stdin closes or ``quit``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from dessin.doll.description import load_doll
 from dessin.errors import UserError
 from dessin.model.pose import load_pose
-from dessin.doll.simulated import SimDoll
+
+# dessin.doll.simulated (dxlsim, the bus client) is imported by run(), so `--help` starts fast.
+if TYPE_CHECKING:
+    from dessin.doll.simulated import SimDoll
 
 
 def register(sub) -> None:
@@ -56,6 +61,8 @@ def add_pose_commands(channel, sim: SimDoll) -> None:
 
 def run(args) -> int:
     from dxlsim.control import ControlChannel
+
+    from dessin.doll.simulated import SimDoll
 
     doll = load_doll(args.doll)
     with SimDoll(doll, link=args.link, seed=args.seed, byte_time=args.byte_time) as sim:

@@ -25,6 +25,10 @@ from dessin.model.pose import Pose
 from dessin.optimize.search_space import ROOT_BOX_M
 from dessin.doll.servo_angles import ServoMap
 
+# The loop's optimizer budget: "quick" (one local solve) suggests as well as "full"
+# on the six scenarios at a third of the wait (README, doll section: bench-doll numbers).
+DEFAULT_BUDGET = "quick"
+
 
 class DollSearchSpace:
     def __init__(self, base: Pose, smap: ServoMap, reference_angles, *, free_root: bool = True,

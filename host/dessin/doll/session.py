@@ -22,16 +22,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.doll import scene as scenes
-from dessin.doll.search import suggest
+from dessin.doll.search import DEFAULT_BUDGET, suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.motion import MoveResult, NotArrived, configure, move
 from dessin.model.pose import Pose
 
 PRESS_POLL_S = 0.005
-# The loop's optimizer budget: "quick" (one local solve) suggests as well as "full"
-# on the six scenarios at a third of the wait (README, doll section: bench-doll numbers).
-DEFAULT_BUDGET = "quick"
 WARM_START_DEG = 10.0
 
 

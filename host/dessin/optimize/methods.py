@@ -41,22 +41,23 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from dessin.model.body import BodyModel, default_model
 from dessin.physics.envelope import FixedForces
+from dessin.physics.statics import CONTACT_MODELS
 from dessin.physics.envelope import applicable as envelope_gradient_applicable
 from dessin.model.pose import Pose
 from dessin.optimize.search_space import SearchSpace, Space
 
-from threadpoolctl import threadpool_limits
 
-with warnings.catch_warnings():  # pycma warns at import when matplotlib (plots only) is absent
-    warnings.simplefilter("ignore")
-    import cma
+def _cma_module():
+    """pycma, imported when a search needs it (it and scipy take most of a second: `--help` must not wait)."""
+    with warnings.catch_warnings():  # pycma warns at import when matplotlib (plots only) is absent
+        warnings.simplefilter("ignore")
+        import cma
+    return cma
 
 METHODS = ("fast", "paper")
-CONTACT_MODELS = ("friction", "paper")
 BUDGETS = ("full", "quick")  # see optimize(budget=...)
 QUICK_LOCAL_MAXITER = 10  # fast, quick budget: one local search of this many L-BFGS-B iterations, no restarts
 QUICK_PAPER_MAXITER = 60  # paper, quick budget: CMA-ES iterations
@@ -175,7 +176,7 @@ class Objective:
 def _cma(objective: Objective, x0: np.ndarray, seed: int, sigma0: float, options: dict, *, batched: bool):
     """pycma from ``x0`` within the bounds: the population in one batch call per generation, or one by one."""
     space = objective.space
-    es = cma.CMAEvolutionStrategy(
+    es = _cma_module().CMAEvolutionStrategy(
         x0, sigma0,
         {**options, "bounds": [space.lower.tolist(), space.upper.tolist()], "seed": seed + 1, "verbose": -9},
     )
@@ -208,6 +209,8 @@ def local_solve(objective: Objective, x0: np.ndarray, settings: FastSettings):
     so the curvatures of both kinds of variable are alike and L-BFGS-B needs
     far fewer iterations than in raw metres.
     """
+    from scipy.optimize import minimize
+
     space = objective.space
     scale = np.ones(space.size)
     scale[: space.n_root] = settings.root_scale_m
@@ -408,6 +411,8 @@ def optimize(
     model = model or default_model()
     start = warm_start if warm_start is not None else pose
     space = search_space or SearchSpace(start, model, free_axes=free_axes, free_root=free_root)
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only add overhead
         out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings)
     out.report["budget"] = budget

@@ -37,7 +37,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import nnls as scipy_nnls
 
 
 @dataclass
@@ -216,6 +215,8 @@ def nnls(
     done = np.zeros(b, dtype=bool)
     if start is not None and np.any(start):
         x, done = _check(prob, np.broadcast_to(np.asarray(start, dtype=bool), (b, n)), tol)
+    from scipy.optimize import nnls as scipy_nnls  # the rare fallback: keep scipy out of start-up
+
     for i in np.flatnonzero(~done):
         x[i] = scipy_nnls(*stacked(i), maxiter=10 * n)[0]
     return x, np.ones(b, dtype=bool)
