@@ -23,7 +23,9 @@ system:
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test]'
+	# The editable install's only remaining notice is setuptools' information that a
+	# meta path finder is used (the packages live under host/ and sim/): not a problem.
+	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
 clean:

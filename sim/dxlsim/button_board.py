@@ -9,10 +9,15 @@ Time: every call takes the bus clock in seconds (``now_s``); the core's HAL
 ``millis()`` is ``int(now_s * 1000)`` (mod 2**32), so debounce and LED
 patterns follow the simulated clock, not the wall clock.
 
-The shared library is built on first use with ``make -C firmware host-lib``
-(into firmware/build/host/, rebuilt when a C source is newer), under a file
-lock so parallel test processes do not race.  Set ``DESSIN_BUTTONBOARD_LIB``
-to use a prebuilt library instead.
+The shared library is built on first use with the firmware's own Makefile
+(``make -C FIRMWARE B=CACHE host-lib``) from the C sources in
+``dxlsim/firmware``: in a checkout that is a symlink to the repository's
+``firmware/`` (one copy of the C code), in an installed package the sources
+shipped as package data. The build goes to
+``$XDG_CACHE_HOME/dessin/buttonboard/<hash of the sources>/`` (default
+``~/.cache``), never into the package, under a file lock so parallel test
+processes do not race. Set ``DESSIN_BUTTONBOARD_LIB`` to use a prebuilt
+library instead.
 
     board = ButtonBoard()                  # ID 100, blank EEPROM
     reply = board.feed(packet, now_s)      # b"" when the firmware stays silent
@@ -24,18 +29,15 @@ from __future__ import annotations
 
 import ctypes
 import fcntl
+import hashlib
 import os
 import subprocess
 from pathlib import Path
 
-try:  # the simulator's device base class (branch sim); standalone otherwise
-    from dxlsim.device import Device
-except ImportError:  # pragma: no cover - only before the sim branch is merged
-    Device = object  # type: ignore[assignment,misc]
+from dxlsim.device import Device
 
-REPO = Path(__file__).resolve().parents[2]
-FIRMWARE = REPO / "firmware"
-LIBRARY = FIRMWARE / "build" / "host" / "libbuttonboard.so"
+FIRMWARE = Path(__file__).parent / "firmware"
+LIBRARY_NAME = "libbuttonboard.so"
 
 MODEL_NUMBER = 5100
 ADDR_ID, ADDR_BAUD, ADDR_RETURN_DELAY = 7, 8, 9
@@ -51,41 +53,49 @@ class FirmwareBuildError(RuntimeError):
 
 
 def _sources() -> list[Path]:
+    """What the host library is built from (the Makefile's CORE_SRC, VB_SRC and their headers)."""
     return sorted([*(FIRMWARE / "core").glob("*.[ch]"), *(FIRMWARE / "host").glob("*.[ch]"),
                    FIRMWARE / "Makefile"])
 
 
-def _stale(lib: Path) -> bool:
-    if not lib.exists():
-        return True
-    built = lib.stat().st_mtime
-    return any(src.stat().st_mtime > built for src in _sources())
+def build_folder() -> Path:
+    """The cache folder for the library built from exactly these sources."""
+    digest = hashlib.sha256()
+    for src in _sources():
+        digest.update(src.name.encode() + b"\0" + src.read_bytes())
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "dessin" / "buttonboard" / digest.hexdigest()[:16]
 
 
 def library_path() -> Path:
-    """Path of libbuttonboard.so, building it first when missing or stale."""
+    """Path of libbuttonboard.so, building it first when missing."""
     override = os.environ.get("DESSIN_BUTTONBOARD_LIB")
     if override:
         return Path(override)
     if not (FIRMWARE / "Makefile").exists():
         raise FirmwareBuildError(f"firmware sources not found at {FIRMWARE}; "
                                  "set DESSIN_BUTTONBOARD_LIB to a built libbuttonboard.so")
-    if _stale(LIBRARY):
-        LIBRARY.parent.mkdir(parents=True, exist_ok=True)
-        with open(LIBRARY.parent / ".build.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            if _stale(LIBRARY):
-                try:
-                    run = subprocess.run(["make", "-s", "-C", str(FIRMWARE), "host-lib"],
-                                         capture_output=True, text=True)
-                except FileNotFoundError as e:
-                    raise FirmwareBuildError("make not found: install make and gcc "
-                                             "(scripts/setup-system)") from e
-                if run.returncode != 0:
-                    last = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["?"]
-                    raise FirmwareBuildError(f"building {LIBRARY} failed: {last[0]} "
-                                             "(run make -C firmware host-lib to see why)")
-    return LIBRARY
+    folder = build_folder()
+    library = folder / "host" / LIBRARY_NAME
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise FirmwareBuildError(f"cannot create {folder} ({e.strerror or e}); set XDG_CACHE_HOME "
+                                 "to a writable folder or DESSIN_BUTTONBOARD_LIB to a built library") from None
+    command = ["make", "-s", "-C", str(FIRMWARE), f"B={folder}", "host-lib"]
+    with open(folder / ".build.lock", "w") as lock:  # also while checking: the linker writes in place
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not library.exists():
+            try:
+                run = subprocess.run(command, capture_output=True, text=True)
+            except FileNotFoundError as e:
+                raise FirmwareBuildError("make not found: install make and gcc "
+                                         "(scripts/setup-system)") from e
+            if run.returncode != 0:
+                last = (run.stderr or run.stdout).strip().splitlines()[-1:] or ["?"]
+                raise FirmwareBuildError(f"building {library} failed: {last[0]} "
+                                         f"(run {' '.join(command)} to see why)")
+    return library
 
 
 _lib = None

@@ -7,9 +7,10 @@ the same bytes and fields.
 
 import pytest
 
+from dxlsim import packet as P
+
 from fw_vectors import cases, unhex
 
-P = pytest.importorskip("dxlsim.packet", reason="the simulator's codec (branch sim) is not merged yet")
 
 
 def only_packets(raw: bytes) -> list:

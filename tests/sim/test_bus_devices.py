@@ -7,6 +7,7 @@ from dynamixel_sdk import COMM_SUCCESS, GroupSyncRead
 
 from dxlsim import Bus, Device, read_doll
 from dxlsim import packet as P
+from dxlsim.button_board import ButtonBoard
 
 XL330 = "XL330-M288"
 
@@ -90,8 +91,7 @@ def test_bad_doll_descriptions_name_the_problem(tmp_path, text, message):
 
 def test_the_firmware_button_board_in_a_26_servo_sync_read(make_sim, clock):
     """The real board (the firmware's C core via ctypes) answers beside 26 servos at 132/4."""
-    board_mod = pytest.importorskip("dxlsim.button_board")
-    board = board_mod.ButtonBoard(100, now_s=clock())
+    board = ButtonBoard(100, now_s=clock())
     sim = make_sim([(i, XL330) for i in range(1, 27)], board=board, clock=clock)
     for i in range(1, 27):
         sim.servo(i).set_present_ticks(100 * i)
@@ -116,7 +116,6 @@ def test_the_firmware_button_board_in_a_26_servo_sync_read(make_sim, clock):
 
 
 def test_a_doll_description_brings_the_button_board(tmp_path):
-    pytest.importorskip("dxlsim.button_board")
     doll = tmp_path / "doll.toml"
     doll.write_text("".join(f'[[servo]]\nid = {i}\nmodel = "XL330-M288"\n' for i in (1, 2)) + "[button]\nid = 42\n")
     bus = Bus.from_doll(doll)
@@ -134,8 +133,7 @@ def test_a_configured_doll_holds_its_eeprom_values(tmp_path):
 
 
 def test_a_board_without_fast_sync_read_breaks_the_chain(make_sim, clock):
-    board_mod = pytest.importorskip("dxlsim.button_board")
-    sim = make_sim([(1, XL330), (2, XL330)], board=board_mod.ButtonBoard(100, now_s=clock()), clock=clock)
+    sim = make_sim([(1, XL330), (2, XL330)], board=ButtonBoard(100, now_s=clock()), clock=clock)
     read = GroupSyncRead(sim.port, sim.ph, 132, 4)
     for i in (1, 2):
         read.addParam(i)

@@ -69,7 +69,6 @@ def test_the_channel_ends_when_input_closes(channel):
 
 
 def test_press_reaches_the_firmware_board():
-    pytest.importorskip("dxlsim.button_board")
     ch = Channel("--servos", "1", "--button", "100")
     try:
         assert ch("press") == {"event": "pressed", "devices": 1}
