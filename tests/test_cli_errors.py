@@ -56,12 +56,21 @@ def test_written_files_get_the_usual_permissions(tmp_path):
         ["bench", "--quick", "--json", "{missing}/bench.json"],
         ["bench-doll", "--json", "{missing}/bench-doll.json"],
         ["read", "--port", "/dev/ttyNOPE", "-o", "{missing}/pose.json"],
+        # the same rule for every output (docs/DESIGN.md, Conventions): a history file, a folder, a screenshot
+        ["run", "--once", "--port", "/dev/ttyNOPE", "--history", "{missing}/history.jsonl"],
+        ["demo", "--out", "{missing}/demo"],
+        ["view", "pose4", "--frames", "1", "--screenshot", "{missing}/shot.png"],
+        ["import", "bvh", "{bvh}", "-o", "{missing}/pose.json"],
+        ["bench-startup", "--json", "{missing}/startup.json"],
     ],
 )
 def test_an_output_in_a_missing_folder_fails_at_once(tmp_path, capsys, argv):
     missing = tmp_path / "no" / "such"
     t0 = time.perf_counter()
-    err = _fails(capsys, *[a.format(missing=missing) for a in argv])
+    bvh = tmp_path / "in.bvh"
+    if "{bvh}" in argv:
+        assert main(["export", "bvh", "pose4", "-o", str(bvh)]) == 0
+    err = _fails(capsys, *[a.format(missing=missing, bvh=bvh) for a in argv])
     assert f"no folder {missing}" in err
     assert time.perf_counter() - t0 < 2.0  # before the optimizer / benchmark / bus
     assert not (tmp_path / "no").exists()  # no folders made for a mistyped path

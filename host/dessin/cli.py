@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import signal
 import sys
 import warnings
@@ -42,6 +43,12 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 class _Parser(argparse.ArgumentParser):
     """Usage mistakes as one line (and exit 2), like every other error."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # A value that starts with a minus and a digit (--size -5x10, --seed -1) is a value,
+        # so its own check can say what is wrong with it, not "expected one argument".
+        self._negative_number_matcher = re.compile(r"^-\d")
 
     def error(self, message):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

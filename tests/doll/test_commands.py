@@ -47,6 +47,7 @@ def test_scan_lists_every_device(tmp_path, sim):
 
 def test_history_lists_and_sends_back(tmp_path, sim):
     from dessin.doll.history import History
+    history_path(tmp_path).parent.mkdir(parents=True)  # a named history file's folder must exist
     h = History(history_path(tmp_path))
     h.append("captured", load_pose("pose3"))
     p, out, err = run_process(tmp_path, "history")
@@ -63,6 +64,12 @@ def test_history_lists_and_sends_back(tmp_path, sim):
     p.stdin.flush()
     assert p.wait(timeout=30) == 0
     assert all(s["torque"] == 0 for s in sim.send("state")["servos"] if s["id"] in DOLL.ids)
+    # The arrival errors come under a heading that says what they are, one row per driven joint.
+    lines = out.rest().splitlines()
+    assert lines[0] == "moved to history entry 1; arrival error, degrees from the goal:"
+    assert lines[1].split() == ["joint", "error"]
+    rows = [line.split() for line in lines[2:]]
+    assert [r[0] for r in rows] == list(DOLL.chains) and all(r[2] == "deg" and float(r[1]) < 2.0 for r in rows)
 
 
 def test_ctrl_c_mid_move_leaves_torque_off(tmp_path, sim):
@@ -129,7 +136,7 @@ def test_demo_runs_the_loop_and_writes_its_report(tmp_path):
     p, out, err = run_process(tmp_path, "demo", "--scenario", "pose2", "--out", str(tmp_path / "demo"))
     assert p.wait(timeout=180) == 0, err.rest()
     text = out.rest()
-    assert "press -> first motion" in text and "joint-torque cost reduced" in text
+    assert "press -> first motion" in text and "joint-torque reduction" in text and "objective T+D+Q" in text
     report = json.loads((tmp_path / "demo" / "report.json").read_text())
     assert max(report["arrival_error_deg"].values()) < 2.0
     assert report["torque_reduction_pct"] > 0 and report["read_back_hz"] > 0

@@ -39,10 +39,10 @@ def _with_servo(extra: str) -> str:
 @pytest.mark.parametrize(
     "text, words",
     [
-        (_with_servo('id = 40\nmodel = "XL330-M288"\njoint = "tail"\naxis = "y"\n'), ["servo id 40", "unknown joint 'tail'"]),
+        (_with_servo('id = 40\nmodel = "XL330-M288"\njoint = "tail"\naxis = "y"\n'), ["servo id 40", 'unknown joint "tail"']),
         (_with_servo('id = 7\nmodel = "XL330-M288"\njoint = "wrist_l"\naxis = "y"\n'), ["ID 7 is repeated"]),
         (_with_servo('id = 41\nmodel = "XL330-M288"\njoint = "elbow_l"\naxis = "y"\norder = 2\n'), ["elbow_l has two servos on axis y", "41"]),
-        (_with_servo('id = 42\nmodel = "MX-28"\njoint = "wrist_l"\naxis = "y"\n'), ["unknown model 'MX-28'"]),
+        (_with_servo('id = 42\nmodel = "MX-28"\njoint = "wrist_l"\naxis = "y"\n'), ['unknown model "MX-28"']),
         (_with_servo('id = 43\nmodel = "XL330-M288"\njoint = "wrist_l"\naxis = "w"\n'), ["axis"]),
         (_with_servo('id = 44\nmodel = "XL330-M288"\njoint = "wrist_l"\naxis = "y"\nlimits_deg = [10, -10]\n'), ["limits_deg"]),
         (REF.replace("id = 100", "id = 3"), ["button.id", "also a servo"]),
@@ -64,7 +64,7 @@ def test_cli_reports_a_bad_doll_in_one_line_exit_2(tmp_path):
     p = subprocess.run([sys.executable, "-m", "dessin", "read", "--doll", str(path), "--port", "/dev/null"],
                        capture_output=True, text=True)
     assert p.returncode == 2
-    assert p.stderr.count("\n") == 1 and "unknown joint 'tail'" in p.stderr and "Traceback" not in p.stderr
+    assert p.stderr.count("\n") == 1 and 'unknown joint "tail"' in p.stderr and "Traceback" not in p.stderr
 
 
 def test_another_doll_is_another_file(tmp_path):

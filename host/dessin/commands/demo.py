@@ -91,8 +91,7 @@ def run(args) -> int:
         from dessin.errors import UserError
 
         raise UserError(f"--scenario {args.scenario!r}: not a shipped scenario ({', '.join(scenario_names())}) nor a pose file")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = atomic.make_folder(args.out)
     doll = load_doll()
     scenario = load_pose(args.scenario)
     scene = doll_scene.resolve(args.scenario)

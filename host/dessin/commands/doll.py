@@ -159,7 +159,7 @@ def history_cmd(args) -> int:
             print(f"no history yet ({history.path})")
         for e in entries:
             report = e.pose.get("report") or {}
-            extra = f"  torque -{report['torque_reduction_pct']:.0f} %" if "torque_reduction_pct" in report else ""
+            extra = f"  joint-torque reduction {report['torque_reduction_pct']:.1f} %" if "torque_reduction_pct" in report else ""
             print(f"{e.index:4d}  {e.time}  {e.kind:<9}  {e.pose.get('name', '')}{extra}")
         return 0
     pose = history.entry(args.send).to_pose()
@@ -172,6 +172,8 @@ def history_cmd(args) -> int:
         reading = link.read()
         target = link.map.servos_from_joints(pose.joints, reference=reading.angles)
         result = move(link, target)
+        print(f"moved to history entry {args.send}; arrival error, degrees from the goal:")
+        print(f"  {'joint':<14} {'error':>6}")
         for j, err in result.joint_error_deg.items():
             print(f"  {j:<14} {err:6.2f} deg")
         if not result.ok:

@@ -124,7 +124,7 @@ def run(args) -> int:
     rb = read_back(args.seconds)
     times = [r["press_to_first_motion_s"] for r in rows if r["press_to_first_motion_s"] is not None]
     median = statistics.median(times) if times else float("nan")
-    print(f"{'scenario':<10} {'press->motion':>13} {'read':>8} {'optimize':>9} {'move':>8} {'torque -%':>9} {'arrival':>8} {'hold':>7}")
+    print(f"{'scenario':<10} {'press->motion':>13} {'read':>8} {'optimize':>9} {'move':>8} {'reduction':>9} {'arrival':>8} {'hold':>7}")
     for r in rows:
         s = r["stages_s"]
         print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {s['read'] * 1000:5.0f} ms "

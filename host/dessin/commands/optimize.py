@@ -9,6 +9,7 @@ from dessin import atomic
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, METHODS, PaperSettings, optimize
 from dessin.model.pose import load_pose
+from dessin.optimize.suggestion import headline
 
 
 def register(sub) -> None:
@@ -46,11 +47,10 @@ def _suggest(args, pose, warm=None):
 
 
 def summary(name: str, report: dict) -> str:
-    """One line: method, time, evaluations, objective before -> after, torque reduction."""
+    """One line: method, time, evaluations, torque reduction and objective, drift."""
     return (
         f"{name}: {report['method']}/{report['contact_model']} {report['seconds']:.2f} s, "
-        f"{report['evaluations']} evaluations, objective {report['objective_before']:.4g} -> "
-        f"{report['objective_after']:.4g}, joint-torque cost {-report['torque_reduction_pct']:+.1f} %, "
+        f"{report['evaluations']} evaluations, {headline(report)}, "
         f"contact drift {1000 * report['contact_drift_m']:.1f} mm, target error {1000 * report['target_error_m']:.1f} mm"
     )
 

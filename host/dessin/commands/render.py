@@ -17,6 +17,13 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def png_path(path: str, option: str = "-o") -> str:
+    """``path`` if it names a PNG file (what dessin writes), else a UserError saying so."""
+    if not path.lower().endswith(".png"):
+        raise UserError(f"{option} {path}: pictures are written as PNG; give a file name ending in .png")
+    return path
+
+
 def register(sub) -> None:
     p = sub.add_parser("render", help="a picture of a pose (PNG), headless")
     p.add_argument("pose", metavar="POSE.json", help="a pose file or a shipped scenario's name")
@@ -37,7 +44,7 @@ def run(args) -> int:
     from dessin.view.picture import picture
 
     size = parse_size(args.size)
-    atomic.check_writable(args.output)
+    atomic.check_writable(png_path(args.output))
     pose = load_pose(args.pose)
     suggested = load_pose(args.suggested) if args.suggested else None
     image = picture(pose, suggested, camera=args.camera, size=size, style=args.style, ghost=not args.no_ghost, statics=not args.no_statics, legend=not args.no_legend)

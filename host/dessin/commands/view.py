@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import sys
 
+from dessin import atomic
 from dessin.view.camera import VIEWS
-from dessin.commands.render import parse_size
+from dessin.commands.render import parse_size, png_path
 from dessin.errors import UserError
 
 
@@ -49,6 +50,8 @@ def run(args) -> int:
 
     if args.screenshot and not args.frames:
         raise UserError("--screenshot needs --frames N (or press P in the window)")
+    if args.screenshot:
+        atomic.check_writable(png_path(args.screenshot, "--screenshot"))
     size = parse_size(args.size)
     source, send, link = _source(args)
     suggester = None if args.no_suggest else LiveSuggester()

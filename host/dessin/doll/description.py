@@ -30,6 +30,7 @@ import numpy as np
 
 from dessin.model.body import AXES, BodyModel, default_model
 from dessin.errors import UserError, cannot_read
+from dessin.fields import FieldReader
 
 FORMAT = "dessin.doll/1"
 TICKS_PER_TURN = 4096
@@ -149,25 +150,12 @@ def doll_from_dict(data: dict, *, where: str = "doll", model: BodyModel | None =
     return _Reader(where, model or default_model()).doll(data, path)
 
 
-class _Reader:
+class _Reader(FieldReader):
     """Validates one doll document; every error names the file, the servo and the field."""
 
     def __init__(self, where: str, model: BodyModel):
-        self.where = where
+        super().__init__(where)
         self.model = model
-
-    def fail(self, fieldname: str, what: str) -> UserError:
-        return UserError(f"{fieldname}: {what}", where=self.where)
-
-    def integer(self, value, f: str, lo: int, hi: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            raise self.fail(f, f"expected an integer in {lo}..{hi}, got {value!r}")
-        return value
-
-    def positive(self, value, f: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise self.fail(f, f"expected a positive number, got {value!r}")
-        return value
 
     def doll(self, data: dict, path: Path | None) -> Doll:
         fmt = data.get("format", FORMAT)
@@ -192,7 +180,8 @@ class _Reader:
         for key, value in raw_motion.items():
             if key not in DEFAULT_MOTION:
                 raise self.fail(f"motion.{key}", f"unknown setting; settings are {', '.join(DEFAULT_MOTION)}")
-            motion[key] = self.positive(value, f"motion.{key}")
+            self.number(value, f"motion.{key}", positive=True)
+            motion[key] = value  # as written (an integer stays one when calibration rewrites the file)
         baud = data.get("baud_rate", 1_000_000)
         if baud not in (57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000):
             raise self.fail("baud_rate", f"unsupported baud rate {baud!r}")
@@ -203,8 +192,8 @@ class _Reader:
             motion=motion,
             baud_rate=baud,
             path=path,
-            scale=float(self.positive(data.get("scale", 1 / 6), "scale")),
-            mass_kg=float(self.positive(data.get("mass_kg", 0.9), "mass_kg")),
+            scale=self.number(data.get("scale", 1 / 6), "scale", positive=True),
+            mass_kg=self.number(data.get("mass_kg", 0.9), "mass_kg", positive=True),
             model=self.model,
             raw=data,
         )
@@ -212,12 +201,8 @@ class _Reader:
     def servo(self, s: dict, f: str) -> Servo:
         sid = self.integer(s.get("id"), f"{f}.id", 0, 252)
         f = f"servo id {sid}"
-        model = s.get("model")
-        if model not in MODELS:
-            raise self.fail(f"{f}.model", f"unknown model {model!r}; models are {', '.join(MODELS)}")
-        joint = s.get("joint")
-        if joint not in self.model.joint_names:
-            raise self.fail(f"{f}.joint", f"unknown joint {joint!r}; joints are {', '.join(self.model.joint_names)}")
+        model = self.name(s.get("model"), f"{f}.model", MODELS, "model")
+        joint = self.name(s.get("joint"), f"{f}.joint", self.model.joint_names, "joint")
         axis = s.get("axis")
         if axis not in AXIS_NAMES:
             raise self.fail(f"{f}.axis", f"expected \"x\", \"y\" or \"z\", got {axis!r}")
@@ -231,14 +216,10 @@ class _Reader:
             j = self.model.joint_index(joint)
             lo, hi = np.rad2deg(self.model.joint_range[j, AXES.index(axis)])
             limits = [max(lo, -170.0), min(hi, 170.0)]
-        if (
-            not isinstance(limits, list) or len(limits) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in limits)
-        ):
-            raise self.fail(f"{f}.limits_deg", f"expected [min, max] in degrees, got {limits!r}")
+        limits = self.vector(limits, f"{f}.limits_deg", 2)
         if not (-180.0 < limits[0] <= limits[1] < 180.0):
-            raise self.fail(f"{f}.limits_deg", f"need -180 < min <= max < 180, got {limits!r}")
-        return Servo(sid, model, joint, axis, order, int(direction), zero, (math.radians(limits[0]), math.radians(limits[1])))
+            raise self.fail(f"{f}.limits_deg", f"need -180 < min <= max < 180 degrees, got {limits.tolist()}")
+        return Servo(sid, model, joint, axis, order, int(direction), zero, (math.radians(float(limits[0])), math.radians(float(limits[1]))))
 
     def check_unique(self, servos: list[Servo]) -> None:
         """One servo per ID, per (joint, axis) and per (joint, order)."""

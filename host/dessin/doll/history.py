@@ -45,6 +45,7 @@ class Entry:
 class History:
     def __init__(self, path: str | os.PathLike | None = None):
         self.path = Path(path) if path is not None else default_path()
+        self.default_location = path is None  # only a default location's folders are created (dessin.atomic)
 
     def append(self, kind: str, pose: Pose | dict, **extra) -> None:
         """Append one record and make it durable before returning."""
@@ -68,6 +69,9 @@ class History:
             pass
 
     def _open(self):
+        if not self.default_location and not self.path.parent.is_dir():  # the one rule of dessin.atomic
+            raise UserError(f"cannot write the history: no folder {self.path.parent}; create it first or pass another --history FILE",
+                            where=str(self.path))
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             return open(self.path, "a", encoding="utf-8")

@@ -27,6 +27,7 @@ from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.motion import MoveResult, NotArrived, configure, move
 from dessin.model.pose import Pose
+from dessin.optimize.suggestion import headline
 
 PRESS_POLL_S = 0.005
 WARM_START_DEG = 10.0
@@ -48,10 +49,7 @@ class CycleReport:
             out.append(f"  {'press -> first motion':<22} {self.press_to_first_motion_s * 1000:8.1f} ms")
         if self.suggested is not None and self.suggested.report:
             r = self.suggested.report
-            out.append(
-                f"objective {r.get('objective_before', float('nan')):.4g} -> {r.get('objective_after', float('nan')):.4g}; "
-                f"joint-torque cost reduced {r.get('torque_reduction_pct', float('nan')):.1f} %"
-            )
+            out.append(headline(r))
         if self.move is not None:
             errs = self.move.joint_error_deg
             worst = max(errs, key=errs.get) if errs else None

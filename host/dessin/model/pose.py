@@ -3,7 +3,10 @@
 A :class:`Pose` holds the root placement, the 18 joints' ZXY angles (radians,
 ``(18, 3)`` in the model's joint order), and the scene constraints of the
 seed paper: contacts C, position targets P and hanging loads. The pose file
-(``"format": "dessin.pose/1"``, docs/DESIGN.md) stores angles in degrees.
+(``"format": "dessin.pose/1"``, docs/DESIGN.md) stores angles in degrees; a
+joint it leaves out is at 0 (the zero pose's angle), so a file may list only
+the joints it bends. An angle outside its joint's range of motion is accepted
+with a warning; one outside by more than a turn is an error.
 
 Reading validates everything a person can get wrong and raises
 :class:`~dessin.errors.UserError` naming the file and the field.
@@ -13,7 +16,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import warnings
 from dataclasses import dataclass, field
 from importlib import resources
@@ -24,6 +26,7 @@ import numpy as np
 from dessin import atomic
 from dessin.model.body import AXES, BodyModel, default_model
 from dessin.errors import UserError, cannot_read
+from dessin.fields import FieldReader
 
 FORMAT = "dessin.pose/1"
 DEFAULT_CONTACT_WEIGHT = 1000.0
@@ -153,39 +156,15 @@ def _target_dict(t: Target) -> dict:
 # ---------------------------------------------------------------- reading
 
 
-class _Reader:
+class _Reader(FieldReader):
     """Validates one pose document; every error names the file and field."""
 
     def __init__(self, where: str, model: BodyModel):
-        self.where = where
+        super().__init__(where)
         self.model = model
 
-    def fail(self, fieldname: str, what: str) -> UserError:
-        return UserError(f"field '{fieldname}': {what}", where=self.where)
-
-    def vector(self, value, fieldname: str, n: int = 3) -> np.ndarray:
-        if not isinstance(value, (list, tuple)) or len(value) != n:
-            raise self.fail(fieldname, f"expected a list of {n} numbers, got {json.dumps(value)}")
-        out = []
-        for v in value:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise self.fail(fieldname, f"expected finite numbers, got {json.dumps(value)}")
-            out.append(float(v))
-        return np.array(out)
-
-    def number(self, value, fieldname: str, *, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.fail(fieldname, f"expected a finite number, got {json.dumps(value)}")
-        if positive and value <= 0:
-            raise self.fail(fieldname, f"must be greater than 0, got {value}")
-        return float(value)
-
     def body(self, value, fieldname: str) -> str:
-        if value not in self.model.body_names:
-            raise self.fail(
-                fieldname, f"unknown body {json.dumps(value)}; bodies are {', '.join(self.model.body_names)}"
-            )
-        return value
+        return self.name(value, fieldname, self.model.body_names, "body", "bodies")
 
     def items(self, doc: dict, key: str) -> list:
         value = doc.get(key, [])
@@ -230,26 +209,30 @@ class _Reader:
         )
 
     def joints(self, value) -> np.ndarray:
+        """The ``joints`` object: a joint left out is at 0 (the pinned format's rule)."""
         if not isinstance(value, dict):
             raise self.fail("joints", "expected an object mapping joint names to [z, x, y] degrees")
         out = np.zeros((self.model.n_joints, 3))
         for name, angles in value.items():
-            if name not in self.model.joint_names:
-                raise self.fail(
-                    f"joints.{name}",
-                    f"unknown joint; joints are {', '.join(self.model.joint_names)}",
-                )
-            j = self.model.joint_index(name)
+            j = self.model.joint_index(self.name(name, f"joints.{name}", self.model.joint_names, "joint"))
             out[j] = np.deg2rad(self.vector(angles, f"joints.{name}"))
-            lo, hi = self.model.joint_range[j, :, 0], self.model.joint_range[j, :, 1]
-            outside = (out[j] < lo - 1e-9) | (out[j] > hi + 1e-9)
-            if np.any(outside):
-                axes = ", ".join(
-                    f"{AXES[k]}={np.rad2deg(out[j, k]):.1f} not in [{np.rad2deg(lo[k]):.0f}, {np.rad2deg(hi[k]):.0f}]"
-                    for k in np.flatnonzero(outside)
-                )
-                warnings.warn(f"{self.where}: joints.{name}: outside the range of motion ({axes})", RangeWarning, stacklevel=2)
+            self.check_range(name, out[j], self.model.joint_range[j])
         return out
+
+    def check_range(self, name: str, angles: np.ndarray, joint_range: np.ndarray) -> None:
+        """Outside the range of motion: a warning; by more than a turn: surely a mistake, an error."""
+        lo, hi = joint_range[:, 0], joint_range[:, 1]
+        beyond = (angles < lo - 2 * np.pi) | (angles > hi + 2 * np.pi)
+        outside = (angles < lo - 1e-9) | (angles > hi + 1e-9)
+        if not np.any(outside):
+            return
+        axes = ", ".join(
+            f"{AXES[k]}={np.rad2deg(angles[k]):.1f} not in [{np.rad2deg(lo[k]):.0f}, {np.rad2deg(hi[k]):.0f}]"
+            for k in np.flatnonzero(beyond if np.any(beyond) else outside)
+        )
+        if np.any(beyond):
+            raise self.fail(f"joints.{name}", f"more than a turn outside the range of motion ({axes}); angles are [z, x, y] in degrees")
+        warnings.warn(f"{self.where}: joints.{name}: outside the range of motion ({axes})", RangeWarning, stacklevel=3)
 
     def contact(self, c: dict, f: str) -> Contact:
         body = self.body(c.get("body"), f"{f}.body")

@@ -98,7 +98,7 @@ def run(scenarios=None, *, contact_model="friction", seed=0, quick=False, progre
 
 HEADER = (
     f"{'method':6s} {'seconds':>9s} {'cpu s':>7s} {'evals':>8s} {'held':>7s} {'T':>10s} {'D':>9s} {'Q':>9s} {'T+D+Q':>10s} "
-    f"{'torque-%':>8s} {'drift mm':>8s} {'target mm':>9s} {'feet m':>7s} {'feasible':>8s}"
+    f"{'reduction':>9s} {'drift mm':>8s} {'target mm':>9s} {'feet m':>7s} {'feasible':>8s}"
 )
 
 
@@ -108,7 +108,7 @@ def _line(label: str, r: dict) -> str:
     return (
         f"{label:6s} {r['seconds']:9.3f} {r.get('cpu_seconds', float('nan')):7.3f} {r['evaluations']:8d} "
         f"{r.get('fixed_force_evaluations', 0):7d} {t['T']:10.3f} {t['D']:9.3f} {t['Q']:9.3f} "
-        f"{r['objective_after']:10.3f} {r['torque_reduction_pct']:8.1f} {1000 * r['contact_drift_m']:8.2f} "
+        f"{r['objective_after']:10.3f} {r['torque_reduction_pct']:9.1f} {1000 * r['contact_drift_m']:8.2f} "
         f"{1000 * r['target_error_m']:9.2f} {r['feet_distance_after_m']:7.3f} {str(feas) if feas is not None else '-':>8s}"
     )
 

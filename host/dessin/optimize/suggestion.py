@@ -55,6 +55,15 @@ def geometry(model: BodyModel, before: Pose, after: Pose) -> dict:
     return {"contact_drift_m": drift, "contact_slide_m": slide, "target_error_m": target}
 
 
+def headline(report: dict) -> str:
+    """The suggestion's result in the words every command uses: the torque reduction, and the objective explained."""
+    return (
+        f"joint-torque reduction {report['torque_reduction_pct']:.1f} % "
+        f"(objective T+D+Q = effort + drift + change, lower is better: "
+        f"{report['objective_before']:.4g} -> {report['objective_after']:.4g})"
+    )
+
+
 def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
     """The report's numbers for ``after`` as a suggestion for ``before`` (``problem`` built on ``before``)."""
     root = np.stack([before.root_position, after.root_position])
