@@ -27,10 +27,9 @@ from dessin.model.body import BodyModel, default_model
 from dessin.errors import UserError
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose, load_pose, pose_from_dict, scenario_names
+from dessin.physics.constraints import FLOOR_TOLERANCE_M, floor_contacts, lowest_heights
 
 SCENE_FORMAT = "dessin.scene/1"
-FLOOR_TOLERANCE_M = 0.03
-FLOOR = np.array([0.0, 0.0, 1.0])
 
 
 def scene_names() -> list[str]:
@@ -61,22 +60,6 @@ def resolve(spec: str | None) -> Scene:
     )
 
 
-def _all_points(model: BodyModel):
-    bodies, local = [], []
-    for body, pts in model.points.items():
-        for p in pts.values():
-            bodies.append(model.body_index(body))
-            local.append(p)
-    return np.array(bodies), np.array(local)
-
-
-def _world_points(model: BodyModel, root_rotation, joints):
-    frames = forward(model, np.zeros(3), root_rotation, joints)
-    bodies, local = _all_points(model)
-    r = frames.rotation[0, bodies]
-    return bodies, frames.origin[0, bodies] + np.einsum("kij,kj->ki", r, local)
-
-
 def place(joints, scene: Scene, model: BodyModel | None = None, *, name: str = "doll",
           floor_tolerance_m: float = FLOOR_TOLERANCE_M) -> Pose:
     """The pose the optimizer starts from: the doll's joint angles in ``scene``."""
@@ -84,8 +67,8 @@ def place(joints, scene: Scene, model: BodyModel | None = None, *, name: str = "
     joints = np.asarray(joints, dtype=float)
     t = scene.template
     root_rotation = t.root_rotation.copy() if t is not None else np.zeros(3)
-    bodies, world = _world_points(model, root_rotation, joints)
-    lowest = world[:, 2].min()
+    frames = forward(model, np.zeros(3), root_rotation, joints)
+    lowest = min(lowest_heights(model, frames).values())
     pose = Pose(root_position=np.array([0.0, 0.0, -lowest]), root_rotation=root_rotation, joints=joints, name=name)
     if t is not None:
         pose.contacts = [Contact(c.body, c.normal.copy(), c.weight, c.friction) for c in t.contacts]
@@ -93,8 +76,7 @@ def place(joints, scene: Scene, model: BodyModel | None = None, *, name: str = "
         pose.loads = list(t.loads)
         pose.options = dict(t.options)
     else:
-        near = sorted({int(b) for b in bodies[world[:, 2] - lowest <= floor_tolerance_m]})
-        pose.contacts = [Contact(model.body_names[b], FLOOR.copy()) for b in near]
+        pose.contacts = floor_contacts(model, frames, floor_tolerance_m)
     return pose
 
 

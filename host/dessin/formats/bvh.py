@@ -30,7 +30,7 @@ rotation channel order on a node (the rotation is rebuilt and converted to
 ZXY) and files that leave bodies out (those joints are 0). Offsets in the file
 are not used: the body model's geometry is. Contacts are not part of BVH; the
 importer puts floor contacts on the bodies whose lowest contact point lies
-within ``FLOOR_TOL`` of the lowest of all.
+within 3 cm (``physics.constraints.FLOOR_TOLERANCE_M``) of the lowest of all.
 """
 
 from __future__ import annotations
@@ -43,12 +43,12 @@ from dessin import atomic
 from dessin.model.body import BodyModel, default_model
 from dessin.errors import UserError, cannot_read
 from dessin.model.kinematics import forward
-from dessin.model.pose import Contact, Pose
+from dessin.model.pose import Pose
+from dessin.physics.constraints import floor_contacts
 from dessin.model.rotation import euler_zxy_from_matrix, rot_axis
 
 ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
 JOINT_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
-FLOOR_TOL = 0.02  # m
 FRAME_TIME = 1.0 / 30.0
 
 
@@ -234,18 +234,8 @@ def pose_from_bvh(text: str, *, where: str = "bvh", frame: int = 0, scale: float
             joints[model.body_index(name) - 1] = ang
     pose.joints = joints
     if floor:
-        pose.contacts = floor_contacts(model, pose)
+        pose.contacts = floor_contacts(model, forward(model, pose.root_position, pose.root_rotation, pose.joints))
     return pose
-
-
-def floor_contacts(model: BodyModel, pose: Pose) -> list[Contact]:
-    """Floor contacts on the bodies whose lowest contact point is near the lowest of all."""
-    frames = forward(model, pose.root_position, pose.root_rotation, pose.joints)
-    lowest = {}
-    for body, pts in model.points.items():
-        lowest[body] = float(frames.point(model.body_index(body), np.array(list(pts.values())))[0, :, 2].min())
-    floor = min(lowest.values())
-    return [Contact(body=b, normal=np.array([0.0, 0.0, 1.0])) for b in model.body_names if b in lowest and lowest[b] < floor + FLOOR_TOL]
 
 
 def load(path, **kw) -> Pose:

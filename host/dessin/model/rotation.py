@@ -145,3 +145,15 @@ def euler_zxy_axes(parent_rotation, theta):
     rz = pz @ rot_z(theta[..., 0])
     rzx = rz @ rot_x(theta[..., 1])
     return np.stack([pz[..., :, 2], rz[..., :, 0], rzx[..., :, 1]], axis=-2)
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis, broadcasting (faster than np.cross for the statics' small arrays)."""
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )

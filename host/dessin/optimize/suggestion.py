@@ -24,12 +24,7 @@ import numpy as np
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import forward
 from dessin.model.pose import Pose
-
-
-def contact_points(model: BodyModel, body: str) -> np.ndarray:
-    """(K, 3) contact points of a body in its own frame (its origin when it has none)."""
-    pts = [v for k, v in model.points.get(body, {}).items() if k != "grasp"]
-    return np.array(pts) if pts else np.zeros((1, 3))
+from dessin.physics.constraints import body_points
 
 
 def _terms(ev, i: int = 0) -> dict:
@@ -43,7 +38,7 @@ def geometry(model: BodyModel, before: Pose, after: Pose) -> dict:
     drift = slide = target = 0.0
     for c in before.contacts:
         i = model.body_index(c.body)
-        pts = contact_points(model, c.body)
+        _, pts = body_points(model, c.body)  # the points the objective holds (its COM when it has none)
         d = fa.point(i, pts)[0] - fb.point(i, pts)[0]
         normal = d @ c.normal
         drift = max(drift, float(np.abs(normal).max()))

@@ -32,20 +32,12 @@ from __future__ import annotations
 import numpy as np
 
 from dessin.model.kinematics import forward, joint_axes, subtree_mask
+from dessin.model.rotation import cross
 
 
 def applicable(problem) -> bool:
     """Whether the forces are a minimiser of (nearly) T, so that holding them gives its gradient."""
     return problem.contact_model == "friction"
-
-
-def _cross(a, b):
-    return np.stack(
-        [a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-         a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-         a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]],
-        axis=-1,
-    )
 
 
 class FixedForces:
@@ -103,14 +95,14 @@ class FixedForces:
         loads_at = sc.loads_world(fr)  # (B, L, 3)
         points = sc.points_world(fr)  # (B, K, 3)
         moment_about_origin = (
-            np.einsum("jn,bni->bji", self.mask, _cross(fr.com, self.body_weight[None]))
-            + np.einsum("jl,bli->bji", self.load_inside, _cross(loads_at, self.load_weight[None]))
-            + np.einsum("jk,bki->bji", self.point_inside, _cross(points, forces[None]))
+            np.einsum("jn,bni->bji", self.mask, cross(fr.com, self.body_weight[None]))
+            + np.einsum("jl,bli->bji", self.load_inside, cross(loads_at, self.load_weight[None]))
+            + np.einsum("jk,bki->bji", self.point_inside, cross(points, forces[None]))
         )
         force_sum = (
             self.mask @ self.body_weight + self.load_inside @ self.load_weight + self.point_inside @ forces
         )  # (18, 3)
-        mom = -(moment_about_origin - _cross(centre, force_sum[None]))  # about each joint centre
+        mom = -(moment_about_origin - cross(centre, force_sum[None]))  # about each joint centre
         tau = np.einsum("bjki,bji->bjk", axes, mom)
         effort = (tau + p.passive.torque(joints)) * np.sqrt(w["joint_weight"])[None, :, None]
         b = joints.shape[0]
@@ -119,9 +111,9 @@ class FixedForces:
         com = (np.einsum("n,bni->bi", m.mass, fr.com) + np.einsum("l,bli->bi", sc.load_mass, loads_at)) / self.total_mass
         rf = np.broadcast_to(self.body_weight.sum(0) + self.load_weight.sum(0) + forces.sum(0), (b, 3))
         rm = (
-            _cross(fr.com - com[:, None], self.body_weight[None]).sum(1)
-            + _cross(loads_at - com[:, None], self.load_weight[None]).sum(1)
-            + _cross(points - com[:, None], forces[None]).sum(1)
+            cross(fr.com - com[:, None], self.body_weight[None]).sum(1)
+            + cross(loads_at - com[:, None], self.load_weight[None]).sum(1)
+            + cross(points - com[:, None], forces[None]).sum(1)
         )
         k = w["k_equilibrium"] if residual_weight is None else residual_weight
         resid = np.sqrt(k) * np.concatenate([rf, rm], axis=1)

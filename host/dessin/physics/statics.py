@@ -47,6 +47,7 @@ import numpy as np
 
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import Frames, joint_axes, subtree_mask
+from dessin.model.rotation import cross
 from dessin.physics.nnls import nnls
 from dessin.model.passive import PassiveModel
 from dessin.physics.constraints import Constraints
@@ -104,18 +105,6 @@ class Statics:
 # ---------------------------------------------------------------- building blocks
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis, broadcasting (faster than np.cross for small arrays)."""
-    return np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        axis=-1,
-    )
-
-
 def subtree_torques(axes, centres, inside, points, forces) -> np.ndarray:
     """Generalized torques (B, 18, 3) of forces (B, N, 3) acting at points (B, N, 3).
 
@@ -126,8 +115,8 @@ def subtree_torques(axes, centres, inside, points, forces) -> np.ndarray:
     """
     s = inside.astype(float)
     f_sub = np.einsum("jn,bni->bji", s, forces)
-    m_sub = np.einsum("jn,bni->bji", s, _cross(points, forces))
-    m = _cross(centres, f_sub) - m_sub
+    m_sub = np.einsum("jn,bni->bji", s, cross(points, forces))
+    m = cross(centres, f_sub) - m_sub
     return np.einsum("bjki,bji->bjk", axes, m)
 
 
@@ -137,7 +126,7 @@ def _equilibrium_map(points: np.ndarray, com: np.ndarray) -> np.ndarray:
     r = points - com[:, None, :]
     eye = np.broadcast_to(np.eye(3), (b, n, 3, 3))  # [b, n, row, col]
     # moment row i of r x f: (r x e_col)_i
-    mom = _cross(r[:, :, None, :], np.eye(3)[None, None])  # [b, n, col, i]
+    mom = cross(r[:, :, None, :], np.eye(3)[None, None])  # [b, n, col, i]
     e = np.concatenate([eye, np.swapaxes(mom, -1, -2)], axis=2)  # (B, N, 6, 3)
     return np.moveaxis(e, 1, 2)  # (B, 6, N, 3)
 
@@ -145,9 +134,9 @@ def _equilibrium_map(points: np.ndarray, com: np.ndarray) -> np.ndarray:
 def _tangents(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit tangents per unit normal (C, 3) -> (C, 3), (C, 3)."""
     helper = np.where(np.abs(normal[:, [2]]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    t1 = _cross(normal, helper)
+    t1 = cross(normal, helper)
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return t1, _cross(normal, t1)
+    return t1, cross(normal, t1)
 
 
 def pyramid_generators(normal: np.ndarray, mu: np.ndarray, sides: int = 4) -> np.ndarray:
@@ -285,7 +274,7 @@ def solve_statics(
         )
 
     torque = tau_g + subtree_torques(axes, centres, plan.inside, points, forces)
-    resid = e_g + np.concatenate([forces.sum(axis=1), _cross(points - com[:, None], forces).sum(axis=1)], axis=1)
+    resid = e_g + np.concatenate([forces.sum(axis=1), cross(points - com[:, None], forces).sum(axis=1)], axis=1)
     fn = np.einsum("bni,ni->bn", forces, plan.normals)
     adhesion = np.where(fn < 0.0, np.linalg.norm(forces, axis=-1), 0.0).sum(axis=1)
     tol = settings.feasibility_tolerance * weight
@@ -326,14 +315,14 @@ def _friction_forces(gen, axes, centres, inside, points, com, tau0, e0, joint_we
     s = gen.shape[1]
     n = k * s
     g_flat = gen.reshape(n, 3)
-    x_cross_g = _cross(points[:, :, None, :], gen[None]).reshape(b, n, 3)  # (B, KS, 3)
+    x_cross_g = cross(points[:, :, None, :], gen[None]).reshape(b, n, 3)  # (B, KS, 3)
     a_rows = axes.reshape(b, -1, 3)  # (B, 3R, 3)
-    a_cross_o = _cross(axes, centres[:, :, None, :]).reshape(b, -1, 3)  # (B, 3R, 3)
+    a_cross_o = cross(axes, centres[:, :, None, :]).reshape(b, -1, 3)  # (B, 3R, 3)
     ta = a_cross_o @ g_flat.T - a_rows @ x_cross_g.transpose(0, 2, 1)  # (B, 3R, KS)
     ta *= np.repeat(np.repeat(inside, 3, axis=0), s, axis=1)
     sw = np.repeat(np.sqrt(joint_weight), 3)
     ta *= sw[None, :, None]
-    moment = x_cross_g - _cross(com[:, None, :], g_flat[None])  # about the COM
+    moment = x_cross_g - cross(com[:, None, :], g_flat[None])  # about the COM
     ea = np.concatenate([np.broadcast_to(g_flat.T, (b, 3, n)), moment.transpose(0, 2, 1)], axis=1)  # (B, 6, KS)
     t0 = tau0.reshape(b, -1) * sw
     h = ta.transpose(0, 2, 1) @ ta

@@ -22,6 +22,8 @@ import functools
 
 import numpy as np
 
+from dessin.model.rotation import cross
+
 
 @dataclass
 class Mesh:
@@ -75,18 +77,14 @@ def _grid_indices(rings: int, around: int) -> np.ndarray:
     return tri.reshape(-1, 3)
 
 
-def _cross(a, b) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def frame_of(direction) -> np.ndarray:
     """A right-handed orthonormal frame (rows u, v, w) with ``w`` along ``direction``."""
     w = np.asarray(direction, dtype=float)
     w = w / np.sqrt(w @ w)
     helper = np.array([1.0, 0.0, 0.0]) if abs(w[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = _cross(helper, w)
+    u = cross(helper, w)
     u /= np.sqrt(u @ u)
-    return np.stack([u, _cross(w, u), w])
+    return np.stack([u, cross(w, u), w])
 
 
 @functools.cache
