@@ -1,10 +1,13 @@
 """The objective T + D + Q (Eqs. 1, 9-12): terms, weights from the pose file's options, errors."""
 
+import time
+
 import numpy as np
 import pytest
 
 from dessin.model.body import default_model
 from dessin.errors import UserError
+from dessin.optimize import objective
 from dessin.optimize.objective import OPTIONS, Problem, benchmark_evaluate, register_option
 from dessin.model.pose import Contact, Pose, Target, pose_from_dict
 
@@ -118,14 +121,61 @@ def test_unknown_option_is_a_user_error_naming_it():
         Problem(_pose(), contact_model="magic")
 
 
-def test_registered_foreign_options_pass():
+def test_registered_foreign_options_pass(monkeypatch):
+    monkeypatch.setattr(objective, "_FOREIGN_OPTIONS", {})  # the registry is global: leave it as it was
+    with pytest.raises(UserError, match=r"options\.test_only_option"):
+        Problem(_pose(test_only_option={"anything": 1}))
     register_option("test_only_option", "used by a test")
-    Problem(_pose(test_only_option={"anything": 1}))
+    problem = Problem(_pose(test_only_option={"anything": 1}))
+    assert problem.weights["test_only_option"] == {"anything": 1}  # passed through to its owner untouched
 
 
-def test_every_option_is_documented():
-    for key, (_, doc) in OPTIONS.items():
-        assert len(doc) > 10, key
+# A value other than the default for each option, and the term it must move
+# at a candidate that is displaced, turned and slid (see _moved). The others
+# (friction, pyramid sides, tolerances, the solver) show only at a friction
+# limit or on an infeasible pose; their defaults are checked all the same.
+CHANGED = {
+    "w_pose": (10.0, "Q"),
+    "contact_weight": (50.0, "D"),
+    "target_weight": (50.0, "D"),
+    "displacement_scale": (0.05, "D"),
+    "w_slide": (0.5, "D"),
+    "joint_weights": ({"hip_l": 5.0, "abdomen": 3.0}, "T"),
+    "k_residual": (1.0, "T"),
+    "k_equilibrium": (1e2, "T"),
+    "ridge": (1e2, "T"),
+}
+
+
+def _moved(problem):
+    p0, q0 = problem.x0
+    return p0 + [0.03, 0.0, 0.01], q0 + 0.1 * ~M.locked
+
+
+def _unweighted(**options) -> Pose:
+    """_pose() as a file that gives no contact or target weights (the options' defaults apply)."""
+    p = _pose(**options)
+    p.contacts = [Contact(c.body, c.normal, weight_given=False) for c in p.contacts]
+    p.targets = [Target(t.body, t.axes, weight_given=False) for t in p.targets]
+    return p
+
+
+def test_every_documented_option_is_the_one_in_use():
+    """Each option's documented default is what applies when the file gives none, and changing it
+    changes the term it is documented to weigh (no documented option that does nothing)."""
+    plain = Problem(_unweighted())
+    base = plain.evaluate(*_moved(plain))
+    for key, (default, doc) in OPTIONS.items():
+        assert len(doc) > 10 and doc not in [d for k, (_, d) in OPTIONS.items() if k != key], key
+        if default is not None:
+            explicit = Problem(_unweighted(**{key: default}))
+            ev = explicit.evaluate(*_moved(explicit))
+            assert ev.total[0] == pytest.approx(base.total[0], rel=1e-12), key
+    assert set(CHANGED) <= set(OPTIONS)
+    for key, (value, term) in CHANGED.items():
+        changed = Problem(_unweighted(**{key: value}))
+        ev = changed.evaluate(*_moved(changed))
+        assert getattr(ev, term)[0] != pytest.approx(getattr(base, term)[0], rel=1e-6), key
 
 
 def test_infeasible_candidates_cost_more_than_feasible_ones():
@@ -140,7 +190,20 @@ def test_infeasible_candidates_cost_more_than_feasible_ones():
     assert ev.E_residual[1] > 1e3 * ev.T_torque[0]
 
 
-def test_benchmark_rows():
-    rows = benchmark_evaluate(Problem(_pose()), batch_sizes=(1, 4), repeats=2)
+def test_benchmark_times_the_batches_it_names():
+    problem = Problem(_pose())
+    calls, evaluate = [], problem.evaluate
+
+    def counted(p, q):
+        calls.append((len(p), len(q)))
+        return evaluate(p, q)
+
+    problem.evaluate = counted
+    t = time.perf_counter()
+    rows = benchmark_evaluate(problem, batch_sizes=(1, 4), repeats=2)
+    wall = time.perf_counter() - t
     assert [r["batch"] for r in rows] == [1, 4]
-    assert all(r["seconds_per_call"] > 0 for r in rows)
+    assert calls == [(1, 1)] * 7 + [(4, 4)] * 7  # per batch size: a warm-up, then three rounds of 2 calls
+    for r in rows:
+        assert r["seconds_per_candidate"] == pytest.approx(r["seconds_per_call"] / r["batch"])
+        assert 0 < 3 * r["repeats"] * r["seconds_per_call"] < wall  # the best round, not more than all of them

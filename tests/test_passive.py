@@ -90,6 +90,21 @@ def test_right_side_mirrors_left():
             np.testing.assert_allclose(tm[r], tl[l] * flip, rtol=1e-12, atol=1e-12)
 
 
-def test_batched_shapes():
-    q = np.zeros((5, 18, 3))
-    assert P.torque(q).shape == (5, 18, 3)
+def test_a_batch_is_each_pose_on_its_own():
+    """Five different poses at once give what each gives alone, axis by axis by Eq. 7, and the
+    gradient is the derivative of the torque (central differences)."""
+    rng = np.random.default_rng(4)
+    lo, hi = M.joint_range[..., 0], M.joint_range[..., 1]
+    q = lo + rng.random((5, 18, 3)) * (hi - lo)
+    batch = P.torque(q)
+    assert batch.shape == (5, 18, 3)
+    for b in range(5):
+        np.testing.assert_array_equal(batch[b], P.torque(q[b]))
+        for j, a in zip(*np.nonzero(P.active)):
+            k1, k2, k3, k4 = P.k[j, a]
+            theta = q[b, j, a]
+            assert batch[b, j, a] == np.exp(k1 * (theta - k2)) - np.exp(k3 * (k4 - theta))
+    assert len({batch[b].tobytes() for b in range(5)}) == 5  # the poses differ, and so do their torques
+    h = 1e-6
+    numeric = (P.torque(q + h) - P.torque(q - h)) / (2 * h)
+    np.testing.assert_allclose(P.gradient(q)[:, P.active], numeric[:, P.active], rtol=1e-5, atol=1e-6)

@@ -315,6 +315,15 @@ def test_sync_and_bulk_writes_skip_unlisted_and_erroneous_servos(sim):
     assert w.txPacket() == COMM_SUCCESS
     time.sleep(0.01)
     assert [sim.servo(i).mode for i in (1, 2, 3)] == [3, 4, 3]
+    # Bulk write: each listed servo its own item; an erroneous group is refused alone.
+    offsets = [sim.servo(i).mem.get("Homing Offset") for i in (1, 2, 3)]
+    bw = GroupBulkWrite(sim.port, sim.ph)
+    assert bw.addParam(1, ADDR_MODE, 1, [2])  # out of range again
+    assert bw.addParam(3, ADDR_OFFSET, 4, list(u32(-70).to_bytes(4, "little")))
+    assert bw.txPacket() == COMM_SUCCESS
+    time.sleep(0.01)
+    assert [sim.servo(i).mode for i in (1, 2, 3)] == [3, 4, 3]
+    assert [sim.servo(i).mem.get("Homing Offset") for i in (1, 2, 3)] == [offsets[0], offsets[1], -70]
 
 
 # ------------------------------------------------ status return level
@@ -343,13 +352,24 @@ def test_status_return_level_1_answers_ping_and_reads(sim):
 
 
 def test_return_delay_time_orders_and_delays_replies(make_sim):
-    sim = make_sim([(1, XL330), (2, XL330), (3, XL330)], rdt=250)  # 500 us each, the default
-    read = GroupSyncRead(sim.port, sim.ph, ADDR_PRESENT, 4)
-    for i in (1, 2, 3):
-        read.addParam(i)
-    t = time.perf_counter()
-    assert read.txRxPacket() == COMM_SUCCESS
-    assert time.perf_counter() - t >= 3 * 500e-6
+    """Each status waits its device's Return Delay Time, in the order of the ID list (3, 1, 2: the
+    SDK reads the replies in that order and fails otherwise). Load only lengthens an exchange, so the
+    fastest of many is a fair lower bound; the same exchange with RDT 0 is faster than the delays
+    alone, so the bound is not met by the pty's own slowness."""
+    def fastest(rdt: int, n: int) -> float:
+        sim = make_sim([(1, XL330), (2, XL330), (3, XL330)], rdt=rdt)
+        read = GroupSyncRead(sim.port, sim.ph, ADDR_PRESENT, 4)
+        for i in (3, 1, 2):
+            read.addParam(i)
+        best = float("inf")
+        for _ in range(n):
+            t = time.perf_counter()
+            assert read.txRxPacket() == COMM_SUCCESS
+            best = min(best, time.perf_counter() - t)
+        return best
+
+    assert fastest(250, 10) >= 3 * 500e-6  # 250 x 2 us each, the factory default
+    assert fastest(0, 50) < 3 * 500e-6
 
 
 # ------------------------------------------------- hardware error/alert

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from dessin.formats import bvh
 from dessin.model.body import default_model
 from dessin.errors import UserError
 from dessin.model.pose import Pose
-from dessin.model.rotation import matrix_from_euler_zxy, rot_axis
 
 from .conftest import standing
 
@@ -54,24 +54,26 @@ def test_the_hierarchy_is_the_pinned_one():
     assert "ROOT pelvis" in text and text.count("End Site") == 5  # head, two hands, two feet
 
 
-def test_other_channel_orders_are_converted_to_zxy():
-    """A node written with XYZ channels imports as the same rotation, in ZXY angles."""
+@pytest.mark.parametrize("order", ["XYZ", "XZY", "YXZ", "YZX", "ZYX"])
+def test_other_channel_orders_are_converted_to_zxy(order):
+    """A node written with other channels imports as the same rotation, in ZXY angles. BVH reads its
+    channels as rotations about the moving axes, so the expected rotation is scipy's intrinsic
+    (upper-case) Euler sequence: an independent reading of the convention."""
     pose = standing(elbow_l=(30, 0, -60))
     text = bvh.dumps([pose])
-    # Rewrite the left shoulder with Xrotation Yrotation Zrotation channels and matching values.
-    a, b, c = np.deg2rad([25.0, -40.0, 60.0])
-    r = rot_axis("x", a) @ rot_axis("y", b) @ rot_axis("z", c)
+    angles_deg = [25.0, -40.0, 60.0]
+    r = Rotation.from_euler(order, angles_deg, degrees=True).as_matrix()
     lines = text.splitlines()
     i = next(k for k, ln in enumerate(lines) if ln.strip() == "JOINT upper_arm_l")
-    lines[i + 3] = lines[i + 3].replace("Zrotation Xrotation Yrotation", "Xrotation Yrotation Zrotation")
-    order = bvh._depth_first(MODEL)
-    col = 6 + 3 * (order.index(MODEL.body_index("upper_arm_l")) - 1)
+    lines[i + 3] = lines[i + 3].replace("Zrotation Xrotation Yrotation", " ".join(f"{a}rotation" for a in order))
+    order_of_nodes = bvh._depth_first(MODEL)
+    col = 6 + 3 * (order_of_nodes.index(MODEL.body_index("upper_arm_l")) - 1)
     values = lines[-1].split()
-    values[col : col + 3] = [repr(float(v)) for v in np.rad2deg([a, b, c])]
+    values[col : col + 3] = [repr(v) for v in angles_deg]
     lines[-1] = " ".join(values)
     back = bvh.pose_from_bvh("\n".join(lines))
-    got = matrix_from_euler_zxy(back.joint(MODEL, "shoulder_l"))
-    assert np.allclose(got, r, atol=1e-9)
+    zxy = back.joint(MODEL, "shoulder_l")
+    assert np.allclose(Rotation.from_euler("ZXY", zxy).as_matrix(), r, atol=1e-9)
     assert np.allclose(back.joint(MODEL, "elbow_l"), pose.joint(MODEL, "elbow_l"))
 
 

@@ -56,7 +56,9 @@ def test_suggester_solves_in_the_background_then_warm_starts():
         assert snap.error is None and snap.solves == 1
         assert snap.suggestion is not None and snap.input is pose
         rep = snap.suggestion.report
-        assert rep["objective_after"] <= rep["objective_before"]
+        # A real suggestion: a clearly lower objective, reached by moving joints (not the input back).
+        assert rep["objective_after"] < 0.9 * rep["objective_before"], rep
+        assert np.abs(snap.suggestion.joints - pose.joints).max() > np.deg2rad(1.0)
         assert snap.statics is not None and len(snap.statics.points)
         # A small change of the input: a warm-started update from the last suggestion.
         moved = standing(elbow_l=(0, 0, -60), shoulder_r=(0, 0, -40))
@@ -65,6 +67,7 @@ def test_suggester_solves_in_the_background_then_warm_starts():
         snap = sug.snapshot()
         assert snap.solves == 2 and snap.input is moved
         assert snap.suggestion.report.get("warm_start") is True
+        assert snap.suggestion.report["objective_after"] < snap.suggestion.report["objective_before"]
         # The same pose again (a new object, equal angles) does not trigger a solve.
         sug.submit(moved.copy())
         time.sleep(0.3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from dessin.model.pose import load_pose
 from dessin.view import png
 from dessin.view.picture import camera_for, scene_for
 from dessin.view.picture import picture as _picture
@@ -130,7 +131,15 @@ def test_render_command_writes_a_png(tmp_path):
     assert main(["render", str(pose), "-o", str(out), "--size", "320x200", "--camera", "front", "--style", "outline"]) == 0
     img = png.decode(out.read_bytes())
     assert img.shape == (200, 320, 3)
-    assert (img.sum(axis=2) < 270).any()
+    # The file is the picture of that pose with the options given (camera, style, size, legend):
+    # the same pixels as rendering it directly, and not the picture of the default options.
+    want = _picture(load_pose(pose), camera="front", size=(320, 200), style="outline")
+    assert np.abs(img.astype(int) - want.astype(int)).max() <= 2
+    other = _picture(load_pose(pose), camera="three-quarter", size=(320, 200), style="outline")
+    assert np.abs(img.astype(int) - other.astype(int)).mean() > 1
+    ink = img.sum(axis=2) < 270
+    x0, y0, x1, y1 = bbox(ink)
+    assert ink.mean() > 0.005 and y1 - y0 > 0.5 * 200  # a whole figure of lines, not a stray dark pixel
 
 
 def test_render_command_rejects_a_bad_size(tmp_path, capsys):
