@@ -20,18 +20,27 @@ def test_plain_nnls_matches_scipy():
     assert ((x > 0).sum(axis=1) < n).all()  # the bounds are active: a real test
 
 
+K, RIDGE = 1e6, 1e-6  # moderate heavy-row weight (lsq_linear stays accurate), the solver's tie-breaker
+
+
+def _heavy_rows(rng, b: int, n: int, rows: int, heavy: int):
+    """A batch of 1/2|T x - t|^2 + k/2 |A x - e|^2 problems whose heavy rows are reachable with x >= 0,
+    and its normal equations (h with the ridge, g)."""
+    t_rows = rng.normal(size=(b, rows, n))
+    t = rng.normal(size=(b, rows))
+    a = rng.normal(size=(b, heavy, n))
+    e = np.einsum("bri,bi->br", a, np.abs(rng.normal(size=(b, n))))
+    h = np.einsum("bki,bkj->bij", t_rows, t_rows) + RIDGE * np.eye(n)
+    g = np.einsum("bki,bk->bi", t_rows, t)
+    return t_rows, t, a, e, h, g
+
+
 def test_heavy_rows_match_a_stacked_bounded_least_squares():
     """1/2|T x - t|^2 + k/2 |A x - e|^2 with k = 1e6 (moderate, so lsq_linear is accurate)."""
     rng = np.random.default_rng(1)
     b, n = 8, 24
-    t_rows = rng.normal(size=(b, 12, n))
-    t = rng.normal(size=(b, 12))
-    a = rng.normal(size=(b, 4, n))
-    e = np.einsum("bri,bi->br", a, np.abs(rng.normal(size=(b, n))))  # reachable with x >= 0
-    k = 1e6
-    ridge = 1e-6
-    h = np.einsum("bki,bkj->bij", t_rows, t_rows) + ridge * np.eye(n)
-    g = np.einsum("bki,bk->bi", t_rows, t)
+    t_rows, t, a, e, h, g = _heavy_rows(rng, b, n, 12, 4)
+    k, ridge = K, RIDGE
     start = rng.random(n) < 0.5  # a poor warm start must not change the answer
     x, ok = nnls(h, g, a, e, k, start=start)
     assert ok.all()
@@ -47,13 +56,8 @@ def test_guess_then_compiled_fallback_gives_the_same_optimum():
     """The statics path: a support guess settles some problems, SciPy's NNLS the rest."""
     rng = np.random.default_rng(2)
     b, n = 6, 16
-    t_rows = rng.normal(size=(b, 10, n))
-    t = rng.normal(size=(b, 10))
-    a = rng.normal(size=(b, 3, n))
-    e = np.einsum("bri,bi->br", a, np.abs(rng.normal(size=(b, n))))
-    k, ridge = 1e6, 1e-6
-    h = np.einsum("bki,bkj->bij", t_rows, t_rows) + ridge * np.eye(n)
-    g = np.einsum("bki,bk->bi", t_rows, t)
+    t_rows, t, a, e, h, g = _heavy_rows(rng, b, n, 10, 3)
+    k, ridge = K, RIDGE
     exact, _ = nnls(h, g, a, e, k)
 
     def stacked(i):

@@ -8,13 +8,11 @@ the pty with the real dynamixel-sdk: read, optimize (LED busy), safe motion,
 verify; the hand presses again to release. The report gives each stage's
 time, the joint-torque reduction, the contacts used and every joint's
 arrival error. Files go to ``--out``: the captured and suggested poses, the
-history, report.json, and before/after pictures when ``dessin render``
-(branch view) is installed.
+history, report.json, and before/after pictures (``dessin render``).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 import threading
@@ -67,8 +65,6 @@ class Hand:
 
 
 def _pictures(out: Path) -> list[str]:
-    if importlib.util.find_spec("dessin.commands.render") is None:
-        return []
     made = []
     for name in ("before", "after"):
         png = out / f"{name}.png"
