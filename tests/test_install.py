@@ -76,6 +76,19 @@ def test_the_install_is_not_the_checkout(installed):
         assert not Path(path).resolve().is_relative_to(REPO) and "clone" not in Path(path).resolve().parts, path
 
 
+def test_every_data_file_is_installed(installed):
+    site = Path(subprocess.run([str(installed["bin"] / "python"), "-c", "import dessin, pathlib; print(pathlib.Path(dessin.__file__).parent.parent)"],
+                               cwd=installed["cwd"], env=installed["env"], capture_output=True, text=True, check=True).stdout.strip())
+    tracked = subprocess.run(["git", "-C", str(REPO), "ls-files", "host/dessin/data", "sim/dxlsim/data", "firmware/core",
+                              "firmware/host", "firmware/Makefile"], capture_output=True, text=True, check=True).stdout.split()
+    assert len(tracked) > 30
+    for name in tracked:
+        package_path = name.removeprefix("host/").removeprefix("sim/")
+        if name.startswith("firmware/"):
+            package_path = "dxlsim/" + name
+        assert (site / package_path).is_file(), package_path
+
+
 def test_sim_run_and_demo_from_an_empty_folder(installed):
     sim = _popen(installed, "sim")
     try:
@@ -110,3 +123,4 @@ def test_sim_run_and_demo_from_an_empty_folder(installed):
     assert demo.returncode == 0, err
     report = json.loads((installed["cwd"] / "demo-output" / "report.json").read_text())
     assert report["torque_reduction_pct"] > 10 and max(report["arrival_error_deg"].values()) < 2.0
+    assert [Path(p).name for p in report["pictures"]] == ["before.png", "after.png"], out  # rendered with the installed data

@@ -100,8 +100,11 @@ def run_process(tmp_path, *args) -> tuple[subprocess.Popen, Lines, Lines]:
 
 
 def history_path(tmp_path):
-    """Where `dessin run` (XDG_DATA_HOME under tmp_path) keeps its history."""
-    return tmp_path / "data" / "dessin" / "history.jsonl"
+    """Where `dessin run` (XDG_DATA_HOME under tmp_path) keeps its history; its folder made, as
+    the default location's is, so a test may write the history itself."""
+    path = tmp_path / "data" / "dessin" / "history.jsonl"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
 
 
 def read_history(tmp_path) -> list[dict]:

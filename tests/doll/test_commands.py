@@ -47,7 +47,6 @@ def test_scan_lists_every_device(tmp_path, sim):
 
 def test_history_lists_and_sends_back(tmp_path, sim):
     from dessin.doll.history import History
-    history_path(tmp_path).parent.mkdir(parents=True)  # a named history file's folder must exist
     h = History(history_path(tmp_path))
     h.append("captured", load_pose("pose3"))
     p, out, err = run_process(tmp_path, "history")
