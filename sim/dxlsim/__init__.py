@@ -44,7 +44,7 @@ is seconds on ``bus.clock`` (``time.monotonic`` by default); ``bus.lock``
 guards all state (the pty thread and the embedding's threads share it; every
 public method takes it).
 
-Raw devices (the button board, branch fw): any object with ``id`` and
+Raw devices (the button board): any object with ``id`` and
 ``feed(packet: bytes, now_s: float) -> bytes`` (see :mod:`dxlsim.device`);
 ``Bus.from_doll`` adds :class:`dxlsim.button_board.ButtonBoard` for ``[button]``.
 

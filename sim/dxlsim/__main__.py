@@ -36,10 +36,7 @@ def main(argv=None) -> int:
         else:
             bus = Bus.from_models([(i, args.model) for i in range(1, args.servos + 1)], seed=args.seed, eeprom=eeprom)
             if args.button is not None:
-                board = make_button_board(args.button, bus.clock())
-                if board is None:
-                    raise ValueError("no button board: dxlsim.button_board (branch fw) is not installed")
-                bus.add(board)
+                bus.add(make_button_board(args.button, bus.clock()))
     except (ValueError, RuntimeError, KeyError) as e:
         print(f"dxlsim: error: {e}", file=sys.stderr)
         return 2

@@ -126,8 +126,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         from dxlsim.bus import make_button_board
-        button = make_button_board(100) is not None
-    except RuntimeError:
+        make_button_board(100)
+        button = True
+    except RuntimeError:  # the C core cannot be built here: servos only
         button = False
     rows = {
         "sync_read_rdt0": _measure(args, rdt=0, byte_time=False, fast=False, button=button, idle=True),

@@ -77,15 +77,13 @@ class Bus:
     def from_doll(cls, path, *, button: bool = True, **kw) -> "Bus":  # kw: eeprom=, seed=, clock=
         """A bus from a doll description TOML: its ``[[servo]]`` (id, model) and ``[button]`` (id).
 
-        The button is :class:`dxlsim.button_board.ButtonBoard` when that module
-        is present (the firmware's C core); ``button=False`` leaves it out.
+        The button is :class:`dxlsim.button_board.ButtonBoard` (the firmware's
+        C core); ``button=False`` leaves it out.
         """
         servos, button_id = read_doll(path)
         bus = cls.from_models(servos, **kw)
         if button and button_id is not None:
-            board = make_button_board(button_id, bus.clock())
-            if board is not None:
-                bus.add(board)
+            bus.add(make_button_board(button_id, bus.clock()))
         return bus
 
     def add(self, dev) -> None:
@@ -405,11 +403,8 @@ def read_doll(path) -> tuple[list[tuple[int, str]], int | None]:
 def make_button_board(dxl_id: int, now_s: float = 0.0):
     """The button board (dxlsim.button_board, the firmware's C core) with ID ``dxl_id``.
 
-    Returns None when that module is absent (the firmware branch not merged);
-    raises its FirmwareBuildError when the C core cannot be built.
+    Raises its FirmwareBuildError when the C core cannot be built.
     """
-    try:
-        from dxlsim.button_board import ButtonBoard  # written on branch fw
-    except ImportError:
-        return None
+    from dxlsim.button_board import ButtonBoard  # ctypes and the build: only when a board is wanted
+
     return ButtonBoard(dxl_id, now_s=now_s)

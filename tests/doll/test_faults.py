@@ -95,7 +95,7 @@ def test_blocked_joint_is_named_and_released(tmp_path, sim):
     sim.send("pose pose3")
     # Send the doll back to a recorded zero pose, with an obstacle half way on the servo that moves most.
     history = history_path(tmp_path)
-    history.parent.mkdir(parents=True)
+    history.parent.mkdir(parents=True, exist_ok=True)
     record = {"time": "2026-12-12T10:00:00+00:00", "kind": "suggested", "pose": Pose.zero().to_dict()}
     history.write_text(json.dumps(record) + "\n")
     present = {s["id"]: s["present"] for s in sim.send("state")["servos"] if s["id"] in DOLL.ids}
