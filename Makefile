@@ -20,11 +20,11 @@ setup: system $(STAMP)
 system:
 	@scripts/setup-system
 
+# PYTHONWARNINGS: the editable install's only remaining notice is setuptools' information
+# that a meta path finder is used (the packages live under host/ and sim/): not a problem.
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	# The editable install's only remaining notice is setuptools' information that a
-	# meta path finder is used (the packages live under host/ and sim/): not a problem.
 	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
