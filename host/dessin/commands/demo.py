@@ -24,6 +24,7 @@ from dessin import atomic
 from dessin.doll import scene as doll_scene
 from dessin.doll.description import load_doll
 from dessin.doll.search import BUDGETS, DEFAULT_BUDGET
+from dessin.optimize.methods import METHODS
 from dessin.doll.history import History
 from dessin.model.pose import load_pose, scenario_names
 
@@ -38,7 +39,7 @@ def register(sub) -> None:
     p = sub.add_parser("demo", help="the whole loop on the built-in simulated doll: pose, press, suggestion, move")
     p.add_argument("--scenario", default="pose3", help="the paper scenario the hand poses the doll into (default pose3)")
     p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort (default {DEFAULT_BUDGET})")
-    p.add_argument("--method", default="fast", choices=("fast", "paper"))
+    p.add_argument("--method", default="fast", choices=METHODS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="demo-output", help="folder for poses, history, report and pictures (default demo-output/)")
     p.set_defaults(func=run)

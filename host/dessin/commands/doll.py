@@ -19,6 +19,7 @@ from dessin.doll.description import load_doll
 from dessin.errors import UserError
 from dessin.doll.scene import resolve
 from dessin.doll.search import BUDGETS, DEFAULT_BUDGET
+from dessin.optimize.methods import METHODS
 from dessin.doll.history import History
 
 # The bus, link, motion and session modules (dynamixel-sdk, the optimizer) are
@@ -40,7 +41,7 @@ def register(sub) -> None:
     _doll_args(p)
     p.add_argument("--once", action="store_true", help="one cycle (pose, press, suggestion, press to release), then exit")
     p.add_argument("--scene", help="standing, sitting, desk, or a pose file whose contacts/targets/loads to use (default: detect floor contacts)")
-    p.add_argument("--method", default="fast", choices=("fast", "paper"))
+    p.add_argument("--method", default="fast", choices=METHODS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort: quick (one local solve, no restarts) or full (default {DEFAULT_BUDGET})")
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
