@@ -129,6 +129,10 @@ def test_bench_quick_writes_json(tmp_path, capsys):
     rec = doc["scenarios"][0]
     assert {"paper", "fast", "warm", "ratio_paper_over_fast"} <= set(rec)
     assert rec["warm"]["warm_start"] is True
+    # The table says what its objective and reduction columns are, and shows the report's reduction.
+    assert "objective T+D+Q = effort T + drift D + change Q" in table and "joint-torque reduction" in table
+    fast_line = next(line for line in table.splitlines() if line.startswith("fast "))
+    assert f"{rec['fast']['torque_reduction_pct']:.1f}" in fast_line.split()
 
 
 @pytest.mark.parametrize("name", ["pose1", "pose3"])

@@ -120,7 +120,7 @@ def table_one(rec: dict) -> str:
         f"== {rec['scenario']}: {rec['title']}",
         HEADER,
         f"{'input':6s} {'':9s} {'':7s} {'':8s} {'':7s} {tb['T']:10.3f} {tb['D']:9.3f} {tb['Q']:9.3f} {p['objective_before']:10.3f} "
-        f"{'':8s} {'':8s} {'':9s} {p['feet_distance_before_m']:7.3f} {str(p.get('feasible_before', '-')):>8s}",
+        f"{'':9s} {'':8s} {'':9s} {p['feet_distance_before_m']:7.3f} {str(p.get('feasible_before', '-')):>8s}",
         _line("paper", p),
         _line("fast", rec["fast"]),
         _line("warm", rec["warm"]) + f"   (input with {EDIT_JOINT} y {EDIT_DEG:+.0f} deg, from the fast result)",
@@ -137,7 +137,9 @@ def table(results: dict) -> str:
     method's gradients, dessin.physics.envelope); the terms after; joint-torque reduction; contact
     drift and target error (mm); the distance between the ankles (m); feasibility."""
     s = results["summary"]
-    parts = [table_one(r) for r in results["scenarios"]]
+    parts = ["objective T+D+Q = effort T + drift D + change Q, lower is better; "
+             "reduction = joint-torque reduction in % of the input's T"]
+    parts += [table_one(r) for r in results["scenarios"]]
     parts.append(
         f"== summary ({results['contact_model']}, seed {results['seed']}, paper maxiter {results['paper_maxiter']})\n"
         f"fast median {s['fast_median_s']:.3f} s (CPU {s.get('fast_median_cpu_s', float('nan')):.3f} s); "
