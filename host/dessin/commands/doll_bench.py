@@ -128,7 +128,7 @@ def run(args) -> int:
     for r in rows:
         s = r["stages_s"]
         print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {s['read'] * 1000:5.0f} ms "
-              f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:8.1f} {r['worst_arrival_error_deg']:6.2f} deg "
+              f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:9.1f} {r['worst_arrival_error_deg']:6.2f} deg "
               f"{r['worst_hold_current_ma']:4.0f} mA")
     ok1 = median < PRESS_TO_MOTION_TARGET_S
     ok2 = rb["hz"] >= READ_BACK_TARGET_HZ
