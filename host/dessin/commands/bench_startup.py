@@ -14,6 +14,7 @@ import sys
 import time
 
 from dessin import atomic
+from dessin.commands.optimize import _positive_int
 
 TARGET_RATIO = 2.0
 CASES = {
@@ -24,7 +25,7 @@ CASES = {
 
 def register(sub) -> None:
     p = sub.add_parser("bench-startup", help="benchmark start-up: `dessin --help` against `import numpy`")
-    p.add_argument("--runs", type=int, default=15, help="runs of each (default 15)")
+    p.add_argument("--runs", type=_positive_int, default=15, help="runs of each (default 15)")
     p.add_argument("--json", default="bench-startup.json", metavar="FILE", help="where to write the numbers (default bench-startup.json)")
     p.set_defaults(func=run)
 
@@ -57,7 +58,7 @@ def measure(runs: int) -> dict:
 
 def run(args) -> int:
     atomic.check_writable(args.json)
-    result = measure(max(1, args.runs))
+    result = measure(args.runs)
     print(f"{'command':<28} {'median ms':>10}")
     for name, s in result["median_s"].items():
         print(f"{name:<28} {1000 * s:10.1f}")
