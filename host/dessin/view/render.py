@@ -10,17 +10,23 @@ Styles:
 
 - ``shaded``: a key light from the viewer's upper left, a fill, a sky/ground
   ambient and a rim, on a soft gradient; a flat shadow of the figure on the
-  floor (MIN blending, so overlapping limbs do not darken it twice); the ghost
-  (input pose) drawn once at its front-most surface (a depth pre-pass),
-  blended, under the solid suggestion (the depth is reset between them); the
-  force arrows and the centre-of-mass sign last, through the figure.
-- ``outline``: black silhouette and part lines on white, for tracing: the
-  figure is drawn into a normal/depth/part-number buffer, and a screen pass
+  floor (MIN blending, so overlapping limbs do not darken it twice). Draw
+  order: the grid and floor patches; the ghost (input pose) as one blended
+  layer (its front-most surface: a depth pre-pass, then an equal-depth pass)
+  and the depth reset, so the solid suggestion lies wholly over it; the solid
+  figure and its loads; the furniture as one blended layer against the
+  figure's depth (in front of the figure it tints it, behind it it is
+  hidden), with its edges drawn as lines; the force arrows and the
+  centre-of-mass sign last, through the figure.
+- ``outline``: line art, black and grey on white: the figure and the ghost
+  are each drawn into a normal/depth/part-number buffer, and a screen pass
   marks pixels whose neighbours belong to another part, lie at another depth
-  or turn sharply; the ghost's lines are drawn light blue-grey, only outside
-  the solid figure (so what is traced inside it is the suggestion alone);
-  the force arrows, support polygon, centre of mass and grid are drawn in
-  grey (their colours' luma, darkened), so the picture stays monochrome.
+  or turn sharply: the figure's silhouette and creases in black; the ghost's
+  dashed grey, only outside the solid figure (so what is traced inside it is
+  the suggestion alone). The furniture's edges are thin grey lines, hidden
+  behind the figure and behind the furniture's own faces, seen through in
+  front of the figure. No fills: the statics marks in grey (their colours'
+  luma, darkened), the grid only when asked for.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ STYLES = ("shaded", "outline")
 # found by luma contrast, blended along them); SAMPLES > 0 uses MSAA instead.
 SAMPLES = 0
 SHADOW_RGBA = (0.70, 0.72, 0.76, 1.0)  # the floor shadow's colour (MIN-blended)
+PROP_LINE_BIAS = 2e-4  # NDC depth: a furniture edge drawn on its own faces stays in front of them
 
 _MESH_VS = """
 #version 330
@@ -44,6 +51,7 @@ uniform mat4 view;
 uniform vec3 shadow_dir;   // light direction (towards the light), world
 uniform float shadow_z;    // floor height; shadow_dir.z > 0 projects onto it
 uniform int shadow;
+uniform float depth_bias;  // towards the viewer (NDC): edges drawn on their own faces
 in vec3 in_pos;
 in vec3 in_nrm;
 in vec4 in_col;
@@ -60,6 +68,7 @@ void main() {
         p.z = shadow_z + 0.001;
     }
     gl_Position = mvp * vec4(p, 1.0);
+    gl_Position.z -= depth_bias * gl_Position.w;
     v_view = (view * vec4(p, 1.0)).xyz;
     v_nrm = mat3(view) * in_nrm;
     v_wnrm = in_nrm;
@@ -137,8 +146,9 @@ void main() {
 _EDGE_FS = """
 #version 330
 uniform sampler2D g;
-uniform sampler2D cover;   // the solid figure's buffer: the ghost's lines stay out of it
-uniform int use_cover;
+uniform sampler2D cover;   // the solid figure's buffer
+uniform int use_cover;     // 1: no lines inside the solid figure (the ghost)
+uniform int dashed;        // 1: dashes along the line
 uniform vec3 ink;
 uniform float crease;   // cos of the angle between neighbouring normals that counts as an edge
 in vec2 uv;
@@ -149,19 +159,24 @@ void main() {
     if (use_cover == 1 && texelFetch(cover, p, 0).w != 0.0) discard;
     vec4 c = texelFetch(g, p, 0);
     vec3 cn = normal_of(c);
-    float e = 0.0;
+    float across_x = 0.0, across_y = 0.0;   // edge found towards the x / the y neighbours
     for (int i = 0; i < 4; i++) {
         ivec2 o = (i == 0) ? ivec2(1, 0) : (i == 1) ? ivec2(-1, 0) : (i == 2) ? ivec2(0, 1) : ivec2(0, -1);
         vec4 q = texelFetch(g, p + o, 0);
+        float e = 0.0;
         if (q.w != c.w) {
             // silhouettes, and part boundaries on the nearer side only (one line, not two)
-            if (c.w == 0.0 || q.w == 0.0 || c.z <= q.z + 1e-4) e += 0.5;
+            if (c.w == 0.0 || q.w == 0.0 || c.z <= q.z + 1e-4) e = 0.5;
         } else if (c.w != 0.0) {
-            if (abs(q.z - c.z) > 0.04 * c.z) e += 0.5;
-            else if (dot(normal_of(q), cn) < crease) e += 0.35;
+            if (abs(q.z - c.z) > 0.04 * c.z) e = 0.5;
+            else if (dot(normal_of(q), cn) < crease) e = 0.35;
         }
+        if (i < 2) across_x += e; else across_y += e;
     }
-    f_color = vec4(ink, min(e, 1.0));
+    float e = min(across_x + across_y, 1.0);
+    // A line found across x runs along y: dash it by y (and the other way), so any direction is dashed.
+    if (dashed == 1 && e > 0.0 && ((across_x >= across_y ? p.y : p.x) / 5) % 2 == 1) discard;
+    f_color = vec4(ink, e);
 }
 """
 
@@ -280,7 +295,7 @@ class Renderer:
         self.far = ctx.program(vertex_shader=_FAR_VS, fragment_shader=_FAR_FS)
         self.far_vao = ctx.vertex_array(self.far, [(quad, "2f", "in_xy")])
         programs = {"shaded": self.shaded, "gbuffer": self.gbuffer}
-        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "overlay", "lines", "marks")}
+        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "prop_lines", "overlay", "lines", "grid", "marks")}
         self._targets = {}
 
     # ------------------------------------------------------------ buffers
@@ -288,17 +303,13 @@ class Renderer:
     def _upload(self, scene: Drawing) -> None:
         self.meshes["solid"].upload(scene.solid)
         self.meshes["ghost"].upload(scene.ghost if scene.ghost is not None else Layer.empty())
+        self.meshes["props"].upload(scene.props)
         self.meshes["overlay"].upload(scene.overlay)
         self.meshes["marks"].upload(scene.marks)
-        n = len(scene.lines)
-        lines = Layer(
-            scene.lines.reshape(-1, 3),
-            np.tile([0.0, 0.0, 1.0], (2 * n, 1)),
-            np.repeat(scene.line_colors, 2, axis=0),
-            np.zeros(2 * n),
-            np.zeros((0, 3), dtype=np.int64),
-        )
+        lines = _segments(scene.lines, scene.line_colors)
+        self.meshes["grid"].upload(_segments(scene.grid, scene.grid_colors), mode="lines")
         self.meshes["lines"].upload(lines, mode="lines")
+        self.meshes["prop_lines"].upload(_segments(scene.prop_lines, np.ones((len(scene.prop_lines), 4))), mode="lines")
 
     def _gbuffer_target(self, size, key):
         t = self._targets.get((key, size))
@@ -331,20 +342,22 @@ class Renderer:
         self.shaded["key"].value = tuple(key)
         self.shaded["fill"].value = tuple(fill)
 
-    def draw(self, scene: Drawing, camera: Camera, fbo, size, style: str = "shaded") -> None:
-        """Draw ``scene`` into framebuffer ``fbo`` of ``size`` (w, h) pixels."""
+    def draw(self, scene: Drawing, camera: Camera, fbo, size, style: str = "shaded", grid: bool | None = None) -> None:
+        """Draw ``scene`` into framebuffer ``fbo`` of ``size`` (w, h) pixels; the floor grid when
+        ``grid`` says so, by default in the shaded style only (line art has none unless asked)."""
         if style not in STYLES:
             raise ValueError(f"unknown style {style!r}")
         ctx, mgl = self.ctx, self.mgl
         self._upload(scene)
+        grid = style == "shaded" if grid is None else grid
         self._uniforms(camera, size, scene)
         if style == "shaded":
-            self._draw_shaded(fbo, scene)
+            self._draw_shaded(fbo, scene, grid)
         else:
-            self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]))
+            self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]), grid)
         ctx.disable(mgl.BLEND | mgl.DEPTH_TEST)
 
-    def _draw_shaded(self, fbo, scene: Drawing) -> None:
+    def _draw_shaded(self, fbo, scene: Drawing, grid: bool) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
@@ -365,25 +378,50 @@ class Renderer:
         self.shaded["flat_color"].value = 1
         ctx.enable(mgl.DEPTH_TEST)
         ctx.depth_mask = False
+        if grid:
+            m["grid"].draw("shaded", mgl.LINES)
         m["lines"].draw("shaded", mgl.LINES)
         m["overlay"].draw("shaded", mgl.TRIANGLES)
         ctx.depth_mask = True
         self.shaded["flat_color"].value = 0
         ctx.enable(mgl.CULL_FACE)
         if m["ghost"].count:
-            # The ghost's front-most surface, blended once (a depth pre-pass that keeps the
-            # colour, then an equal-depth pass); then the depth is cleared so that the
-            # solid figure lies wholly over it.
-            ctx.blend_func = mgl.ZERO, mgl.ONE
-            m["ghost"].draw("shaded", mgl.TRIANGLES)
-            ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
-            ctx.depth_func = "<="
-            m["ghost"].draw("shaded", mgl.TRIANGLES)
-            ctx.depth_func = "<"
+            # The ghost lies under the solid figure: drawn first, then the depth is cleared so
+            # that the solid figure covers it wholly.
+            self._front_surface("ghost")
             self._clear_depth(fbo)
         m["solid"].draw("shaded", mgl.TRIANGLES)
+        if m["props"].count:
+            # Furniture after the solid figure, against its depth: in front of the figure it
+            # tints it, behind the figure it is hidden; its edges make it readable.
+            self._front_surface("props")
+            ctx.disable(mgl.CULL_FACE)
+            self._prop_lines((0.22, 0.24, 0.28, 0.75))
         ctx.disable(mgl.CULL_FACE)
         self._draw_marks()
+
+    def _prop_lines(self, rgba) -> None:
+        """The furniture's edges, against the depth drawn so far (the furniture's own front faces
+        among it: so its hidden edges stay hidden), nudged towards the viewer to win over those faces."""
+        self.shaded["flat_color"].value = 2
+        self.shaded["flat_rgba"].value = rgba
+        self.shaded["depth_bias"].value = PROP_LINE_BIAS
+        self.ctx.depth_func = "<="
+        self.meshes["prop_lines"].draw("shaded", self.mgl.LINES)
+        self.ctx.depth_func = "<"
+        self.shaded["depth_bias"].value = 0.0
+        self.shaded["flat_color"].value = 0
+
+    def _front_surface(self, name: str) -> None:
+        """A translucent mesh as one blended layer: its front-most surface (a depth pre-pass that
+        keeps the colour, then an equal-depth pass), so where it overlaps itself it is not darker."""
+        ctx, mgl = self.ctx, self.mgl
+        ctx.blend_func = mgl.ZERO, mgl.ONE
+        self.meshes[name].draw("shaded", mgl.TRIANGLES)
+        ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
+        ctx.depth_func = "<="
+        self.meshes[name].draw("shaded", mgl.TRIANGLES)
+        ctx.depth_func = "<"
 
     def _clear_depth(self, fbo) -> None:
         # moderngl clears colour and depth together; a full-screen quad at the far plane
@@ -405,48 +443,68 @@ class Renderer:
         ctx.disable(mgl.CULL_FACE)
         ctx.enable(mgl.DEPTH_TEST)
 
-    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix) -> None:
-        ctx, mgl, m = self.ctx, self.mgl, self.meshes
-        ctx.disable(mgl.BLEND | mgl.CULL_FACE)
-        ctx.enable(mgl.DEPTH_TEST)
-        layers = [("ghost", (0.55, 0.65, 0.85), 0.5)] if m["ghost"].count else []
-        layers.append(("solid", (0.0, 0.0, 0.0), 0.35))
-        gbufs = []
-        ctx.enable(mgl.CULL_FACE)
-        for name, ink, crease in layers:
+    def _gbuffers(self, size, names) -> dict:
+        """Normal/depth/part-number buffers of the named meshes, each on its own (its own depth)."""
+        ctx, mgl = self.ctx, self.mgl
+        ctx.disable(mgl.BLEND)
+        ctx.enable(mgl.DEPTH_TEST | mgl.CULL_FACE)
+        out = {}
+        for name in names:
             gfbo, tex = self._gbuffer_target(size, name)
             gfbo.use()
             gfbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            m[name].draw("gbuffer", mgl.TRIANGLES)
-            gbufs.append((tex, ink, crease))
+            self.meshes[name].draw("gbuffer", mgl.TRIANGLES)
+            out[name] = tex
         ctx.disable(mgl.CULL_FACE)
+        return out
+
+    def _edge_pass(self, fbo, tex, cover, scene, camera_matrix, size, *, ink, crease=0.35, cover_mode=0, dashed=False) -> None:
+        """Lines where ``tex``'s parts meet, turn or end; ``cover`` (the solid figure's buffer) hides some."""
+        mgl = self.mgl
+        fbo.use()
+        # Edges only where the scene is: a scissor box around its projected bounds.
+        fbo.scissor = _screen_box(scene.scene_bounds, camera_matrix, size)
+        tex.use(0)
+        cover.use(1)
+        e = self.edges
+        e["g"].value, e["cover"].value = 0, 1
+        e["use_cover"].value = cover_mode
+        e["dashed"].value = int(dashed)
+        e["ink"].value, e["crease"].value = tuple(ink), crease
+        self.edge_vao.render(mgl.TRIANGLE_STRIP)
+        fbo.scissor = None
+
+    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix, grid: bool) -> None:
+        ctx, mgl, m = self.ctx, self.mgl, self.meshes
+        g = self._gbuffers(size, [n for n in ("ghost",) if m[n].count] + ["solid"])
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
+        ctx.enable(mgl.DEPTH_TEST)
         # The figure in white fills the depth buffer, so the grid hides behind it.
         self.shaded["flat_color"].value = 2
         self.shaded["flat_rgba"].value = (1.0, 1.0, 1.0, 1.0)
         m["solid"].draw("shaded", mgl.TRIANGLES)
-        self.shaded["flat_color"].value = 3  # the overlays in grey: a tracing picture is monochrome
+        self.shaded["flat_color"].value = 3  # line art: the grid and the support polygon's outline in grey
         ctx.enable(mgl.BLEND)
         ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
         ctx.depth_mask = False
-        m["lines"].draw("shaded", mgl.LINES)
-        m["overlay"].draw("shaded", mgl.TRIANGLES)
+        if grid:
+            m["grid"].draw("shaded", mgl.LINES)
+        m["lines"].draw("shaded", mgl.LINES)  # (no fills: the overlay's patches are left out)
         ctx.depth_mask = True
+        if m["props"].count:
+            # The furniture's edges in thin grey: hidden behind the figure and behind the
+            # furniture's own faces (their depth, no colour), seen through in front of the figure.
+            ctx.enable(mgl.CULL_FACE)
+            ctx.blend_func = mgl.ZERO, mgl.ONE
+            m["props"].draw("shaded", mgl.TRIANGLES)
+            ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
+            ctx.disable(mgl.CULL_FACE)
+            self._prop_lines((0.35, 0.35, 0.35, 1.0))
         ctx.disable(mgl.DEPTH_TEST)
-        # Edges only where the figures are: a scissor box around their projected bounds.
-        fbo.scissor = _screen_box(scene.bounds, camera_matrix, size)
-        solid_tex = gbufs[-1][0]
-        for tex, ink, crease in gbufs:
-            tex.use(0)
-            solid_tex.use(1)
-            self.edges["g"].value = 0
-            self.edges["cover"].value = 1
-            self.edges["use_cover"].value = int(tex is not solid_tex)
-            self.edges["ink"].value = ink
-            self.edges["crease"].value = crease
-            self.edge_vao.render(mgl.TRIANGLE_STRIP)
-        fbo.scissor = None
+        if "ghost" in g:  # dashed grey, only outside the solid figure: what is traced inside it is the suggestion
+            self._edge_pass(fbo, g["ghost"], g["solid"], scene, camera_matrix, size, ink=(0.5, 0.5, 0.5), crease=0.5, cover_mode=1, dashed=True)
+        self._edge_pass(fbo, g["solid"], g["solid"], scene, camera_matrix, size, ink=(0.0, 0.0, 0.0))
         self._draw_marks(flat_color=3)
 
     # ------------------------------------------------------------ offscreen
@@ -502,14 +560,20 @@ class Renderer:
         else:
             self._finish(fbo, screen, inner, style, out_size=size)
 
-    def image(self, scene: Drawing, camera: Camera, size=(1280, 720), style: str = "shaded") -> np.ndarray:
-        """The picture as ``(H, W, 3)`` uint8, top row first."""
+    def image(self, scene: Drawing, camera: Camera, size=(1280, 720), style: str = "shaded", grid: bool | None = None) -> np.ndarray:
+        """The picture as ``(H, W, 3)`` uint8, top row first (``grid``: as :meth:`draw`)."""
         size = (int(size[0]), int(size[1]))
         fbo, done = self._final_target(size, style)
-        self.draw(scene, camera, fbo, size, style)
+        self.draw(scene, camera, fbo, size, style, grid)
         self._finish(fbo, done, size, style)
         raw = done.read(components=3, alignment=1)
         return np.frombuffer(raw, dtype=np.uint8).reshape(size[1], size[0], 3)[::-1]
+
+
+def _segments(segments: np.ndarray, colors: np.ndarray) -> Layer:
+    """Line segments ``(L, 2, 3)`` with a colour each as a layer of vertex pairs."""
+    n = len(segments)
+    return Layer(segments.reshape(-1, 3), np.tile([0.0, 0.0, 1.0], (2 * n, 1)), np.repeat(colors, 2, axis=0), np.zeros(2 * n), np.zeros((0, 3), dtype=np.int64))
 
 
 def _screen_box(bounds: np.ndarray, matrix: np.ndarray, size, margin: int = 4):
