@@ -62,6 +62,7 @@ def test_written_files_get_the_usual_permissions(tmp_path):
         ["view", "pose4", "--frames", "1", "--screenshot", "{missing}/shot.png"],
         ["import", "bvh", "{bvh}", "-o", "{missing}/pose.json"],
         ["bench-startup", "--json", "{missing}/startup.json"],
+        ["render", "--gallery", "{missing}/pictures"],
     ],
 )
 def test_an_output_in_a_missing_folder_fails_at_once(tmp_path, capsys, argv):

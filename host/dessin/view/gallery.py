@@ -13,6 +13,7 @@ from pathlib import Path
 
 from dessin.model.pose import load_pose, scenario_names
 from dessin.optimize.methods import optimize
+from dessin import atomic
 from dessin.view import png
 from dessin.view.picture import picture
 from dessin.view.render import STYLES
@@ -22,9 +23,9 @@ PNG_LEVEL = 9  # the pictures are written once and downloaded often: the smalles
 
 
 def gallery(folder, names=None, size=SIZE, log=None) -> list[Path]:
-    """Write the gallery into ``folder`` (made if missing); the files written, in order."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    """Write the gallery into ``folder`` (made if missing, in a folder that exists: dessin.atomic's
+    rule); the files written, in order."""
+    folder = atomic.make_folder(folder)
     written = []
     for name in names or scenario_names():
         before = load_pose(name)
