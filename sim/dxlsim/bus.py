@@ -28,6 +28,7 @@ import threading
 import time
 import tomllib
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from dxlsim import packet as P
@@ -38,12 +39,28 @@ from dxlsim.servo import Response, Servo
 _READS = (P.SYNC_READ, P.FAST_SYNC_READ, P.BULK_READ, P.FAST_BULK_READ)
 
 
+@dataclass
+class Supply:
+    """The supply the bus shares (``dxlsim/data/supply.toml``): volts, and the resistance its current crosses."""
+
+    voltage_v: float
+    resistance_ohm: float
+
+    @classmethod
+    def load(cls) -> "Supply":
+        spec = tomllib.loads(resources.files("dxlsim").joinpath("data", "supply.toml").read_text())
+        return cls(float(spec["voltage_v"]), float(spec["resistance_ohm"]))
+
+
 @dataclass(frozen=True)
 class Reply:
-    """Bytes to send ``delay_s`` after the previous reply (or the instruction) ended."""
+    """Bytes to send ``delay_s`` after the previous reply (or the instruction) ended; ``late_s``
+    (the delay fault) holds them back further without moving the replies after them, which
+    still cannot overtake them."""
 
     delay_s: float
     data: bytes
+    late_s: float = 0.0
 
 
 class Bus:
@@ -52,44 +69,99 @@ class Bus:
         self.clock = clock
         self.devices: list = []
         self.faults = Faults(seed)
+        self.supply = Supply.load()
+        self.doll_devices: list = []  # from_models/from_doll: every device built, in order, plugged or not
+        self.unplugged: list = []  # devices still in the box, in the order `plug` connects them
         for dev in devices:
             self.add(dev)
 
     # ----------------------------------------------------------- building
     @classmethod
-    def from_models(cls, servos, *, board=None, eeprom: dict[str, int] | None = None, **kw) -> "Bus":
+    def from_models(cls, servos, *, board=None, eeprom: dict[str, int] | None = None, factory: bool = False,
+                    **kw) -> "Bus":
         """A bus of servos from ``[(id, model), ...]``; ``board``: an extra raw device (the button).
 
         ``eeprom``: control-table values every servo already holds, as on a
         configured doll, e.g. ``{"Return Delay Time": 0, "Baud Rate": 3}``.
+        ``factory``: the servos as shipped (ID 1, the table's defaults: 57600
+        bps, Return Delay Time 250), still off the bus: they wait in
+        ``unplugged``, in this order, for :meth:`plug` (``eeprom`` is ignored).
         """
         bus = cls(**kw)
         for dxl_id, model in servos:
-            servo = Servo(int(dxl_id), model, clock=bus.clock)
+            servo = Servo(FACTORY_ID if factory else int(dxl_id), model, clock=bus.clock, lock=bus.lock)
+            if factory:
+                bus.unplugged.append(servo)
+                continue
             for name, value in (eeprom or {}).items():
                 servo.configure(name, value)
             bus.add(servo)
         if board is not None:
-            bus.add(board)
+            (bus.unplugged.append if factory else bus.add)(board)
+        bus.doll_devices = list(bus.unplugged or bus.devices)
         return bus
 
     @classmethod
-    def from_doll(cls, path, *, button: bool = True, **kw) -> "Bus":  # kw: eeprom=, seed=, clock=
+    def from_doll(cls, path, *, button: bool = True, factory: bool = False, **kw) -> "Bus":  # kw: eeprom=, seed=, clock=
         """A bus from a doll description TOML: its ``[[servo]]`` (id, model) and ``[button]`` (id).
 
         The button is :class:`dxlsim.button_board.ButtonBoard` (the firmware's
         C core); ``button=False`` leaves it out.
+        ``factory``: every device as shipped and still off the bus, waiting in
+        ``unplugged`` for :meth:`plug` (servos: ID 1, the control table's
+        defaults, i.e. 57600 bps and Return Delay Time 250; the board: blank
+        EEPROM, i.e. the firmware's defaults); ``eeprom`` is then ignored.
         """
         servos, button_id = read_doll(path)
-        bus = cls.from_models(servos, **kw)
+        bus = cls.from_models(servos, factory=factory, **kw)
         if button and button_id is not None:
-            bus.add(make_button_board(button_id, bus.clock()))
+            board = make_button_board(None if factory else button_id, bus.clock())
+            (bus.unplugged.append if factory else bus.add)(board)
+            bus.doll_devices.append(board)
         return bus
+
+    def plug(self, slot: int | None = None) -> dict:
+        """Connect a device of the doll to the bus: the next one from the box (``from_doll(factory=True)``),
+        or the one in ``slot`` (1 = the first ``[[servo]]``; the button board comes last), e.g. one
+        taken off with :meth:`unplug`.
+
+        Returns ``{"event": "plugged", "slot": k, "model", "id", "left"}``: ``id`` is the ID it answers
+        to now, ``left`` how many are still in the box.
+        """
+        with self.lock:
+            if slot is None:
+                if not self.unplugged:
+                    raise RuntimeError("nothing left to plug: every device of the doll has been plugged in")
+                dev = self.unplugged[0]
+            else:
+                dev = self._slot(slot)
+                if dev in self.devices:
+                    raise RuntimeError(f"slot {slot} is already on the bus")
+            if dev in self.unplugged:
+                self.unplugged.remove(dev)
+            self.add(dev)
+            return {"event": "plugged", "slot": self.doll_devices.index(dev) + 1,
+                    "model": getattr(dev, "model", type(dev).__name__), "id": dev.id, "left": len(self.unplugged)}
+
+    def unplug(self, slot: int) -> dict:
+        """Take the device in ``slot`` off the bus; it keeps its settings (``plug(slot)`` brings it back)."""
+        with self.lock:
+            dev = self._slot(slot)
+            if dev not in self.devices:
+                raise RuntimeError(f"slot {slot} is not on the bus")
+            self.remove(dev)
+            return {"event": "unplugged", "slot": slot, "id": dev.id}
+
+    def _slot(self, slot: int):
+        if not 1 <= slot <= len(self.doll_devices):
+            raise ValueError(f"no slot {slot}: the doll has slots 1..{len(self.doll_devices)}")
+        return self.doll_devices[slot - 1]
 
     def add(self, dev) -> None:
         with self.lock:
             if isinstance(dev, Servo):
                 dev.lock = self.lock
+                dev.supply = self.input_voltage
                 if dev.clock is not self.clock:
                     dev.set_clock(self.clock)
             self.devices.append(dev)
@@ -98,6 +170,12 @@ class Bus:
         """Take a device off the bus (unplugged)."""
         with self.lock:
             self.devices.remove(dev)
+
+    def input_voltage(self) -> float:
+        """Volts at the servos' connectors: the supply less what the bus's total current drops across it."""
+        with self.lock:
+            amps = sum(s.drawn_ma() for s in self.servos) / 1000.0
+            return self.supply.voltage_v - self.supply.resistance_ohm * amps
 
     @property
     def servos(self) -> list[Servo]:
@@ -232,7 +310,7 @@ class Bus:
         for r in replies:
             data, extra = f.on_reply(r.data)
             if data is not None:
-                out.append(Reply(r.delay_s + extra, data))
+                out.append(Reply(r.delay_s, data, extra))
         return out
 
     # -------------------------------------------------------- embedding
@@ -346,8 +424,11 @@ class Bus:
             self.servo(integer(1)).mem.set("ID", integer(0))
         elif kind == "hwerror":
             self.servo(integer(0)).shutdown(integer(1, 0x20))
+        elif kind == "supply":
+            self.supply = Supply(num(0), num(1, self.supply.resistance_ohm))
         elif kind == "clear":
             f.clear()
+            self.supply = Supply.load()
             for dev in self.devices:
                 if isinstance(dev, Servo):
                     if not dev.powered:
@@ -356,12 +437,23 @@ class Bus:
                 elif hasattr(dev, "powered"):
                     dev.powered = True
         else:
-            raise ValueError(f"unknown fault {kind!r}; known: corrupt, drop, delay, missing, model, duplicate, hwerror, clear")
+            raise ValueError(f"unknown fault {kind!r}; known: corrupt, drop, delay, missing, model, duplicate, hwerror, "
+                             "supply, clear")
         return {"event": "fault", "kind": kind, "args": a}
 
 
+FACTORY_ID = 1  # every X-series servo ships as ID 1 (e-manual, ID item 7)
+
 # X-series Baud Rate codes (item 8), also used by the button board.
 BAUD_CODES = {0: 9600, 1: 57600, 2: 115200, 3: 1_000_000, 4: 2_000_000, 5: 3_000_000, 6: 4_000_000, 7: 4_500_000}
+
+
+def baud_code(baud: int) -> int:
+    """The Baud Rate code of a line speed in baud (ValueError if there is none)."""
+    for code, speed in BAUD_CODES.items():
+        if speed == baud:
+            return code
+    raise ValueError(f"{baud} baud is not a Dynamixel X-series baud rate ({', '.join(map(str, BAUD_CODES.values()))})")
 
 
 def device_baud(dev) -> int | None:
@@ -400,8 +492,9 @@ def read_doll(path) -> tuple[list[tuple[int, str]], int | None]:
     return servos, (int(button) if button is not None else None)
 
 
-def make_button_board(dxl_id: int, now_s: float = 0.0):
-    """The button board (dxlsim.button_board, the firmware's C core) with ID ``dxl_id``.
+def make_button_board(dxl_id: int | None, now_s: float = 0.0):
+    """The button board (dxlsim.button_board, the firmware's C core) with ID ``dxl_id``
+    (None: as shipped, blank EEPROM).
 
     Raises its FirmwareBuildError when the C core cannot be built.
     """
