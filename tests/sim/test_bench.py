@@ -35,7 +35,7 @@ def test_bench_prints_a_table_and_writes_json(tmp_path):
         line = next(line for line in table if line.startswith(name + " "))
         assert line.split()[1:4] == [str(r["devices"]), f"{r['hz']:.1f}", str(r["failures"])]
     # Physics of the wire, not the machine's speed:
-    assert rows["sync_read_rdt250"]["latency_ms_p50"] >= devices * 0.5  # 500 us of Return Delay per device
+    assert rows["sync_read_rdt250"]["latency_ms_p50"] >= SERVOS * 0.5  # 500 us of Return Delay per servo (the board has its own)
     assert rows["sync_read_rdt0_byte_time_1M"]["latency_ms_p50"] >= devices * REPLY_BYTES * 0.010
     main = rows["sync_read_rdt0"]
     assert 0 <= main["idle_cpu_percent"] <= 100
