@@ -54,8 +54,9 @@ def test_paper_lowers_objective_one_candidate_at_a_time():
 
 
 def test_both_methods_are_deterministic_for_a_seed(fast2):
-    again = optimize(load_pose("pose2"), "fast", "friction", seed=0)
-    assert np.array_equal(again.joints, fast2.joints) and np.array_equal(again.root_position, fast2.root_position)
+    for seed in (0, 3):  # the fast method has no randomness: every seed gives the same pose
+        again = optimize(load_pose("pose2"), "fast", "friction", seed=seed)
+        assert np.array_equal(again.joints, fast2.joints) and np.array_equal(again.root_position, fast2.root_position)
     a = optimize(load_pose("pose5"), "paper", "paper", seed=7, paper_settings=SMALL)
     b = optimize(load_pose("pose5"), "paper", "paper", seed=7, paper_settings=SMALL)
     c = optimize(load_pose("pose5"), "paper", "paper", seed=8, paper_settings=SMALL)
@@ -122,17 +123,20 @@ def test_cli_bad_input(tmp_path, capsys):
 
 def test_bench_quick_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
-    assert main(["bench", "--quick", "--scenarios", "pose3", "--json", str(out)]) == 0
+    assert main(["bench", "--quick", "--scenarios", "pose3", "--seeds", "0", "1", "--json", str(out)]) == 0
     table = capsys.readouterr().out
     assert "paper/fast time ratio" in table and "pose3" in table
     doc = json.loads(out.read_text())
     rec = doc["scenarios"][0]
-    assert {"paper", "fast", "warm", "ratio_paper_over_fast"} <= set(rec)
-    assert rec["warm"]["warm_start"] is True
-    # The table says what its objective and reduction columns are, and shows the report's reduction.
-    assert "objective T+D+Q = effort T + drift D + change Q" in table and "joint-torque reduction" in table
-    fast_line = next(line for line in table.splitlines() if line.startswith("fast "))
-    assert f"{rec['fast']['torque_reduction_pct']:.1f}" in fast_line.split()
+    assert {"paper", "fast", "warm", "ratio_paper_over_fast", "universal", "physical"} <= set(rec)
+    assert [p["seed"] for p in rec["paper"]] == [0, 1] and len(rec["fast_seconds"]) == 2
+    assert rec["warm"]["warm_start"] is True and rec["warm"]["warm_dual"] is True
+    assert rec["universal"]["objective"] == pytest.approx(rec["fast"]["objective_after"], rel=1e-6)
+    both = tmp_path / "both.json"  # runs split over processes, combined
+    assert main(["bench", "--combine", str(out), str(out), "--json", str(both)]) == 0
+    doc2 = json.loads(both.read_text())
+    assert len(doc2["scenarios"]) == 2 and doc2["summary"]["ratio_min"] == doc["summary"]["ratio_min"]
+    assert main(["bench", "--combine", str(tmp_path / "none.json")]) == 2
 
 
 @pytest.mark.parametrize("name", ["pose1", "pose3"])
@@ -152,12 +156,12 @@ def test_search_space_argument_searches_only_that_space():
 
     pose = load_pose("pose3")
     space = SearchSpace(pose, MODEL, free_axes=axes_mask({"shoulder_l": "zxy", "elbow_l": "y"}, MODEL), free_root=False)
-    out = optimize(pose, search_space=space, budget="quick")
+    out = optimize(pose, search_space=space)
     moved = np.any(np.abs(out.joints - pose.joints) > 1e-12, axis=1)
     assert set(np.flatnonzero(moved)) <= {MODEL.joint_index("shoulder_l"), MODEL.joint_index("elbow_l")}
     assert moved.any() and np.array_equal(out.root_position, pose.root_position)
     r = out.report
-    assert r["search_space"] == "joints" and r["budget"] == "quick" and r["restarts"] == 0
+    assert r["search_space"] == "joints" and r["nlp_status"] == "Solve_Succeeded"
     assert r["objective_after"] < r["objective_before"]
 
 

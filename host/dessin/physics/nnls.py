@@ -218,6 +218,8 @@ def nnls(
     from scipy.optimize import nnls as scipy_nnls  # the rare fallback: keep scipy out of start-up
 
     for i in np.flatnonzero(~done):
+        from scipy.optimize import nnls as scipy_nnls  # only this path needs SciPy (0.3 s of imports)
+
         x[i] = scipy_nnls(*stacked(i), maxiter=10 * n)[0]
     return x, np.ones(b, dtype=bool)
 
