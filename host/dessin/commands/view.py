@@ -23,6 +23,7 @@ def register(sub) -> None:
     p.add_argument("--frames", type=int, metavar="N", help="draw N frames, print the frame rate and exit (tests)")
     p.add_argument("--screenshot", metavar="FILE.png", help="save the last frame (with --frames)")
     p.add_argument("--settle", type=float, default=0.0, metavar="S", help="with --frames: first wait up to S seconds for the suggestion")
+    p.add_argument("-o", "--output", metavar="FILE.json", help="where Ctrl+S saves the edited pose (default: the pose file itself; else dessin-pose.json)")
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display between frames")
     p.set_defaults(func=run)
 
@@ -43,6 +44,14 @@ def _source(args):
     return src, None, None
 
 
+def _save_path(args) -> str:
+    from pathlib import Path
+
+    if args.output:
+        return args.output
+    return args.pose if args.pose and Path(args.pose).is_file() else "dessin-pose.json"
+
+
 def run(args) -> int:
     from dessin.view.live_suggestion import LiveSuggester
     from dessin.view.window import Viewer
@@ -56,7 +65,7 @@ def run(args) -> int:
         if suggester is not None and args.settle > 0:
             suggester.submit(source())
             suggester.wait_idle(args.settle)
-        viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames))
+        viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames), save_path=_save_path(args))
         stats = viewer.run(frames=args.frames, screenshot=args.screenshot)
         if args.frames:
             print(f"{stats.frames} frames in {stats.seconds:.2f} s: {stats.fps:.1f} fps (render scale {viewer.scale:.2f}, smoothing {'on' if viewer.smooth else 'off'})", file=sys.stderr)

@@ -9,7 +9,8 @@ Mouse: left drag orbits, right (or middle, or shift + left) drag pans, the
 wheel zooms. Keys: O optimize now (from scratch), S send the suggestion to the
 doll (the ``on_send`` callable), G toggle the ghost, P screenshot (PNG in the
 current folder), T toggle shaded / outline, C next camera view, F re-frame,
-Esc or Q quit.
+Esc or Q quit. Posing (select, drag with IK, turn, pin, mirror, undo, save,
+send the edited pose): :mod:`dessin.view.posing`, which gets the input first.
 
 On a software renderer (llvmpipe) the frame adapts to the 30 fps budget by
 dropping the edge smoothing pass; the window also uses the mannequin's
@@ -32,6 +33,7 @@ from dessin.view import camera as cameras
 from dessin.view import png
 from dessin.view.drawables import Drawing, build_drawing
 from dessin.view.mannequin import default_mannequin
+from dessin.view.posing import HELP, Posing
 from dessin.errors import UserError
 from dessin.model.pose import Pose
 from dessin.view.render import Renderer
@@ -88,6 +90,7 @@ class Viewer:
         title: str = "dessin",
         adaptive: bool = True,
         fps: float = 30.0,
+        save_path: str = "dessin-pose.json",
     ):
         self.source = source
         self.suggester = suggester
@@ -117,22 +120,26 @@ class Viewer:
         self._drag = None
         self._last_cursor = (0.0, 0.0)
         self._want_screenshot: str | None = None
+        self.posing = Posing(save_path, self.mannequin)
 
     # ------------------------------------------------------------ scene
 
     def current_scene(self) -> Drawing:
-        pose = self.source()
+        pose = self.posing.shown(self.source())
         snap = None
-        if self.suggester is not None:
+        if self.suggester is not None and self.posing.suggesting():
             self.suggester.submit(pose)
             snap = self.suggester.snapshot()
+            if self.posing.editing and snap.input is not pose:
+                snap = None  # a suggestion of an earlier pose: the edited one is shown alone
         suggestion = snap.suggestion if snap is not None else None
         statics = snap.statics if snap is not None else None
         if snap is not None and suggestion is None and snap.statics_of_input is not pose:
             statics = None if snap.statics_of_input is None else statics  # the input's own, maybe a frame old
-        key = (id(pose), id(suggestion), id(statics), self.ghost)
+        key = (id(pose), id(suggestion), id(statics), self.ghost, self.posing.version)
         if key != self._scene_key:
             self._scene = build_drawing(pose, suggestion, statics=statics, ghost=self.ghost, mannequin=self.mannequin)
+            self.posing.decorate(self._scene, suggestion_shown=suggestion is not None)
             self._scene_key = key
             self._keep = (pose, suggestion, statics)  # ids stay valid while we hold them
         return self._scene
@@ -156,7 +163,7 @@ class Viewer:
     def _on_key(self, window, key, scancode, action, mods):
         import glfw
 
-        if action != glfw.PRESS:
+        if action != glfw.PRESS or self.posing.key(self, key, mods):
             return
         if key in (glfw.KEY_ESCAPE, glfw.KEY_Q):
             glfw.set_window_should_close(window, True)
@@ -199,12 +206,26 @@ class Viewer:
             pan = button in (glfw.MOUSE_BUTTON_RIGHT, glfw.MOUSE_BUTTON_MIDDLE) or mods & glfw.MOD_SHIFT
             self._drag = "pan" if pan else "orbit"
             self._last_cursor = glfw.get_cursor_pos(window)
+            ctrl, shift = bool(mods & glfw.MOD_CONTROL), bool(mods & glfw.MOD_SHIFT)
+            if button == glfw.MOUSE_BUTTON_LEFT and (ctrl or not shift) and self.orbit is not None:
+                size = glfw.get_window_size(window)
+                if self.posing.press(self.orbit.camera(), size, *self._last_cursor, ctrl, shift):
+                    self._drag = "pose"
+                    self._user_camera = True  # no re-framing under the user's hand
         else:
+            self.posing.release(*self._last_cursor)
             self._drag = None
 
     def _on_cursor(self, window, x, y):
+        import glfw
+
         dx, dy = x - self._last_cursor[0], y - self._last_cursor[1]
         self._last_cursor = (x, y)
+        if self._drag == "pose":
+            message = self.posing.move(self.orbit.camera(), glfw.get_window_size(window), x, y)
+            if message and message != (self.messages or [None])[-1]:
+                self.messages.append(message)
+            return
         if self.orbit is None or self._drag is None:
             return
         self._user_camera = True
@@ -317,9 +338,12 @@ class Viewer:
                 parts.append(f"suggestion in {snap.seconds:.1f} s")
             if snap.error:
                 parts.append(snap.error)
+        status = self.posing.status()
+        if status:
+            parts.append(status)
         if self.messages:
             parts.append(self.messages[-1])
-        return " | ".join(parts)
+        return " | ".join([*parts, HELP])
 
     def _save(self, ctx, fb, path: str, required: bool = False) -> None:
         raw = ctx.screen.read(viewport=(0, 0, fb[0], fb[1]), components=3, alignment=1)

@@ -1,0 +1,200 @@
+"""Run by test_posing.py under xvfb-run: posing in the real glfw window, by synthetic input.
+
+Every mouse move, press and key goes through the callbacks GLFW itself calls
+(``Viewer._on_cursor``, ``_on_button``, ``_on_key``); the cursor is also
+warped there (``glfw.set_cursor_pos``) so that a press reads it where the
+script put it. One step of the script per frame, so every edit is drawn
+before the next. Prints a JSON summary on stdout.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from pathlib import Path
+
+import glfw
+import numpy as np
+
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward
+from dessin.view.live_suggestion import LiveSuggester, default_optimize
+from dessin.view.picking import cursor_ray, project
+from dessin.view.pose_source import StaticSource
+from dessin.view.window import Viewer
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from view.conftest import standing  # noqa: E402
+
+MODEL = default_model()
+
+
+def frames_of(pose):
+    return forward(MODEL, pose.root_position, pose.root_rotation, pose.joints)
+
+
+def com(pose, body):
+    return frames_of(pose).com[0, MODEL.body_index(body)]
+
+
+def ray_distance(origin, direction, point) -> float:
+    d = np.asarray(point) - origin
+    return float(np.linalg.norm(d - (d @ direction) * direction))
+
+
+def angles(pose) -> list:
+    return [pose.root_position.tolist(), pose.root_rotation.tolist(), pose.joints.tolist()]
+
+
+class Script:
+    def __init__(self, out: Path):
+        self.out = out
+        self.sent = []
+        self.result: dict = {}
+        start = standing(shoulder_l=(0, 10, -20), elbow_l=(0, 0, -40))
+        self.suggester = LiveSuggester(functools.partial(default_optimize, local_maxiter=3), auto=False)
+        self.viewer = Viewer(StaticSource(start), suggester=self.suggester, on_send=self.sent.append,
+                             size=(640, 480), vsync=False, save_path=str(out / "edited.json"))
+        self.viewer.screenshot_dir = str(out)
+        self.steps = iter(self.plan())
+
+    # ------------------------------------------------------------ input, as GLFW delivers it
+
+    def cursor(self, x, y):
+        glfw.set_cursor_pos(self.viewer.window, x, y)
+        self.viewer._on_cursor(self.viewer.window, x, y)
+
+    def button(self, action, mods=0):
+        self.viewer._on_button(self.viewer.window, glfw.MOUSE_BUTTON_LEFT, action, mods)
+
+    def key(self, key, mods=0):
+        self.viewer._on_key(self.viewer.window, key, 0, glfw.PRESS, mods)
+
+    def screen_of(self, body):
+        v = self.viewer
+        return project(v.orbit.camera(), glfw.get_window_size(v.window), com(v.posing.current(), body))
+
+    def drag(self, body, dx, dy, mods=0, steps=8):
+        """Press on ``body``, move by (dx, dy) pixels in ``steps`` cursor events, release; the last ray."""
+        x, y = self.screen_of(body)
+        self.cursor(x, y)
+        self.button(glfw.PRESS, mods)
+        for k in range(1, steps + 1):
+            self.cursor(x + dx * k / steps, y + dy * k / steps)
+        self.button(glfw.RELEASE, mods)
+        v = self.viewer
+        return cursor_ray(v.orbit.camera(), glfw.get_window_size(v.window), x + dx, y + dy)
+
+    def shot(self, name):
+        self.viewer._want_screenshot = str(self.out / name)
+
+    # ------------------------------------------------------------ the session
+
+    def plan(self):
+        v, r = self.viewer, self.result
+        yield  # the first frame frames the camera
+        before = v.posing.current()
+        r["plain_shot"] = "plain.png"
+        self.shot("plain.png")
+        yield
+        # select by a click on the hand, then drag it
+        x, y = self.screen_of("hand_l")
+        self.cursor(x, y)
+        self.button(glfw.PRESS)
+        self.button(glfw.RELEASE)
+        r["selected_by_click"] = v.posing.selected_name
+        self.shot("selected.png")
+        yield
+        hand0 = com(before, "hand_l")
+        origin, direction = self.drag("hand_l", 70, -60)
+        dragged = v.posing.current()
+        r["ray_before_m"] = ray_distance(origin, direction, hand0)
+        r["ray_after_m"] = ray_distance(origin, direction, com(dragged, "hand_l"))
+        r["feet_moved_m"] = float(np.linalg.norm(com(dragged, "foot_l") - com(before, "foot_l")))
+        yield
+        self.key(glfw.KEY_Z, glfw.MOD_CONTROL)
+        r["undo_exact"] = angles(v.posing.current()) == angles(before)
+        r["undo_is_source"] = v.posing.current() is before
+        yield
+        self.key(glfw.KEY_Z, glfw.MOD_CONTROL | glfw.MOD_SHIFT)
+        r["redo_exact"] = angles(v.posing.current()) == angles(dragged)
+        yield
+        # pin both feet (click each, K), unpin and pin again the left one
+        for foot in ("foot_l", "foot_r"):
+            x, y = self.screen_of(foot)
+            self.cursor(x, y)
+            self.button(glfw.PRESS)
+            self.button(glfw.RELEASE)
+            self.key(glfw.KEY_K)
+        r["pins_after_two"] = list(v.posing.state.pins)
+        self.key(glfw.KEY_K)
+        r["pins_after_unpin"] = list(v.posing.state.pins)
+        self.key(glfw.KEY_K)
+        self.shot("pinned.png")
+        yield
+        pinned_start = v.posing.current()
+        origin, direction = self.drag("hand_l", -40, -50)
+        moved = v.posing.current()
+        r["pinned_ray_before_m"] = ray_distance(origin, direction, com(pinned_start, "hand_l"))
+        r["pinned_ray_after_m"] = ray_distance(origin, direction, com(moved, "hand_l"))
+        f0, f1 = frames_of(pinned_start), frames_of(moved)
+        feet = [MODEL.body_index(f) for f in ("foot_l", "foot_r")]
+        r["pinned_feet_shift_m"] = float(np.max(np.linalg.norm(f1.origin[0, feet] - f0.origin[0, feet], axis=-1)))
+        r["pinned_feet_turn_deg"] = float(max(
+            np.rad2deg(np.arccos(np.clip((np.trace(f1.rotation[0, i] @ f0.rotation[0, i].T) - 1) / 2, -1, 1))) for i in feet
+        ))
+        r["pelvis_moved_m"] = float(np.linalg.norm(moved.root_position - pinned_start.root_position))
+        yield
+        # Ctrl + drag on the forearm turns the elbow (sideways: its Y axis)
+        elbow = MODEL.joint_index("elbow_l")
+        y0 = float(v.posing.current().joints[elbow, 2])
+        self.drag("forearm_l", 30, 0, mods=glfw.MOD_CONTROL)
+        r["elbow_turn_deg"] = float(np.rad2deg(v.posing.current().joints[elbow, 2] - y0))
+        r["elbow_locked_x"] = float(v.posing.current().joints[elbow, 1])
+        yield
+        # M with a left body selected: the left side onto the right
+        self.key(glfw.KEY_M)
+        p = v.posing.current()
+        left = [MODEL.joint_index(n) for n in MODEL.joint_names if n.endswith("_l")]
+        right = [MODEL.joint_index(n[:-2] + "_r") for n in MODEL.joint_names if n.endswith("_l")]
+        r["mirror_exact"] = bool(np.array_equal(p.joints[right], p.joints[left] * np.array([-1.0, -1.0, 1.0])))
+        yield
+        self.key(glfw.KEY_S, glfw.MOD_CONTROL)
+        r["saved"] = angles(v.posing.current())
+        self.key(glfw.KEY_D)
+        r["sent_is_edited"] = len(self.sent) == 1 and self.sent[0] is v.posing.current()
+        self.key(glfw.KEY_S)  # no suggestion for the edited pose yet: nothing sent
+        r["sent_after_s"] = len(self.sent)
+        self.key(glfw.KEY_O)
+        yield
+        for _ in range(1500):  # the suggestion of the edited pose (a tiny budget, in a process)
+            snap = self.suggester.snapshot()
+            if snap.suggestion is not None and snap.input is v.posing.current():
+                break
+            yield
+        r["suggested_from_edited"] = snap.input is v.posing.current() and snap.suggestion is not None
+        # a click on empty space clears the selection
+        self.cursor(5, 5)
+        self.button(glfw.PRESS)
+        self.button(glfw.RELEASE)
+        r["selected_after_empty_click"] = v.posing.selected_name
+        r["title"] = v._title(type("S", (), {"frames": 1})(), 1.0)
+        self.shot("final.png")
+        yield
+        yield
+        self.key(glfw.KEY_ESCAPE)
+
+    def on_frame(self, viewer, i):
+        next(self.steps, None)
+
+
+def main(out: Path) -> None:
+    s = Script(out)
+    stats = s.viewer.run(on_frame=s.on_frame)
+    s.suggester.close()
+    print(json.dumps({"frames": stats.frames, **s.result}))
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]))
