@@ -1,9 +1,10 @@
 """Run by test_posing.py under xvfb-run: posing in the real glfw window, by synthetic input.
 
 Every mouse move, press and key goes through the callbacks GLFW itself calls
-(``Viewer._on_cursor``, ``_on_button``, ``_on_key``); the cursor is also
-warped there (``glfw.set_cursor_pos``) so that a press reads it where the
-script put it. One step of the script per frame, so every edit is drawn
+(``Viewer._on_cursor``, ``_on_button``, ``_on_key``); before a press the
+cursor is also warped there (``glfw.set_cursor_pos``: a press reads the
+cursor's position from GLFW). Only there: GLFW ignores the motion event of
+the last warp only, and an earlier warp's event would come back as a move. One step of the script per frame, so every edit is drawn
 before the next. Prints a JSON summary on stdout.
 """
 
@@ -61,8 +62,9 @@ class Script:
 
     # ------------------------------------------------------------ input, as GLFW delivers it
 
-    def cursor(self, x, y):
-        glfw.set_cursor_pos(self.viewer.window, x, y)
+    def cursor(self, x, y, warp=False):
+        if warp:
+            glfw.set_cursor_pos(self.viewer.window, x, y)
         self.viewer._on_cursor(self.viewer.window, x, y)
 
     def button(self, action, mods=0):
@@ -76,12 +78,17 @@ class Script:
         return project(v.orbit.camera(), glfw.get_window_size(v.window), com(v.posing.current(), body))
 
     def drag(self, body, dx, dy, mods=0, steps=8):
-        """Press on ``body``, move by (dx, dy) pixels in ``steps`` cursor events, release; the last ray."""
+        """Press on ``body``, move by (dx, dy) pixels in ``steps`` cursor events (two a frame),
+        release; returns the last cursor ray. ``self.during`` keeps the pose each frame showed."""
         x, y = self.screen_of(body)
-        self.cursor(x, y)
+        self.cursor(x, y, warp=True)
         self.button(glfw.PRESS, mods)
+        self.during = []
         for k in range(1, steps + 1):
             self.cursor(x + dx * k / steps, y + dy * k / steps)
+            if k % 2 == 0:
+                yield
+                self.during.append(self.viewer.posing.current())
         self.button(glfw.RELEASE, mods)
         v = self.viewer
         return cursor_ray(v.orbit.camera(), glfw.get_window_size(v.window), x + dx, y + dy)
@@ -100,17 +107,18 @@ class Script:
         yield
         # select by a click on the hand, then drag it
         x, y = self.screen_of("hand_l")
-        self.cursor(x, y)
+        self.cursor(x, y, warp=True)
         self.button(glfw.PRESS)
         self.button(glfw.RELEASE)
         r["selected_by_click"] = v.posing.selected_name
         self.shot("selected.png")
         yield
         hand0 = com(before, "hand_l")
-        origin, direction = self.drag("hand_l", 70, -60)
+        origin, direction = yield from self.drag("hand_l", 70, -60)
         dragged = v.posing.current()
         r["ray_before_m"] = ray_distance(origin, direction, hand0)
         r["ray_after_m"] = ray_distance(origin, direction, com(dragged, "hand_l"))
+        r["hand_path_m"] = [float(np.linalg.norm(com(p, "hand_l") - hand0)) for p in self.during]
         r["feet_moved_m"] = float(np.linalg.norm(com(dragged, "foot_l") - com(before, "foot_l")))
         yield
         self.key(glfw.KEY_Z, glfw.MOD_CONTROL)
@@ -123,7 +131,7 @@ class Script:
         # pin both feet (click each, K), unpin and pin again the left one
         for foot in ("foot_l", "foot_r"):
             x, y = self.screen_of(foot)
-            self.cursor(x, y)
+            self.cursor(x, y, warp=True)
             self.button(glfw.PRESS)
             self.button(glfw.RELEASE)
             self.key(glfw.KEY_K)
@@ -134,7 +142,7 @@ class Script:
         self.shot("pinned.png")
         yield
         pinned_start = v.posing.current()
-        origin, direction = self.drag("hand_l", -40, -50)
+        origin, direction = yield from self.drag("hand_l", -40, -50)
         moved = v.posing.current()
         r["pinned_ray_before_m"] = ray_distance(origin, direction, com(pinned_start, "hand_l"))
         r["pinned_ray_after_m"] = ray_distance(origin, direction, com(moved, "hand_l"))
@@ -149,7 +157,7 @@ class Script:
         # Ctrl + drag on the forearm turns the elbow (sideways: its Y axis)
         elbow = MODEL.joint_index("elbow_l")
         y0 = float(v.posing.current().joints[elbow, 2])
-        self.drag("forearm_l", 30, 0, mods=glfw.MOD_CONTROL)
+        yield from self.drag("forearm_l", 30, 0, mods=glfw.MOD_CONTROL)
         r["elbow_turn_deg"] = float(np.rad2deg(v.posing.current().joints[elbow, 2] - y0))
         r["elbow_locked_x"] = float(v.posing.current().joints[elbow, 1])
         yield
@@ -175,7 +183,7 @@ class Script:
             yield
         r["suggested_from_edited"] = snap.input is v.posing.current() and snap.suggestion is not None
         # a click on empty space clears the selection
-        self.cursor(5, 5)
+        self.cursor(5, 5, warp=True)
         self.button(glfw.PRESS)
         self.button(glfw.RELEASE)
         r["selected_after_empty_click"] = v.posing.selected_name

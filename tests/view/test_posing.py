@@ -45,6 +45,8 @@ def test_dragging_the_hand_moves_it_onto_the_cursor_ray_and_undo_restores_the_po
     assert r["selected_by_click"] == "hand_l"
     assert r["ray_before_m"] > 0.1, "the drag ended well away from where the hand was"
     assert r["ray_after_m"] < 1e-3, "the hand followed the cursor's ray"
+    path = r["hand_path_m"]
+    assert len(path) == 4 and 0 < path[0] < path[1] < path[2] < path[3], "frame by frame, while the button was down"
     assert r["feet_moved_m"] == 0.0, "nothing pinned: the chain to the pelvis moved, the legs did not"
     assert r["undo_exact"] and r["undo_is_source"]
     assert r["redo_exact"]

@@ -29,7 +29,7 @@ import numpy as np
 
 from dessin.errors import UserError
 from dessin.model.body import default_model
-from dessin.model.inverse_kinematics import reach
+from dessin.model.inverse_kinematics import MAX_ITERATIONS, reach
 from dessin.model.kinematics import forward
 from dessin.model.pose import Pose
 from dessin.model.pose_edits import MIRRORS, mirror, side_of
@@ -57,6 +57,8 @@ class _Drag:
     start: tuple[float, float]
     last: tuple[float, float]
     plane: tuple[np.ndarray, np.ndarray] | None = None  # point, normal of the move plane
+    target: np.ndarray | None = None  # where the cursor asks the body to be
+    solved: bool = True  # the pose is the reach of ``target`` (else it is solved at the next frame)
     pushed: bool = False  # the undo step of this drag is taken
 
 
@@ -74,6 +76,8 @@ class Posing:
 
     def __post_init__(self):
         self.model = default_model()
+        self._source: Pose | None = None
+        self.note: str | None = None  # how far the dragged body is from the cursor, while it is
 
     # ------------------------------------------------------------ the pose shown
 
@@ -82,8 +86,11 @@ class Posing:
         return self.state.pose is not None
 
     def shown(self, source_pose: Pose) -> Pose:
-        """The pose to show and to suggest from: the edited one, else the source's."""
+        """The pose to show and to suggest from: the edited one, else the source's (once a frame:
+        the cursor moves since the last frame are solved for here, as one reach)."""
         self._source = source_pose
+        if self.drag is not None and not self.drag.solved:
+            self._reach(DRAG_ITERATIONS)
         return self.state.pose if self.state.pose is not None else source_pose
 
     def current(self) -> Pose:
@@ -235,21 +242,26 @@ class Posing:
         self.drag = _Drag("move", (x, y), (x, y), plane=(frames.com[0, hit].copy(), facing / np.linalg.norm(facing)))
         return True
 
-    def move(self, camera, size, x: float, y: float) -> str | None:
-        """The cursor moved with the button down on a posing drag; a message for the title, if any."""
+    def move(self, camera, size, x: float, y: float) -> None:
+        """The cursor moved with the button down on a posing drag."""
         d = self.drag
         if d is None or d.kind == "none":
-            return None
+            return
         dx, dy = x - d.last[0], y - d.last[1]
         d.last = (x, y)
         if d.kind == "move":
             origin, direction = cursor_ray(camera, size, x, y)
             target = ray_plane(origin, direction, *d.plane)
-            return None if target is None else self._reach(target)
-        return self._turn(dx, dy, d.kind == "twist")
+            if target is not None:
+                d.target, d.solved = target, False  # solved at the next frame
+        else:
+            self._turn(dx, dy, d.kind == "twist")
 
     def release(self, x: float, y: float) -> None:
+        if self.drag is not None and self.drag.target is not None:
+            self._reach(MAX_ITERATIONS)  # the last cursor position, solved to the end (a far one takes frames)
         d, self.drag = self.drag, None
+        self.note = None
         if d is not None and d.kind == "none" and np.hypot(x - d.start[0], y - d.start[1]) < CLICK_PX:
             if self.selected is not None:
                 self.selected = None
@@ -261,16 +273,18 @@ class Posing:
             self.drag.pushed = True
             self._set(self._edited_copy())
 
-    def _reach(self, target) -> str | None:
-        name = self.selected_name
+    def _reach(self, iterations: int) -> None:
+        name, target = self.selected_name, self.drag.target
+        self.drag.solved = True
         if name in self.state.pins:
-            return f"{name} is pinned: K unpins it"
+            self.note = f"{name} is pinned: K unpins it"
+            return
         self._begin()
-        result = reach(self.state.pose, name, target, pins=self.state.pins, model=self.model, max_iterations=DRAG_ITERATIONS)
+        result = reach(self.state.pose, name, target, pins=self.state.pins, model=self.model, max_iterations=iterations)
         self._set(result.pose, push=False)
-        return None if result.reached else f"{name}: {1000 * result.distance_m:.0f} mm short of the cursor"
+        self.note = None if result.reached else f"{name}: {1000 * result.distance_m:.0f} mm short of the cursor"
 
-    def _turn(self, dx: float, dy: float, twist: bool) -> str | None:
+    def _turn(self, dx: float, dy: float, twist: bool) -> None:
         self._begin()
         pose = self.state.pose.copy()
         steps = {0: dx} if twist else {2: dx, 1: dy}  # axis column (z, x, y): pixels
@@ -285,7 +299,6 @@ class Posing:
                 # within the range, but never snapped into it from outside
                 pose.joints[j, axis] = np.clip(a, min(lo[axis], pose.joints[j, axis]), max(hi[axis], pose.joints[j, axis]))
         self._set(pose, push=False)
-        return None
 
     # ------------------------------------------------------------ picture
 
@@ -306,7 +319,7 @@ class Posing:
                 colors[sel, 3] = 0.75
 
     def status(self) -> str:
-        parts = []
+        parts = [self.note] if self.note else []
         if self.selected is not None:
             parts.append(f"selected {self.selected_name}")
         if self.state.pins:

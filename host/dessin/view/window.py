@@ -222,9 +222,7 @@ class Viewer:
         dx, dy = x - self._last_cursor[0], y - self._last_cursor[1]
         self._last_cursor = (x, y)
         if self._drag == "pose":
-            message = self.posing.move(self.orbit.camera(), glfw.get_window_size(window), x, y)
-            if message and message != (self.messages or [None])[-1]:
-                self.messages.append(message)
+            self.posing.move(self.orbit.camera(), glfw.get_window_size(window), x, y)
             return
         if self.orbit is None or self._drag is None:
             return
