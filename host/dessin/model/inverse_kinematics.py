@@ -159,13 +159,22 @@ class _Problem:
         rows = []
         for point, body in blocks:
             moves = self.inside[self.jf, body][:, None]
-            cols = [(np.cross(axes, point - centre) if point is not None else axes) * moves]
+            cols = [(_cross(axes, point - centre) if point is not None else axes) * moves]
             if ch.root != "fixed":
                 cols.append(np.eye(3) if point is not None else np.zeros((3, 3)))
             if ch.root == "free":  # a world rotation vector about the pelvis origin
-                cols.append(np.cross(np.eye(3), point - o0) if point is not None else np.eye(3))
+                cols.append(_cross(np.eye(3), point - o0) if point is not None else np.eye(3))
             rows.append(np.concatenate(cols).T)
         return np.concatenate(rows)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (n, 3) arrays (numpy's cross costs more than the products, for n ~ 30)."""
+    b = np.broadcast_to(b, a.shape)
+    return np.stack(
+        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
+        axis=1,
+    )
 
 
 def reach(
@@ -188,11 +197,30 @@ def reach(
     bounds = np.minimum(rng[:, 0], start), np.maximum(rng[:, 1], start)
 
     state = (pose.root_position.copy(), matrix_from_euler_zxy(pose.root_rotation), pose.joints.copy())
+    state, ev, it, stalled = _solve(prob, state, bounds, max_iterations)
+    if stalled and np.linalg.norm(ev[0]) >= REACHED_M:
+        # Stuck against a limit (a straight knee cannot start to bend towards a target that needs
+        # it bent): once more from the limbs bent a little into their ranges; the closer one wins.
+        again, aev = _hold_pins(prob, _unbent(prob, state, bounds), bounds)
+        if aev is not None:
+            again, aev, more, _ = _solve(prob, again, bounds, max_iterations)
+            it += more
+            if np.linalg.norm(aev[0]) < np.linalg.norm(ev[0]):
+                state = again
+    return _result(model, pose, ch, state, target, fr0, it)
+
+
+UNBEND = 0.25  # a retry starts this far into the range from each limit the first solve ended on
+
+
+def _solve(prob: _Problem, state, bounds, max_iterations: int):
+    """Damped least-squares iterations: (state, its evaluation, iterations, stalled), stalled when
+    it stopped short of the target because no step got closer."""
     ev = prob.evaluate(*state)
     damping, it = 1e-6, 0
     for it in range(1, max_iterations + 1):
         if np.linalg.norm(ev[0]) < TOLERANCE_M:
-            break
+            return state, ev, it, False
         step = _step(prob, state, ev, bounds, damping)
         trial, tev = _hold_pins(prob, _apply(step, state, prob, bounds), bounds)
         miss = np.linalg.norm(ev[0])
@@ -201,12 +229,24 @@ def reach(
             state, ev = trial, tev
             damping = max(damping / 3.0, 1e-12)
             if miss - trial_miss < 1e-9 * (1.0 + miss):
-                break  # as close as it gets
+                return state, ev, it, True
         else:
             damping *= 8.0
             if damping > 1e6:
-                break
-    return _result(model, pose, ch, state, target, fr0, it)
+                return state, ev, it, True
+    return state, ev, it, False
+
+
+def _unbent(prob: _Problem, state, bounds):
+    p, r0, joints = state
+    lo, hi = bounds
+    x = joints[prob.jf, prob.kf]
+    span = hi - lo
+    near = np.deg2rad(1.0)
+    x = np.where(x <= lo + near, lo + UNBEND * span, np.where(x >= hi - near, hi - UNBEND * span, x))
+    joints = joints.copy()
+    joints[prob.jf, prob.kf] = x
+    return p, r0, joints
 
 
 MAX_STEP_RAD = 0.25  # a trust region: the linearised pins stay near the truth
