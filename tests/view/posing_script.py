@@ -51,6 +51,7 @@ def angles(pose) -> list:
 class Script:
     def __init__(self, out: Path):
         self.out = out
+        self.link = None
         self.sent = []
         self.result: dict = {}
         start = standing(shoulder_l=(0, 10, -20), elbow_l=(0, 0, -40))
@@ -197,12 +198,58 @@ class Script:
         next(self.steps, None)
 
 
-def main(out: Path) -> None:
-    s = Script(out)
-    stats = s.viewer.run(on_frame=s.on_frame)
-    s.suggester.close()
+class DollScript(Script):
+    """The simulated doll as the source (over its pty, the real dynamixel-sdk): drag its
+    hand in the window, D sends the edited pose, the doll goes there."""
+
+    def __init__(self, out: Path):
+        from dessin.view.doll_link import connect_sim
+        from dessin.view.posing import doll_frozen_axes
+
+        self.out, self.sent, self.result = out, [], {}
+        self.link = connect_sim(None)
+        self.suggester = None
+        self.viewer = Viewer(self.link.read_pose, on_send=self.link.send, size=(640, 480), vsync=False)
+        self.viewer.posing.frozen = doll_frozen_axes(self.link.doll)
+        self.steps = iter(self.plan())
+
+    def plan(self):
+        import time
+
+        v, r = self.viewer, self.result
+        yield
+        before = v.posing.current()
+        origin, direction = yield from self.drag("hand_l", 60, -70)
+        edited = v.posing.current()
+        r["ray_after_m"] = ray_distance(origin, direction, com(edited, "hand_l"))
+        fixed = [MODEL.joint_index(n) for n in ("sternoclavicular_l", "wrist_l")]
+        r["servoless_unchanged"] = bool(np.array_equal(edited.joints[fixed], before.joints[fixed]))
+        r["edited_moved_deg"] = float(np.rad2deg(np.abs(edited.joints - before.joints).max()))
+        self.key(glfw.KEY_D)
+        yield
+        end = time.monotonic() + 60
+        while (self.link.moving or self.link.error) and time.monotonic() < end:
+            yield
+        time.sleep(0.1)
+        yield
+        arrived = self.link.read_pose()
+        axes = ~v.posing.frozen
+        r["doll_error"] = self.link.error
+        r["doll_vs_edited_deg"] = float(np.rad2deg(np.abs(arrived.joints - edited.joints)[axes].max()))
+        self.key(glfw.KEY_ESCAPE)
+
+
+def main(out: Path, mode: str) -> None:
+    s = DollScript(out) if mode == "doll" else Script(out)
+    try:
+        stats = s.viewer.run(on_frame=s.on_frame)
+    finally:
+        if s.suggester is not None:
+            s.suggester.close()
+        if s.link is not None:
+            s.link.close()
     print(json.dumps({"frames": stats.frames, **s.result}))
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]))
+    main(Path(sys.argv[1]), sys.argv[2] if len(sys.argv) > 2 else "file")

@@ -105,3 +105,20 @@ def test_a_ray_through_a_bodys_projection_picks_it():
         assert pick(man, frames, origin, direction) == MODEL.body_index(body)
     origin, direction = cursor_ray(cam, size, 2, 2)
     assert pick(man, frames, origin, direction) is None
+
+
+def test_the_edited_pose_goes_to_a_connected_doll(tmp_path):
+    """The simulated doll over its pty: drag its hand in the window, D, and the doll arrives there;
+    joints without servos (sternoclavicular, wrist) are left out of the IK."""
+    if XVFB is None:
+        pytest.skip("xvfb-run is not installed (scripts/setup-system installs it)")
+    r = subprocess.run(
+        [XVFB, "-a", "-s", "-screen 0 1280x800x24", sys.executable, HERE / "posing_script.py", tmp_path, "doll"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["ray_after_m"] < 1e-3 and out["edited_moved_deg"] > 10
+    assert out["servoless_unchanged"]
+    assert out["doll_error"] is None
+    assert out["doll_vs_edited_deg"] < 2.0, "the doll holds the edited pose (its 2-degree arrival check)"

@@ -66,6 +66,10 @@ def run(args) -> int:
             suggester.submit(source())
             suggester.wait_idle(args.settle)
         viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames), save_path=_save_path(args))
+        if link is not None:
+            from dessin.view.posing import doll_frozen_axes
+
+            viewer.posing.frozen = doll_frozen_axes(link.doll)
         stats = viewer.run(frames=args.frames, screenshot=args.screenshot)
         if args.frames:
             print(f"{stats.frames} frames in {stats.seconds:.2f} s: {stats.fps:.1f} fps (render scale {viewer.scale:.2f}, smoothing {'on' if viewer.smooth else 'off'})", file=sys.stderr)

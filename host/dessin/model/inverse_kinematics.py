@@ -11,7 +11,8 @@ pinned moves the whole figure.
 
 Each joint axis stays within its range of motion (widened to include the
 pose's own angle, so a pose that starts outside its range does not jump).
-Hinges' locked axes and the caller's ``locked`` joints do not move.
+Hinges' locked axes, the caller's ``locked`` joints and ``frozen`` axes (a
+doll's joints without servos) do not move.
 
 The solver is a damped least squares (Levenberg-Marquardt) with analytic
 Jacobians from the kinematics' joint axes: d(point)/d(theta_k) =
@@ -76,7 +77,7 @@ def _up(model: BodyModel, i: int) -> list[int]:
     return out
 
 
-def chain(model: BodyModel, body: str, pins=(), locked=()) -> Chain:
+def chain(model: BodyModel, body: str, pins=(), locked=(), frozen=None) -> Chain:
     """What moves when ``body`` reaches while ``pins`` hold (see the module's rule)."""
     b = model.body_index(body)
     pinned = tuple(model.body_index(p) for p in pins)
@@ -99,6 +100,8 @@ def chain(model: BodyModel, body: str, pins=(), locked=()) -> Chain:
         free[i - 1] = True
     for name in locked:
         free[model.joint_index(name)] = False
+    if frozen is not None:
+        free &= ~np.asarray(frozen, dtype=bool)
     return Chain(b, pinned, free & ~model.locked, root)
 
 
@@ -184,12 +187,13 @@ def reach(
     *,
     pins=(),
     locked=(),
+    frozen=None,
     model: BodyModel | None = None,
     max_iterations: int = MAX_ITERATIONS,
 ) -> ReachResult:
     """``pose`` with ``body``'s centre of mass moved to world point ``target`` (m), ``pins`` held."""
     model = model or default_model()
-    ch = chain(model, body, pins, locked)
+    ch = chain(model, body, pins, locked, frozen)
     fr0 = forward(model, pose.root_position, pose.root_rotation, pose.joints)
     prob = _Problem(model, ch, target, fr0.rotation[0, list(ch.pins)], fr0.origin[0, list(ch.pins)])
     rng = model.joint_range[prob.jf, prob.kf]

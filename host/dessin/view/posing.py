@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.errors import UserError
-from dessin.model.body import default_model
+from dessin.model.body import AXES, default_model
 from dessin.model.inverse_kinematics import MAX_ITERATIONS, reach
 from dessin.model.kinematics import forward
 from dessin.model.pose import Pose
@@ -43,6 +43,16 @@ DRAG_ITERATIONS = 8  # IK iterations per cursor move: a far target converges ove
 TURN_RAD_PER_PX = np.deg2rad(0.5)
 CLICK_PX = 3.0  # a press and release closer than this is a click
 HELP = "click/drag a body: move | Ctrl+drag: turn (Shift: twist) | K pin | M mirror | Ctrl+Z/Ctrl+Shift+Z undo/redo | Ctrl+S save | D send pose | R revert"
+
+
+def doll_frozen_axes(doll) -> np.ndarray:
+    """(18, 3) True for the joint axes a doll has no servo for: posing with the doll connected
+    leaves them alone, so what is sent is what is shown."""
+    model = doll.model
+    frozen = np.ones((model.n_joints, 3), dtype=bool)
+    for s in doll.servos:
+        frozen[model.joint_index(s.joint), AXES.index(s.axis)] = False
+    return frozen
 
 
 @dataclass(frozen=True)
@@ -76,6 +86,7 @@ class Posing:
 
     def __post_init__(self):
         self.model = default_model()
+        self.frozen: np.ndarray | None = None  # (18, 3) axes that never move (a doll's without servos)
         self._source: Pose | None = None
         self.note: str | None = None  # how far the dragged body is from the cursor, while it is
 
@@ -280,7 +291,9 @@ class Posing:
             self.note = f"{name} is pinned: K unpins it"
             return
         self._begin()
-        result = reach(self.state.pose, name, target, pins=self.state.pins, model=self.model, max_iterations=iterations)
+        result = reach(
+            self.state.pose, name, target, pins=self.state.pins, frozen=self.frozen, model=self.model, max_iterations=iterations
+        )
         self._set(result.pose, push=False)
         self.note = None if result.reached else f"{name}: {1000 * result.distance_m:.0f} mm short of the cursor"
 
@@ -295,6 +308,8 @@ class Posing:
             j = self.selected - 1
             lo, hi = self.model.joint_range[j, :, 0], self.model.joint_range[j, :, 1]
             for axis, px in steps.items():
+                if self.frozen is not None and self.frozen[j, axis]:
+                    continue
                 a = pose.joints[j, axis] + px * TURN_RAD_PER_PX
                 # within the range, but never snapped into it from outside
                 pose.joints[j, axis] = np.clip(a, min(lo[axis], pose.joints[j, axis]), max(hi[axis], pose.joints[j, axis]))
