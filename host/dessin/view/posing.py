@@ -112,12 +112,16 @@ class Posing:
         return not self.editing or self.suggest_edited
 
     def _set(self, pose: Pose | None = None, pins=None, *, push: bool = True) -> None:
+        """A new state (``None``: that part unchanged), one undo step unless ``push`` is False."""
         if push:
-            self.undo_stack.append(self.state)
-            self.redo_stack.clear()
+            self._push()
         self.state = State(self.state.pose if pose is None else pose, self.state.pins if pins is None else tuple(pins))
         self.suggest_edited = False
         self.version += 1
+
+    def _push(self) -> None:
+        self.undo_stack.append(self.state)
+        self.redo_stack.clear()
 
     def _edited_copy(self) -> Pose:
         p = self.current().copy()
@@ -125,20 +129,19 @@ class Posing:
         return p
 
     def undo(self) -> str:
-        if not self.undo_stack:
-            return "nothing to undo"
-        self.redo_stack.append(self.state)
-        self.state = self.undo_stack.pop()
-        self.version += 1
-        return "undone"
+        return self._travel(self.undo_stack, self.redo_stack, "undone", "nothing to undo")
 
     def redo(self) -> str:
-        if not self.redo_stack:
-            return "nothing to redo"
-        self.undo_stack.append(self.state)
-        self.state = self.redo_stack.pop()
+        return self._travel(self.redo_stack, self.undo_stack, "redone", "nothing to redo")
+
+    def _travel(self, back: list, forth: list, done: str, nothing: str) -> str:
+        """Undo or redo: the state exactly as it was (the same objects, not recomputed)."""
+        if not back:
+            return nothing
+        forth.append(self.state)
+        self.state = back.pop()
         self.version += 1
-        return "redone"
+        return done
 
     # ------------------------------------------------------------ edits
 
@@ -162,16 +165,13 @@ class Posing:
         direction = (self.selected_name and side_of(self.selected_name)) or "left-to-right"
         if flip:
             direction = next(d for d in MIRRORS if d != direction)
-        pose = mirror(self.current(), direction, self.model)
-        pose.report = None
-        self._set(pose)
+        self._set(mirror(self._edited_copy(), direction, self.model))
         return f"mirrored {direction}"
 
     def revert(self) -> str:
         if not self.editing:
             return "showing the source's pose already"
-        self.undo_stack.append(self.state)
-        self.redo_stack.clear()
+        self._push()
         self.state = State(None, self.state.pins)
         self.version += 1
         return "back to the source's pose"
