@@ -39,7 +39,7 @@ from dessin.view.picking import cursor_ray, pick, ray_plane
 
 SELECTED_RGB = (1.0, 0.50, 0.08)  # the selected body: a saturated orange, far from the wood and the blues
 PINNED_RGB = (0.48, 0.36, 0.78)  # pinned bodies: violet
-DRAG_ITERATIONS = 8  # IK iterations per cursor move: a far target converges over a few frames
+DRAG_ITERATIONS = 8  # IK iterations a frame while dragging: a far target converges over a few frames
 TURN_RAD_PER_PX = np.deg2rad(0.5)
 CLICK_PX = 3.0  # a press and release closer than this is a click
 HELP = "click/drag a body: move | Ctrl+drag: turn (Shift: twist) | K pin | M mirror | Ctrl+Z/Ctrl+Shift+Z undo/redo | Ctrl+S save | D send pose | R revert"
