@@ -16,13 +16,17 @@ doll's joints without servos) do not move.
 
 The solver is a damped least squares (Levenberg-Marquardt) with analytic
 Jacobians from the kinematics' joint axes: d(point)/d(theta_k) =
-a_k x (point - joint centre), d(orientation)/d(theta_k) = a_k. A pinned body's
-place enters as six residuals (origin and orientation) weighted
-``PIN_WEIGHT`` times the reach residual, so an unreachable target pulls a pin
-away by about its miss divided by ``PIN_WEIGHT**2`` (half a micrometre for a
-half-metre miss). The root's orientation is stepped as a world rotation
-vector (no Euler singularity), then written back as ZXY angles nearest the
-old ones.
+a_k x (point - joint centre), d(orientation)/d(theta_k) = a_k. Each step
+minimises the reach's miss subject to the pins' linearised places (a KKT
+system), damped by each unknown's stiffness (``data/posing.toml``: of the
+many ways to reach, the one that moves the arm before the spine and the
+pelvis), within a trust region; then a few least-change Newton steps put
+the pins back exactly (to 1e-10 m and rad), and the step counts only if the
+miss shrank. Axes pressed against a limit drop out of a step (an active set).
+A solve that stalls short of its target is tried once more from the limbs
+bent a little off their limits (a straight knee cannot start to bend on its
+own). The root's orientation is stepped as a world rotation vector (no Euler
+singularity), then written back as the ZXY angles nearest the old ones.
 """
 
 from __future__ import annotations
