@@ -75,8 +75,10 @@ class Script:
         self.viewer._on_key(self.viewer.window, key, 0, glfw.PRESS, mods)
 
     def screen_of(self, body):
+        """The window pixel of the body's centre of mass (whole pixels, as a warped X11 cursor reads back)."""
         v = self.viewer
-        return project(v.orbit.camera(), glfw.get_window_size(v.window), com(v.posing.current(), body))
+        x, y = project(v.orbit.camera(), glfw.get_window_size(v.window), com(v.posing.current(), body))
+        return float(round(x)), float(round(y))
 
     def drag(self, body, dx, dy, mods=0, steps=8):
         """Press on ``body``, move by (dx, dy) pixels in ``steps`` cursor events (two a frame),
@@ -161,6 +163,14 @@ class Script:
         yield from self.drag("forearm_l", 30, 0, mods=glfw.MOD_CONTROL)
         r["elbow_turn_deg"] = float(np.rad2deg(v.posing.current().joints[elbow, 2] - y0))
         r["elbow_locked_x"] = float(v.posing.current().joints[elbow, 1])
+        # up and down about X; Ctrl + Shift sideways about Z (the twist)
+        hip = MODEL.joint_index("hip_r")
+        h0 = v.posing.current().joints[hip].copy()
+        yield from self.drag("thigh_r", 0, -20, mods=glfw.MOD_CONTROL)
+        h1 = v.posing.current().joints[hip].copy()
+        yield from self.drag("thigh_r", 20, 0, mods=glfw.MOD_CONTROL | glfw.MOD_SHIFT)
+        h2 = v.posing.current().joints[hip].copy()
+        r["hip_turns_deg"] = [np.rad2deg(h1 - h0).tolist(), np.rad2deg(h2 - h1).tolist()]
         yield
         # M with a left body selected: the left side onto the right
         self.key(glfw.KEY_M)

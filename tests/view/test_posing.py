@@ -63,8 +63,11 @@ def test_pins_hold_the_feet_while_the_pelvis_follows_the_hand(session):
 
 def test_ctrl_drag_turns_the_joint_and_m_mirrors(session):
     r, _ = session
-    assert r["elbow_turn_deg"] == pytest.approx(30 * 0.5, abs=0.6), "30 pixels sideways at half a degree each"
+    assert r["elbow_turn_deg"] == pytest.approx(30 * 0.5, abs=1e-9), "30 pixels sideways at half a degree each"
     assert r["elbow_locked_x"] == 0.0, "a hinge's locked axis stays"
+    (z1, x1, y1), (z2, x2, y2) = r["hip_turns_deg"]
+    assert x1 == pytest.approx(-10, abs=1e-9) and z1 == y1 == 0, "20 pixels up: about X"
+    assert z2 == pytest.approx(10, abs=1e-9) and x2 == y2 == 0, "Ctrl+Shift, 20 pixels sideways: about Z"
     assert r["mirror_exact"]
 
 
