@@ -216,11 +216,31 @@ def test_mirror_right_to_left_undoes_nothing_it_should_not():
 )
 def test_bad_edits_are_one_line_and_exit_2(edit, tmp_path, capsys):
     out = tmp_path / "out.json"
+    _fails(capsys, "pose", "pose4", "-o", str(out), *edit)
+    assert not out.exists()
+
+
+def test_bad_files_are_one_line_naming_them(tmp_path, capsys):
+    err = _fails(capsys, "pose", str(tmp_path / "nope.json"), "-o", str(tmp_path / "out.json"), "--mirror", "left-to-right")
+    assert "nope.json" in err
+    err = _fails(capsys, "pose", "pose4", "-o", str(tmp_path / "missing" / "out.json"), "--mirror", "left-to-right")
+    assert "missing" in err
+
+
+def test_a_set_outside_the_range_of_motion_is_kept_with_a_warning(tmp_path, capsys):
+    out = tmp_path / "out.json"
+    assert main(["pose", "pose4", "-o", str(out), "--set", "knee_l=0,0,-20"]) == 0
+    assert json.loads(out.read_text())["joints"]["knee_l"] == [0.0, 0.0, -20.0]
+    err = capsys.readouterr().err
+    assert "knee_l" in err and "outside the range of motion" in err and len(err.strip().splitlines()) == 1
+
+
+def _fails(capsys, *argv) -> str:
     try:
-        code = main(["pose", "pose4", "-o", str(out), *edit])
+        code = main(list(argv))
     except SystemExit as e:  # argparse
         code = e.code
     err = capsys.readouterr().err
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
-    assert not out.exists()
+    return err
