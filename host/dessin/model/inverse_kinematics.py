@@ -206,9 +206,11 @@ def reach(
 
     state = (pose.root_position.copy(), matrix_from_euler_zxy(pose.root_rotation), pose.joints.copy())
     state, ev, it, stalled = _solve(prob, state, bounds, max_iterations)
-    if stalled and np.linalg.norm(ev[0]) >= REACHED_M:
-        # Stuck against a limit (a straight knee cannot start to bend towards a target that needs
-        # it bent): once more from the limbs bent a little into their ranges; the closer one wins.
+    if np.linalg.norm(ev[0]) >= REACHED_M and (stalled or max_iterations >= MAX_ITERATIONS):
+        # Stuck, or crawling, at a limit (a straight knee cannot start to bend towards a target
+        # that needs it bent): once more from the limbs bent a little into their ranges; the
+        # closer one wins. (Not for a drag's short budget that merely ran out: the limbs would
+        # jump mid-drag.)
         again, aev = _hold_pins(prob, _unbent(prob, state, bounds), bounds)
         if aev is not None:
             again, aev, more, _ = _solve(prob, again, bounds, max_iterations)
@@ -222,8 +224,8 @@ UNBEND = 0.25  # a retry starts this far into the range from each limit the firs
 
 
 def _solve(prob: _Problem, state, bounds, max_iterations: int):
-    """Damped least-squares iterations: (state, its evaluation, iterations, stalled), stalled when
-    it stopped short of the target because no step got closer."""
+    """Damped least-squares iterations until the target is reached, no step gets closer
+    (stalled), or ``max_iterations``: (state, its evaluation, iterations, stalled)."""
     ev = prob.evaluate(*state)
     damping, it = 1e-6, 0
     for it in range(1, max_iterations + 1):
@@ -263,24 +265,34 @@ PIN_ROUNDS = 6
 
 
 def _step(prob: _Problem, state, ev, bounds, damping) -> np.ndarray:
-    """The damped least-squares step of the reach subject to the linearised pins
-    (a KKT system), over the axes not pressed against a limit."""
+    """The damped least-squares step of the reach subject to the linearised pins (a KKT
+    system), over the axes it does not push past a limit (those drop out, and the rest take up
+    their share)."""
     r, pins, jr, jp = ev
-    x = state[2][prob.jf, prob.kf]
-    lo, hi = bounds
-    grad = jr.T @ r
-    nj = len(x)
-    stuck = np.zeros(prob.n, dtype=bool)
-    stuck[:nj] = ((x <= lo) & (grad[:nj] > 0)) | ((x >= hi) & (grad[:nj] < 0))
-    act = np.flatnonzero(~stuck)
-    a, c = jr[:, act], jp[:, act]
     m = len(pins)
-    kkt = np.block([[a.T @ a + damping * np.diag(prob.stiff[act]), c.T], [c, -1e-12 * np.eye(m)]])
-    rhs = np.concatenate([-a.T @ r, -pins])
-    step = np.zeros(prob.n)
-    step[act] = np.linalg.lstsq(kkt, rhs, rcond=None)[0][: len(act)] if m else np.linalg.solve(kkt, rhs)
+    act = np.ones(prob.n, dtype=bool)
+    for _ in range(6):
+        a, c = jr[:, act], jp[:, act]
+        kkt = np.block([[a.T @ a + damping * np.diag(prob.stiff[act]), c.T], [c, -1e-12 * np.eye(m)]])
+        rhs = np.concatenate([-a.T @ r, -pins])
+        step = np.zeros(prob.n)
+        step[act] = np.linalg.lstsq(kkt, rhs, rcond=None)[0][: int(act.sum())] if m else np.linalg.solve(kkt, rhs)
+        past = _past_limits(prob, state, step, bounds) & act
+        if not past.any():
+            break
+        act &= ~past
     biggest = np.max(np.abs(step))
     return step * (MAX_STEP_RAD / biggest) if biggest > MAX_STEP_RAD else step
+
+
+def _past_limits(prob: _Problem, state, step, bounds) -> np.ndarray:
+    """(n,) True for the joint axes at a limit that ``step`` pushes further."""
+    x = state[2][prob.jf, prob.kf]
+    lo, hi = bounds
+    nj = len(x)
+    past = np.zeros(prob.n, dtype=bool)
+    past[:nj] = ((x <= lo) & (step[:nj] < 0)) | ((x >= hi) & (step[:nj] > 0))
+    return past
 
 
 def _hold_pins(prob: _Problem, state, bounds):
@@ -299,17 +311,13 @@ def _hold_pins(prob: _Problem, state, bounds):
 
 def _pin_step(prob: _Problem, state, pins, jp, weights, bounds) -> np.ndarray:
     """The least-change step that zeroes the linearised pins, over the axes it does not push
-    past a limit (those drop out, and the rest take up their share)."""
-    x = state[2][prob.jf, prob.kf]
-    lo, hi = bounds
-    nj = len(x)
+    past a limit."""
     act = np.ones(prob.n, dtype=bool)
     for _ in range(4):
         jw = jp[:, act] * weights[act]
         step = np.zeros(prob.n)
         step[act] = -jw.T @ np.linalg.lstsq(jw @ jp[:, act].T, pins, rcond=None)[0]
-        past = np.zeros(prob.n, dtype=bool)
-        past[:nj] = act[:nj] & (((x <= lo) & (step[:nj] < 0)) | ((x >= hi) & (step[:nj] > 0)))
+        past = _past_limits(prob, state, step, bounds) & act
         if not past.any():
             break
         act &= ~past
