@@ -150,20 +150,6 @@ def _target_dict(t: Target) -> dict:
     return d
 
 
-def warn_outside_range(model: BodyModel, joint: str, angles, where: str) -> None:
-    """A :class:`RangeWarning` naming the axes of ``angles`` (rad) outside ``joint``'s range of motion."""
-    j = model.joint_index(joint)
-    lo, hi = model.joint_range[j, :, 0], model.joint_range[j, :, 1]
-    angles = np.asarray(angles, dtype=float)
-    outside = (angles < lo - 1e-9) | (angles > hi + 1e-9)
-    if np.any(outside):
-        axes = ", ".join(
-            f"{AXES[k]}={np.rad2deg(angles[k]):.1f} not in [{np.rad2deg(lo[k]):.0f}, {np.rad2deg(hi[k]):.0f}]"
-            for k in np.flatnonzero(outside)
-        )
-        warnings.warn(f"{where}: outside the range of motion ({axes})", RangeWarning, stacklevel=3)
-
-
 # ---------------------------------------------------------------- reading
 
 
@@ -255,7 +241,14 @@ class _Reader:
                 )
             j = self.model.joint_index(name)
             out[j] = np.deg2rad(self.vector(angles, f"joints.{name}"))
-            warn_outside_range(self.model, name, out[j], f"{self.where}: joints.{name}")
+            lo, hi = self.model.joint_range[j, :, 0], self.model.joint_range[j, :, 1]
+            outside = (out[j] < lo - 1e-9) | (out[j] > hi + 1e-9)
+            if np.any(outside):
+                axes = ", ".join(
+                    f"{AXES[k]}={np.rad2deg(out[j, k]):.1f} not in [{np.rad2deg(lo[k]):.0f}, {np.rad2deg(hi[k]):.0f}]"
+                    for k in np.flatnonzero(outside)
+                )
+                warnings.warn(f"{self.where}: joints.{name}: outside the range of motion ({axes})", RangeWarning, stacklevel=2)
         return out
 
     def contact(self, c: dict, f: str) -> Contact:

@@ -27,7 +27,7 @@ import numpy as np
 
 from dessin.model.body import BodyModel, default_model
 from dessin.model.inverse_kinematics import ReachResult, reach
-from dessin.model.pose import Pose, warn_outside_range
+from dessin.model.pose import Pose, pose_from_dict
 
 MIRROR_ZXY = np.array([-1.0, -1.0, 1.0])  # a joint's angles seen in the sagittal mirror
 MIRRORS = {"left-to-right": ("_l", "_r"), "right-to-left": ("_r", "_l")}
@@ -57,7 +57,8 @@ class Mirror:
 
 def set_joint(pose: Pose, joint: str, angles, model: BodyModel | None = None) -> Pose:
     model = model or default_model()
-    warn_outside_range(model, joint, angles, f"--set {joint}")
+    # checked as a pose file's joint would be (a warning outside the range of motion)
+    pose_from_dict({"joints": {joint: [float(v) for v in np.rad2deg(angles)]}}, where="--set", model=model)
     out = pose.copy()
     out.joints[model.joint_index(joint)] = np.asarray(angles, dtype=float)
     return out
