@@ -22,9 +22,9 @@ from dessin.errors import EXIT_USAGE, UserError
 COMMANDS = (
     "scenarios",
     "optimize",
-    "pose",
     "bench",
     "statics",
+    "pose",
     "render",
     "export",
     "imports",
