@@ -125,3 +125,33 @@ def test_the_edited_pose_goes_to_a_connected_doll(tmp_path):
     assert out["servoless_unchanged"]
     assert out["doll_error"] is None
     assert out["doll_vs_edited_deg"] < 2.0, "the doll holds the edited pose (its 2-degree arrival check)"
+
+
+def test_the_highlight_follows_the_figure_that_shows_the_edited_pose():
+    """The solid figure while editing; the ghost (however much of it is drawn) once a suggestion shows."""
+    from dessin.view.drawables import Layer, build_drawing
+    from dessin.view.posing import PINNED_RGB, SELECTED_RGB, Posing
+
+    man = default_mannequin("live")
+    edited, suggestion = standing(elbow_l=(0, 0, -60)), standing()
+    posing = Posing("unused.json", man)
+    posing.selected = MODEL.body_index("forearm_l")
+    posing._set(edited, pins=["foot_r"])
+    forearm_part = man.part[(man.body == posing.selected) & (man.kind == 0)][0]
+
+    scene = build_drawing(edited, mannequin=man)
+    posing.decorate(scene, suggestion_shown=False)
+    of = man.body
+    colors = scene.solid.colors[: len(of)]
+    assert np.all(colors[(of == posing.selected) & (man.kind == 0), :3] == SELECTED_RGB)
+    assert np.all(colors[(of == MODEL.body_index("foot_r")) & (man.kind == 0), :3] == PINNED_RGB)
+    assert not np.any(np.all(colors[of == MODEL.body_index("head"), :3] == SELECTED_RGB, axis=1))
+    assert not np.any(np.all(colors[(of == posing.selected) & (man.kind == 1), :3] == SELECTED_RGB, axis=1)), "joint balls keep their colour"
+
+    scene = build_drawing(edited, suggestion, mannequin=man)
+    g = scene.ghost
+    keep = np.flatnonzero(man.part >= forearm_part - 2)  # a ghost that draws only some parts
+    scene.ghost = Layer(g.positions[keep], g.normals[keep], g.colors[keep], g.ids[keep], np.zeros((0, 3), dtype=np.int64))
+    posing.decorate(scene, suggestion_shown=True)
+    sel = (man.body[keep] == posing.selected) & (man.kind[keep] == 0)
+    assert sel.any() and np.all(scene.ghost.colors[sel, :3] == SELECTED_RGB) and np.all(scene.ghost.colors[sel, 3] == 0.75)

@@ -318,20 +318,34 @@ class Posing:
     # ------------------------------------------------------------ picture
 
     def decorate(self, scene: Drawing, suggestion_shown: bool) -> None:
-        """Colour the selected and pinned bodies of the figure that shows the edited pose."""
+        """Colour the selected and pinned bodies of the figure that shows the edited pose.
+
+        A figure vertex's id is its mannequin part plus one (whatever subset of the figure a
+        layer draws), so each vertex's body is found from its id."""
         layer = scene.ghost if suggestion_shown else scene.solid
         if layer is None or (self.selected is None and not self.state.pins):
             return
-        man = self.mannequin
-        n = len(man.body)
-        colors = layer.colors[:n]
+        body, segment = self._part_bodies()
+        part = layer.ids.astype(int) - 1
+        figure = (part >= 0) & (part < len(body))
+        of = np.where(figure, body[np.clip(part, 0, len(body) - 1)], -1)
+        of[~segment[np.clip(part, 0, len(body) - 1)]] = -1  # joint balls keep their effort colours
         for name in self.state.pins:
-            colors[(man.body == self.model.body_index(name)) & (man.kind != BALL), :3] = PINNED_RGB
+            layer.colors[of == self.model.body_index(name), :3] = PINNED_RGB
         if self.selected is not None:
-            sel = (man.body == self.selected) & (man.kind != BALL)
-            colors[sel, :3] = SELECTED_RGB
+            sel = of == self.selected
+            layer.colors[sel, :3] = SELECTED_RGB
             if suggestion_shown:
-                colors[sel, 3] = 0.75
+                layer.colors[sel, 3] = 0.75
+
+    def _part_bodies(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per mannequin part: its body, and whether it is not a joint ball."""
+        man = self.mannequin
+        n = len(man.part_names)
+        body, segment = np.full(n, -1), np.zeros(n, dtype=bool)
+        body[man.part] = man.body
+        segment[man.part] = man.kind != BALL
+        return body, segment
 
     def status(self) -> str:
         parts = [self.note] if self.note else []
