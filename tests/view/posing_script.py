@@ -172,12 +172,20 @@ class Script:
         h2 = v.posing.current().joints[hip].copy()
         r["hip_turns_deg"] = [np.rad2deg(h1 - h0).tolist(), np.rad2deg(h2 - h1).tolist()]
         yield
-        # M with a left body selected: the left side onto the right
+        # M with a left body selected (a click on the forearm): the left side onto the right
+        x, y = self.screen_of("forearm_l")
+        self.cursor(x, y, warp=True)
+        self.button(glfw.PRESS)
+        self.button(glfw.RELEASE)
+        r["selected_before_mirror"] = v.posing.selected_name
+        before_mirror = v.posing.current()
         self.key(glfw.KEY_M)
         p = v.posing.current()
         left = [MODEL.joint_index(n) for n in MODEL.joint_names if n.endswith("_l")]
         right = [MODEL.joint_index(n[:-2] + "_r") for n in MODEL.joint_names if n.endswith("_l")]
         r["mirror_exact"] = bool(np.array_equal(p.joints[right], p.joints[left] * np.array([-1.0, -1.0, 1.0])))
+        r["mirror_kept_left"] = bool(np.array_equal(p.joints[left], before_mirror.joints[left]))
+        r["mirrored_shoulder_r_deg"] = np.rad2deg(p.joints[MODEL.joint_index("shoulder_r")]).tolist()
         yield
         self.key(glfw.KEY_S, glfw.MOD_CONTROL)
         r["saved"] = angles(v.posing.current())

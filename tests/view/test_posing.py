@@ -68,7 +68,9 @@ def test_ctrl_drag_turns_the_joint_and_m_mirrors(session):
     (z1, x1, y1), (z2, x2, y2) = r["hip_turns_deg"]
     assert x1 == pytest.approx(-10, abs=1e-9) and z1 == y1 == 0, "20 pixels up: about X"
     assert z2 == pytest.approx(10, abs=1e-9) and x2 == y2 == 0, "Ctrl+Shift, 20 pixels sideways: about Z"
-    assert r["mirror_exact"]
+    assert r["selected_before_mirror"] == "forearm_l"
+    assert r["mirror_exact"] and r["mirror_kept_left"]
+    assert np.abs(r["mirrored_shoulder_r_deg"]).max() > 5, "the dragged left arm, mirrored onto the right"
 
 
 def test_save_send_and_the_suggestion_start_from_the_edited_pose(session):
@@ -150,8 +152,9 @@ def test_the_highlight_follows_the_figure_that_shows_the_edited_pose():
 
     scene = build_drawing(edited, suggestion, mannequin=man)
     g = scene.ghost
-    keep = np.flatnonzero(man.part >= forearm_part - 2)  # a ghost that draws only some parts
+    keep = np.flatnonzero(g.ids - 1 >= forearm_part - 2)  # a ghost that draws only some parts
     scene.ghost = Layer(g.positions[keep], g.normals[keep], g.colors[keep], g.ids[keep], np.zeros((0, 3), dtype=np.int64))
     posing.decorate(scene, suggestion_shown=True)
-    sel = (man.body[keep] == posing.selected) & (man.kind[keep] == 0)
+    sel = scene.ghost.ids - 1 == forearm_part
     assert sel.any() and np.all(scene.ghost.colors[sel, :3] == SELECTED_RGB) and np.all(scene.ghost.colors[sel, 3] == 0.75)
+    assert not np.any(np.all(scene.ghost.colors[~sel, :3] == SELECTED_RGB, axis=1))
