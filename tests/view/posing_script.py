@@ -96,6 +96,11 @@ class Script:
         v = self.viewer
         return cursor_ray(v.orbit.camera(), glfw.get_window_size(v.window), x + dx, y + dy)
 
+    def click(self, x, y):
+        self.cursor(x, y, warp=True)
+        self.button(glfw.PRESS)
+        self.button(glfw.RELEASE)
+
     def shot(self, name):
         self.viewer._want_screenshot = str(self.out / name)
 
@@ -109,10 +114,7 @@ class Script:
         self.shot("plain.png")
         yield
         # select by a click on the hand, then drag it
-        x, y = self.screen_of("hand_l")
-        self.cursor(x, y, warp=True)
-        self.button(glfw.PRESS)
-        self.button(glfw.RELEASE)
+        self.click(*self.screen_of("hand_l"))
         r["selected_by_click"] = v.posing.selected_name
         self.shot("selected.png")
         yield
@@ -133,10 +135,7 @@ class Script:
         yield
         # pin both feet (click each, K), unpin and pin again the left one
         for foot in ("foot_l", "foot_r"):
-            x, y = self.screen_of(foot)
-            self.cursor(x, y, warp=True)
-            self.button(glfw.PRESS)
-            self.button(glfw.RELEASE)
+            self.click(*self.screen_of(foot))
             self.key(glfw.KEY_K)
         r["pins_after_two"] = list(v.posing.state.pins)
         self.key(glfw.KEY_K)
@@ -173,10 +172,7 @@ class Script:
         r["hip_turns_deg"] = [np.rad2deg(h1 - h0).tolist(), np.rad2deg(h2 - h1).tolist()]
         yield
         # M with a left body selected (a click on the forearm): the left side onto the right
-        x, y = self.screen_of("forearm_l")
-        self.cursor(x, y, warp=True)
-        self.button(glfw.PRESS)
-        self.button(glfw.RELEASE)
+        self.click(*self.screen_of("forearm_l"))
         r["selected_before_mirror"] = v.posing.selected_name
         before_mirror = v.posing.current()
         self.key(glfw.KEY_M)
@@ -202,9 +198,7 @@ class Script:
             yield
         r["suggested_from_edited"] = snap.input is v.posing.current() and snap.suggestion is not None
         # a click on empty space clears the selection
-        self.cursor(5, 5, warp=True)
-        self.button(glfw.PRESS)
-        self.button(glfw.RELEASE)
+        self.click(5, 5)
         r["selected_after_empty_click"] = v.posing.selected_name
         r["title"] = v._title(type("S", (), {"frames": 1})(), 1.0)
         self.shot("final.png")
