@@ -244,3 +244,8 @@ def _fails(capsys, *argv) -> str:
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     return err
+
+
+def test_view_checks_where_ctrl_s_will_save_before_opening_the_window(tmp_path, capsys):
+    err = _fails(capsys, "view", "pose1", "--no-suggest", "-o", str(tmp_path / "missing" / "edited.json"), "--frames", "1")
+    assert "missing" in err

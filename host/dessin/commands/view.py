@@ -48,6 +48,9 @@ def _save_path(args) -> str:
     from pathlib import Path
 
     if args.output:
+        from dessin import atomic
+
+        atomic.check_writable(args.output)  # now, not at the first Ctrl+S
         return args.output
     return args.pose if args.pose and Path(args.pose).is_file() else "dessin-pose.json"
 
@@ -56,6 +59,7 @@ def run(args) -> int:
     from dessin.view.live_suggestion import LiveSuggester
     from dessin.view.window import Viewer
 
+    save_path = _save_path(args)
     if args.screenshot and not args.frames:
         raise UserError("--screenshot needs --frames N (or press P in the window)")
     size = parse_size(args.size)
@@ -65,7 +69,7 @@ def run(args) -> int:
         if suggester is not None and args.settle > 0:
             suggester.submit(source())
             suggester.wait_idle(args.settle)
-        viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames), save_path=_save_path(args))
+        viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames), save_path=save_path)
         if link is not None:
             from dessin.view.posing import doll_frozen_axes
 
