@@ -8,10 +8,21 @@ Time.  Whatever baud rate the client sets on the slave side is accepted (a pty
 has no line speed); with ``byte_time=True`` replies are also paced at 10 bits
 per byte at that baud rate (read from the slave's termios, else ``baud``), and
 with ``enforce_baud=True`` only devices whose Baud Rate matches the client's
-speed hear it (what a baud-rate scan meets on a real bus).
+speed hear it (what a baud-rate scan meets on a real bus).  With
+``usb_latency_s`` > 0 replies reach the client as the U2D2's FTDI chip with
+that latency timer delivers them (:mod:`dxlsim.usb_serial`): held until the
+timer runs out or a USB packet is full.
 
 The server keeps its own handle on the slave side open, so clients may open
 and close the port any number of times.
+
+The link (``link=PATH``, a symlink to the pty) is claimed, never taken: a
+running simulator holds a lock on it (a file per link path in a folder of
+the temporary directory), a second one is refused (:class:`LinkError`), a
+file or a foreign link already at PATH is never replaced, and on exit a
+simulator removes the link only if it still points to its own pty.  Only a
+link that an earlier, stopped simulator left (the pty it recorded) is
+replaced.
 
 In-process clients: the SDK busy-polls its port while it waits, holding the
 GIL; at Python's default 5 ms switch interval the server thread can then miss
@@ -23,9 +34,13 @@ process (``python -m dxlsim``) is not affected either way.
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
+import math
 import os
 import select
 import sys
+import tempfile
 import termios
 import threading
 import time
@@ -33,6 +48,12 @@ import tty
 from pathlib import Path
 
 from dxlsim import packet as P
+from dxlsim.usb_serial import LatencyBuffer
+
+
+class LinkError(ValueError):
+    """The link path cannot be used (one line: which path, why, what to do)."""
+
 
 _SPEEDS = {getattr(termios, n): int(n[1:]) for n in dir(termios) if n.startswith("B") and n[1:].isdigit()}
 
@@ -40,8 +61,10 @@ _SPEEDS = {getattr(termios, n): int(n[1:]) for n in dir(termios) if n.startswith
 class PtyServer:
     def __init__(self, bus, *, link: str | os.PathLike | None = None, byte_time: bool = False,
                  baud: int = 1_000_000, enforce_baud: bool = False, gap_timeout_s: float = 0.02,
-                 switch_interval_s: float | None = 0.0005):
+                 switch_interval_s: float | None = 0.0005, usb_latency_s: float = 0.0):
         self.bus = bus
+        self.usb_latency_s = usb_latency_s
+        self.usb: LatencyBuffer | None = None
         self.switch_interval_s = switch_interval_s
         self._saved_interval: float | None = None
         self.enforce_baud = enforce_baud
@@ -58,18 +81,25 @@ class PtyServer:
         self._wake_r = self._wake_w = -1
         self._thread: threading.Thread | None = None
         self._stop = False
+        self._link_lock = None  # the open lock file while this server holds its link
         self.error: BaseException | None = None
 
     def start(self) -> "PtyServer":
+        if self.link:
+            self._claim_link()
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)
         os.set_blocking(self._master, False)
         self.port = os.ttyname(self._slave)
         if self.link:
-            if self.link.is_symlink() or self.link.exists():
-                self.link.unlink()
             self.link.symlink_to(self.port)
+            self._link_lock.seek(0)
+            self._link_lock.truncate()
+            self._link_lock.write(f"{os.getpid()} {self.port}\n")
+            self._link_lock.flush()
         self._wake_r, self._wake_w = os.pipe()
+        if self.usb_latency_s > 0:
+            self.usb = LatencyBuffer(self.usb_latency_s, time.monotonic())
         if self.switch_interval_s is not None and sys.getswitchinterval() > self.switch_interval_s:
             self._saved_interval = sys.getswitchinterval()
             sys.setswitchinterval(self.switch_interval_s)
@@ -89,11 +119,46 @@ class PtyServer:
                 os.close(fd)
             except OSError:
                 pass
-        if self.link and self.link.is_symlink():
-            self.link.unlink()
+        self._release_link()
         if self._saved_interval is not None and sys.getswitchinterval() == self.switch_interval_s:
             sys.setswitchinterval(self._saved_interval)
         self._saved_interval = None
+
+    def _claim_link(self) -> None:
+        """Lock the link path and clear the way for the symlink, or raise LinkError."""
+        link = self.link
+        if link.is_dir() and not link.is_symlink():
+            raise LinkError(f"--link {link}: is a folder; give the path of the link to make, e.g. {link / 'doll'}")
+        if not link.parent.is_dir():
+            raise LinkError(f"--link {link}: the folder {link.parent} does not exist; create it or choose another path")
+        lock = open(_lock_path(link), "a+")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.seek(0)
+            pid = (lock.read().split() or ["?"])[0]
+            lock.close()
+            raise LinkError(f"--link {link}: a running simulator (pid {pid}) holds it; stop it or choose another path") from None
+        lock.seek(0)
+        left = lock.read().split()  # "pid port" of the last simulator that held this path
+        if link.is_symlink() and left[1:] == [os.readlink(link)]:
+            link.unlink()  # the link a stopped simulator made and could not remove
+        elif link.is_symlink() or link.exists():
+            lock.close()
+            what = f"a link to {os.readlink(link)}" if link.is_symlink() else "a file"
+            raise LinkError(f"--link {link}: {what} is already there and no simulator made it; "
+                            "remove it or choose another path")
+        self._link_lock = lock
+
+    def _release_link(self) -> None:
+        if self._link_lock is None:
+            return
+        try:
+            if self.link.is_symlink() and os.readlink(self.link) == self.port:  # still ours
+                self.link.unlink()
+        finally:
+            self._link_lock.close()  # releases the lock; the lock file stays (removing it would race)
+            self._link_lock = None
 
     def __enter__(self) -> "PtyServer":
         return self.start() if self._thread is None else self
@@ -117,12 +182,14 @@ class PtyServer:
         poller.register(self._wake_r, select.POLLIN)
         try:
             while not self._stop:
-                deadline = self.parser.deadline()
-                timeout = None if deadline is None else max(0.0, deadline - time.monotonic()) * 1000 + 1
+                deadlines = [d for d in (self.parser.deadline(), self._usb_deadline()) if d is not None]
+                # whole milliseconds, rounded up: never wake before a deadline
+                timeout = math.ceil(max(0.0, min(deadlines) - time.monotonic()) * 1000) if deadlines else None
                 events = poller.poll(timeout)
                 if self._stop:
                     return
                 now = time.monotonic()  # the parser's gap timer runs on wall time, whatever bus.clock is
+                self._usb_flush(now)
                 if not events:
                     self._handle(self.parser.expire(now))
                     continue
@@ -164,24 +231,53 @@ class PtyServer:
         Without byte time, replies due at once go out in one write.  With it,
         a packet becomes readable when its last byte would have arrived: the
         instruction's own bytes, then per reply its Return Delay Time and its
-        bytes at 10 bits each.
+        bytes at 10 bits each.  A late reply (``late_s``) goes out that much
+        after its time; the replies after it keep theirs but wait behind it.
         """
         byte_s = self._byte_s() if self.byte_time else 0.0
         t = t_end + instruction_bytes * byte_s
+        sent = t  # when the previous reply went out
         pending = b""
         for r in replies:
-            if pending and (r.delay_s > 0 or byte_s):
+            t += r.delay_s + len(r.data) * byte_s
+            at = max(t + r.late_s, sent)
+            if pending and at > sent:
                 self._write(pending)  # flush what is due before waiting
                 pending = b""
-            t += r.delay_s + len(r.data) * byte_s
-            wait = t - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
+            self._wait_until(at)
+            sent = at
             pending += r.data
         if pending:
             self._write(pending)
 
+    def _wait_until(self, t: float) -> None:
+        """Sleep until ``t``, meanwhile delivering what the USB chip's timer releases."""
+        while True:
+            now = time.monotonic()
+            self._usb_flush(now)
+            if now >= t:
+                return
+            usb = self._usb_deadline()
+            time.sleep(min(t, usb if usb is not None else t) - now)
+
+    def _usb_deadline(self) -> float | None:
+        return self.usb.deadline() if self.usb is not None else None
+
+    def _usb_flush(self, now: float) -> None:
+        if self.usb is not None:
+            data = self.usb.due(now)
+            if data:
+                self._write_now(data)
+
     def _write(self, data: bytes) -> None:
+        """Put reply bytes on the way to the client: through the USB chip's buffer, if there is one."""
+        if self.usb is None:
+            self._write_now(data)
+            return
+        for packet in self.usb.put(data, time.monotonic()):
+            self._write_now(packet)
+
+    def _write_now(self, data: bytes) -> None:
         """Write to the client; if it has stopped reading and the pty is full, drop the old bytes.
 
         A real bus does not queue either: a host that does not listen misses
@@ -200,3 +296,11 @@ class PtyServer:
                 select.select([], [self._master], [], 0.02)
                 continue
             view = view[n:]
+
+
+def _lock_path(link: Path) -> Path:
+    """The lock file of a link path: one per absolute path, in this user's folder of the temporary directory."""
+    folder = Path(tempfile.gettempdir()) / f"dxlsim-links-{os.getuid()}"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    key = hashlib.sha1(str(link.absolute()).encode()).hexdigest()[:16]
+    return folder / f"{key}.lock"

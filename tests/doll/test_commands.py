@@ -1,6 +1,7 @@
 """`dessin read`, `scan`, `history`, `demo`, Ctrl-C mid-move, the Enter key without a board, fresh reads."""
 
 import json
+import os
 import signal
 import time
 from pathlib import Path
@@ -118,6 +119,34 @@ def test_reads_are_never_stale(tmp_path):
         bus.close()
 
 
+@pytest.mark.parametrize("faults, reads", [
+    ([("delay", 0.06, 0.3, 5)], 200),
+    ([("delay", 0.06, 0.3, 6), ("drop", 0.05), ("corrupt", 0.01, 6, "both")], 60),
+], ids=["late", "late+lost+corrupt"])
+def test_reads_are_never_stale_under_late_replies(faults, reads):
+    """30 % of replies come 60 ms late, after their request timed out (with lost and corrupted
+    bytes too): the pose changed before each read, every one returns the pose of its own time
+    (the bus settles the line)."""
+    doll = load_doll(DATA / "mixed_doll.toml")  # 3 servos: 200 reads in seconds, not minutes
+    with SimDoll(doll, seed=5) as sim:
+        bus = open_doll_bus(sim.port, doll)
+        link = DollLink(bus, doll)
+        for fault in faults:
+            sim.bus.fault(*fault)
+        rng = np.random.default_rng(5)
+        stale = []
+        for k in range(reads):
+            ticks = rng.integers(1500, 2600, len(doll.servos))
+            for s, t in zip(doll.servos, ticks):
+                sim.servo(s.id).set_present_ticks(int(t))
+            got = link.read().ticks
+            if not np.array_equal(got, ticks):
+                stale.append(k)
+        assert bus.stats["retries"] > reads // 4  # replies did miss their timeouts
+        assert stale == []
+        bus.close()
+
+
 def test_port_autodetection_without_a_u2d2():
     with pytest.raises(UserError, match="no U2D2 found \\(USB 0403:6014\\)"):
         find_port(None)
@@ -183,3 +212,95 @@ def test_scan_finds_devices_that_answer_late():
         with Bus(sim.port, DOLL.baud_rate, retries=2) as bus:
             found = scan(bus, range(0, 111))
     assert sorted(found) == sorted(DOLL.ids + [DOLL.button_id])
+
+
+
+def test_sim_factory_starts_every_servo_off_the_bus_and_plugs_them_as_shipped(tmp_path):
+    from dessin.doll.bus import Bus, scan
+    s = Sim(tmp_path, "--factory")
+    try:
+        with Bus(s.port, 57600, retries=0) as bus:
+            assert scan(bus, range(0, 3)) == {}  # still in the box
+            assert s.send("plug") == {"event": "plugged", "slot": 1, "model": "XL330-M288", "id": 1, "left": 26}
+            assert scan(bus, range(0, 3)) == {1: 1200}  # as shipped: ID 1 at 57600
+        with Bus(s.port, DOLL.baud_rate, retries=0) as bus:
+            assert scan(bus, range(0, 3)) == {}  # and deaf at the doll's 1 Mbps
+        state = s.send("state")
+        assert [d["id"] for d in state["servos"]] == [1]
+        assert set(state["pose"]["joints"]) >= {"abdomen", "knee_l"}  # the hand poses unplugged servos too
+    finally:
+        s.close()
+
+
+def _sim_refuses(tmp_path, link) -> str:
+    p, out, err = run_process(tmp_path, "sim", "--link", str(link))
+    p.stdin.close()
+    assert p.wait(timeout=60) == 2
+    msg = err.rest()
+    assert msg.count("\n") == 1 and "Traceback" not in msg and str(link) in msg, msg
+    return msg
+
+
+def test_sim_link_never_replaces_a_file_it_did_not_make(tmp_path):
+    mine = tmp_path / "notes.txt"
+    mine.write_text("my notes")
+    assert "remove it or choose another path" in _sim_refuses(tmp_path, mine)
+    assert mine.read_text() == "my notes"
+    foreign = tmp_path / "u2d2"
+    foreign.symlink_to("/dev/null")  # the user's own link
+    _sim_refuses(tmp_path, foreign)
+    assert os.readlink(foreign) == "/dev/null"
+
+
+def test_sim_link_held_by_a_running_sim_is_refused_and_kept(tmp_path):
+    link = tmp_path / "doll"
+    first = Sim(tmp_path, "--link", str(link))
+    try:
+        assert "a running simulator" in _sim_refuses(tmp_path, link)
+        assert os.readlink(link) == first.port  # the second one left it alone, and exited
+        from dessin.doll.bus import Bus
+        with Bus(str(link), DOLL.baud_rate, retries=1) as bus:
+            assert bus.ping(1) == 1200  # still the first sim's doll
+    finally:
+        first.close()
+    assert not link.is_symlink()  # its maker removed it on exit
+    second = Sim(tmp_path, "--link", str(link))  # free again
+    second.close()
+
+
+def test_sim_replaces_the_link_a_killed_sim_left(tmp_path):
+    link = tmp_path / "doll"
+    killed = Sim(tmp_path, "--link", str(link))
+    killed.p.kill()
+    killed.p.wait(timeout=10)
+    assert link.is_symlink()  # SIGKILL: no chance to clean up
+    again = Sim(tmp_path, "--link", str(link))
+    try:
+        assert os.readlink(link) == again.port
+    finally:
+        again.close()
+
+
+def test_sim_link_to_a_folder_or_into_a_missing_folder_is_one_error_line(tmp_path):
+    assert "is a folder" in _sim_refuses(tmp_path, tmp_path)
+    assert "does not exist" in _sim_refuses(tmp_path, tmp_path / "missing" / "doll")
+
+
+def test_sim_help_and_readmes_name_every_control_command(tmp_path):
+    """The control channel takes plain-text commands: the help and both READMEs list every one."""
+    from dxlsim import Bus
+    from dxlsim.control import ControlChannel
+
+    commands = set(ControlChannel(Bus(), None).commands) | {"pose", "quit"}  # dessin sim adds pose
+    p, out, err = run_process(tmp_path, "sim", "--help")
+    assert p.wait(timeout=60) == 0
+    help_text = " ".join(out.rest().split())
+    assert "JSON-lines" not in help_text and "plain-text commands on stdin" in help_text
+    root = Path(__file__).resolve().parents[2]
+    sim_readme, readme = (root / "sim" / "README.md").read_text(), (root / "README.md").read_text()
+    for name in commands:
+        assert f"{name}" in help_text.split("sim/README.md")[0], name
+        assert f"| `{name}" in sim_readme, name
+        assert f"`{name}" in readme, name
+    for kind in ("corrupt", "drop", "delay", "missing", "model", "duplicate", "hwerror", "supply", "clear"):
+        assert f"| `{kind}" in sim_readme and f"`{kind}`" in readme, kind

@@ -86,6 +86,35 @@ def test_a_late_reply_is_flushed_not_taken_for_the_next_one(make_sim):
     assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT) == (1234, COMM_SUCCESS, 0)  # txPacket flushed it
 
 
+@pytest.mark.usefixtures("quick_timeouts")
+def test_a_late_reply_arrives_during_the_next_transaction(make_sim):
+    """What a careless host meets: the late status lands after it gave up and sent its next request."""
+    sim = bus_of(make_sim, n=1)
+    sim.bus.fault("delay", 0.05)  # the SDK gives up after ~34 ms; the reply comes at 50 ms
+    t0 = time.perf_counter()
+    assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT
+    assert time.perf_counter() - t0 < 0.05 and sim.port.getBytesAvailable() == 0  # nothing yet to flush
+    sim.servo(1).set_present_ticks(1500)  # the doll moved meanwhile
+    value, result, _ = sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)  # txPacket's flush found nothing
+    assert (value, result) == (1001, COMM_SUCCESS)  # the first request's late answer, taken as this one's
+    time.sleep(0.1)
+    assert sim.port.getBytesAvailable() > 0  # and this request's own answer follows
+
+
+def test_late_replies_in_one_sync_read_do_not_add_up(make_sim):
+    """Every reply 50 ms late: the read ends ~50 ms late, not 4 x 50 (the others wait behind, not after)."""
+    sim = bus_of(make_sim, n=4)
+    read = GroupSyncRead(sim.port, sim.ph, PRESENT, 4)
+    for i in (1, 2, 3, 4):
+        read.addParam(i)
+    sim.bus.fault("delay", 0.05)
+    t0 = time.perf_counter()
+    assert read.txRxPacket() == COMM_SUCCESS  # the fixtures' SDK waits ~200 ms a reply
+    elapsed = time.perf_counter() - t0
+    assert [read.getData(i, PRESENT, 4) for i in (1, 2, 3, 4)] == [1001, 1002, 1003, 1004]
+    assert 0.05 <= elapsed < 0.15
+
+
 def test_a_missing_servo_is_silent_and_breaks_a_sync_read(make_sim):
     sim = bus_of(make_sim, n=3)
     sim.bus.fault("missing", 2)
