@@ -6,7 +6,7 @@
    reading in which a servo has left its start. Between them: the board's
    debounce, the host seeing the new Press Count, the read, the optimizer,
    and the safe-motion set-up (Goal = Present, torque on, profile, goals).
-   Target: median under 1 s over the six scenarios.
+   Target: median 0.25 s or less over the six scenarios.
 2. Pose read-back rate: `dessin sim` as its own process, the host reading
    every servo and the board in one Sync Read and converting to ZXY, as
    many times as it can for ``--seconds``. Target: 50 Hz or more.
@@ -25,15 +25,14 @@ from dessin import atomic
 from dessin.doll import scene as doll_scene
 from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll
-from dessin.doll.search import BUDGETS
 from dessin.doll.history import History
 from dessin.doll.link import DollLink
 from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import DEFAULT_BUDGET, Session
+from dessin.doll.session import Session
 from dessin.doll.simulated import SimDoll
 
-PRESS_TO_MOTION_TARGET_S = 1.0
+PRESS_TO_MOTION_TARGET_S = 0.25  # issue 9: the NLP leaves the wait to the motion set-up
 READ_BACK_TARGET_HZ = 50.0
 
 
@@ -41,14 +40,13 @@ def register(sub) -> None:
     p = sub.add_parser("bench-doll", help="benchmark the doll loop: press to first motion, pose read-back rate")
     p.add_argument("--json", metavar="FILE", default="bench-doll.json", help="where to write the results (default bench-doll.json)")
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="default: all shipped")
-    p.add_argument("--budget", default=DEFAULT_BUDGET, choices=BUDGETS, help=f"optimizer effort (default {DEFAULT_BUDGET})")
     p.add_argument("--seconds", type=float, default=3.0, help="read-back measurement time")
     p.add_argument("--usb-latency-ms", type=float, default=0.0, metavar="MS",
                    help="the simulated U2D2's FTDI latency timer (Linux default 16; default 0: replies at once)")
     p.set_defaults(func=run)
 
 
-def press_to_motion(name: str, budget: str, history_path, usb_latency_ms: float = 0.0) -> dict:
+def press_to_motion(name: str, history_path, usb_latency_ms: float = 0.0) -> dict:
     doll = load_doll()
     with SimDoll(doll, usb_latency_ms=usb_latency_ms) as sim:
         sim.pose(load_pose(name).joints)
@@ -64,7 +62,7 @@ def press_to_motion(name: str, budget: str, history_path, usb_latency_ms: float 
                     sim.bus.press_button()
                 threading.Thread(target=press, daemon=True).start()
 
-        session = Session(link, History(history_path), doll_scene.resolve(name), budget=budget, log=log)
+        session = Session(link, History(history_path), doll_scene.resolve(name), log=log)
         try:
             report = session.run(once=True)[0]
         finally:
@@ -116,7 +114,7 @@ def run(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             print(f"  {name} ...", file=sys.stderr, flush=True)
-            rows.append(press_to_motion(name, args.budget, Path(tmp) / "history.jsonl", args.usb_latency_ms))
+            rows.append(press_to_motion(name, Path(tmp) / "history.jsonl", args.usb_latency_ms))
     rb = read_back(args.seconds, args.usb_latency_ms)
     times = [r["press_to_first_motion_s"] for r in rows if r["press_to_first_motion_s"] is not None]
     median = statistics.median(times) if times else float("nan")
@@ -126,14 +124,14 @@ def run(args) -> int:
         print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {s['read'] * 1000:5.0f} ms "
               f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:8.1f} {r['worst_arrival_error_deg']:6.2f} deg "
               f"{r['worst_hold_current_ma']:4.0f} mA")
-    ok1 = median < PRESS_TO_MOTION_TARGET_S
+    ok1 = median <= PRESS_TO_MOTION_TARGET_S
     ok2 = rb["hz"] >= READ_BACK_TARGET_HZ
     print(f"hold: the worst servo's Present Current holding the suggestion (Goal Current cap {rows[0]['goal_current_cap_ma']:.0f} mA)")
-    print(f"median press -> first motion: {median * 1000:.0f} ms (target < {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
+    print(f"median press -> first motion: {median * 1000:.0f} ms (target <= {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
     print(f"pose read-back over the pty ({rb['devices']} devices, two processes, USB latency {args.usb_latency_ms:g} ms): "
           f"{rb['hz']:.0f} Hz "
           f"(target >= {READ_BACK_TARGET_HZ:.0f} Hz: {'met' if ok2 else 'NOT met'})")
-    result = {"budget": args.budget, "usb_latency_ms": args.usb_latency_ms, "scenarios": rows, "median_press_to_first_motion_s": median,
+    result = {"usb_latency_ms": args.usb_latency_ms, "scenarios": rows, "median_press_to_first_motion_s": median,
               "press_to_first_motion_target_s": PRESS_TO_MOTION_TARGET_S, "read_back": rb,
               "read_back_target_hz": READ_BACK_TARGET_HZ}
     atomic.write_json(args.json, result)
