@@ -10,7 +10,6 @@ before the next. Prints a JSON summary on stdout.
 
 from __future__ import annotations
 
-import functools
 import json
 import sys
 from pathlib import Path
@@ -55,7 +54,7 @@ class Script:
         self.sent = []
         self.result: dict = {}
         start = standing(shoulder_l=(0, 10, -20), elbow_l=(0, 0, -40))
-        self.suggester = LiveSuggester(functools.partial(default_optimize, local_maxiter=3), auto=False)
+        self.suggester = LiveSuggester(default_optimize, auto=False)
         self.viewer = Viewer(StaticSource(start), suggester=self.suggester, on_send=self.sent.append,
                              size=(640, 480), vsync=False, save_path=str(out / "edited.json"))
         self.viewer.screenshot_dir = str(out)
@@ -191,7 +190,7 @@ class Script:
         r["sent_after_s"] = len(self.sent)
         self.key(glfw.KEY_O)
         yield
-        for _ in range(1500):  # the suggestion of the edited pose (a tiny budget, in a process)
+        for _ in range(1500):  # the suggestion of the edited pose (the real optimizer, in its process)
             snap = self.suggester.snapshot()
             if snap.suggestion is not None and snap.input is v.posing.current():
                 break
