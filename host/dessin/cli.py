@@ -25,6 +25,7 @@ COMMANDS = (
     "optimize",
     "bench",
     "statics",
+    "pose",
     "render",
     "export",
     "imports",
