@@ -42,8 +42,6 @@ def main(argv=None) -> int:
             board = None
             if args.button is not None:
                 board = make_button_board(None if args.factory else args.button, time.monotonic())
-                if board is None:
-                    raise ValueError("no button board: dxlsim.button_board is not installed")
             bus = Bus.from_models([(i, args.model) for i in range(1, args.servos + 1)], board=board, seed=args.seed,
                                   eeprom=eeprom, factory=args.factory)
     except (ValueError, RuntimeError, KeyError) as e:

@@ -105,8 +105,8 @@ class Bus:
     def from_doll(cls, path, *, button: bool = True, factory: bool = False, **kw) -> "Bus":  # kw: eeprom=, seed=, clock=
         """A bus from a doll description TOML: its ``[[servo]]`` (id, model) and ``[button]`` (id).
 
-        The button is :class:`dxlsim.button_board.ButtonBoard` when that module
-        is present (the firmware's C core); ``button=False`` leaves it out.
+        The button is :class:`dxlsim.button_board.ButtonBoard` (the firmware's
+        C core); ``button=False`` leaves it out.
         ``factory``: every device as shipped and still off the bus, waiting in
         ``unplugged`` for :meth:`plug` (servos: ID 1, the control table's
         defaults, i.e. 57600 bps and Return Delay Time 250; the board: blank
@@ -116,9 +116,8 @@ class Bus:
         bus = cls.from_models(servos, factory=factory, **kw)
         if button and button_id is not None:
             board = make_button_board(None if factory else button_id, bus.clock())
-            if board is not None:
-                (bus.unplugged.append if factory else bus.add)(board)
-                bus.doll_devices.append(board)
+            (bus.unplugged.append if factory else bus.add)(board)
+            bus.doll_devices.append(board)
         return bus
 
     def plug(self, slot: int | None = None) -> dict:
@@ -497,11 +496,8 @@ def make_button_board(dxl_id: int | None, now_s: float = 0.0):
     """The button board (dxlsim.button_board, the firmware's C core) with ID ``dxl_id``
     (None: as shipped, blank EEPROM).
 
-    Returns None when that module is absent (the firmware branch not merged);
-    raises its FirmwareBuildError when the C core cannot be built.
+    Raises its FirmwareBuildError when the C core cannot be built.
     """
-    try:
-        from dxlsim.button_board import ButtonBoard  # written on branch fw
-    except ImportError:
-        return None
+    from dxlsim.button_board import ButtonBoard  # ctypes and the build: only when a board is wanted
+
     return ButtonBoard(dxl_id, now_s=now_s)

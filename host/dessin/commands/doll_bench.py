@@ -23,14 +23,11 @@ import time
 
 from dessin import atomic
 from dessin.doll import scene as doll_scene
-from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll
 from dessin.doll.history import History
-from dessin.doll.link import DollLink
-from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import Session
-from dessin.doll.simulated import SimDoll
+
+# The simulator, the bus client and the session are imported where they run, so `--help` starts fast.
 
 PRESS_TO_MOTION_TARGET_S = 0.25  # issue 9: the NLP leaves the wait to the motion set-up
 READ_BACK_TARGET_HZ = 50.0
@@ -47,6 +44,11 @@ def register(sub) -> None:
 
 
 def press_to_motion(name: str, history_path, usb_latency_ms: float = 0.0) -> dict:
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.session import Session
+    from dessin.doll.simulated import SimDoll
+
     doll = load_doll()
     with SimDoll(doll, usb_latency_ms=usb_latency_ms) as sim:
         sim.pose(load_pose(name).joints)
@@ -82,6 +84,10 @@ def press_to_motion(name: str, history_path, usb_latency_ms: float = 0.0) -> dic
 
 def read_back(seconds: float, usb_latency_ms: float = 0.0) -> dict:
     """Pose read-backs per second against `dessin sim` running as a separate process."""
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.motion import configure
+
     doll = load_doll()
     sim = subprocess.Popen([sys.executable, "-m", "dessin", "sim", "--usb-latency-ms", str(usb_latency_ms)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
@@ -118,11 +124,11 @@ def run(args) -> int:
     rb = read_back(args.seconds, args.usb_latency_ms)
     times = [r["press_to_first_motion_s"] for r in rows if r["press_to_first_motion_s"] is not None]
     median = statistics.median(times) if times else float("nan")
-    print(f"{'scenario':<10} {'press->motion':>13} {'read':>8} {'optimize':>9} {'move':>8} {'torque -%':>9} {'arrival':>8} {'hold':>7}")
+    print(f"{'scenario':<10} {'press->motion':>13} {'read':>8} {'optimize':>9} {'move':>8} {'reduction':>9} {'arrival':>8} {'hold':>7}")
     for r in rows:
         s = r["stages_s"]
         print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {s['read'] * 1000:5.0f} ms "
-              f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:8.1f} {r['worst_arrival_error_deg']:6.2f} deg "
+              f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:9.1f} {r['worst_arrival_error_deg']:6.2f} deg "
               f"{r['worst_hold_current_ma']:4.0f} mA")
     ok1 = median <= PRESS_TO_MOTION_TARGET_S
     ok2 = rb["hz"] >= READ_BACK_TARGET_HZ

@@ -20,10 +20,15 @@ doll file's order (what `dessin setup` walks). Runs until stdin closes or
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.model.pose import load_pose
-from dessin.doll.simulated import SimDoll
+
+# dessin.doll.simulated (dxlsim, the bus client) is imported by run(), so `--help` starts fast.
+if TYPE_CHECKING:
+    from dessin.doll.simulated import SimDoll
 
 
 def register(sub) -> None:
@@ -70,6 +75,8 @@ def add_pose_commands(channel, sim: SimDoll) -> None:
 
 def run(args) -> int:
     from dxlsim.control import ControlChannel
+
+    from dessin.doll.simulated import SimDoll
 
     doll = load_doll(args.doll)
     if args.usb_latency_ms < 0:

@@ -4,13 +4,13 @@ The procedure (``dessin calibrate``), all with torque off. Each step checks
 that the user did what it asked (thresholds: data/calibration.toml) and asks
 again, at most ``attempts`` times, before the run stops with
 :class:`Aborted`, having written nothing:
-1. zero: the user holds the doll in the zero pose (DESIGN.md: standing, arms
+1. zero: the user holds the doll in the zero pose (docs/DESIGN.md: standing, arms
    at the sides, palms to the thighs); the readings must be steady (held
    still) and plausible (near the zero the file has); each servo's Present
    Position, reduced to a single turn, becomes ``zero_ticks``. Reduced
    because Present Position counts whole turns while torque is off and falls
    back to one turn at power-up, reboot, or torque-on in position mode
-   (NOTES.md): a turn count captured now would be wrong after the next
+   (docs/REFERENCE.md): a turn count captured now would be wrong after the next
    restart. ticks.py reduces every reading the same way.
 2. directions: for each joint the user makes named motions ("bend the left
    elbow"); the named servo must turn by a clear margin, and no other servo

@@ -27,7 +27,8 @@ the same motion:
    then lowered or raised so that its lowest point rests on the floor
    (z = 0). Floor contacts go on the feet that touch the mocap's floor (the
    lowest its ankles and toes reach in the clip) and on every body whose
-   lowest point lies within ``bvh.FLOOR_TOL`` of the floor.
+   lowest contact point lies within 3 cm of the floor
+   (``physics.constraints.floor_contacts``, as for the doll).
 """
 
 from __future__ import annotations
@@ -38,11 +39,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dessin.errors import UserError
-from dessin.formats.bvh import Skeleton, floor_contacts, world_positions
+from dessin.formats.bvh import Skeleton, world_positions
 from dessin.formats.landmarks import SIDES, only_child, spine_top, match, schemes, spine_chain
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose
+from dessin.physics.constraints import floor_contacts, lowest_heights
 from dessin.model.rotation import euler_zxy_from_matrix, matrix_from_euler_zxy
 
 ANALYSIS_FRAMES = 500  # frames sampled for the up axis, the scale and the floor
@@ -394,9 +396,8 @@ def _settle(model: BodyModel, src: Source, pose: Pose, lm: dict[str, np.ndarray]
         if gaps and min(gaps) < tol:
             feet.append(f"foot_{s}")
     fr = forward(model, pose.root_position, pose.root_rotation, pose.joints)
-    lowest = min(float(fr.point(model.body_index(b), np.array(list(pts.values())))[0, :, 2].min()) for b, pts in model.points.items())
-    pose.root_position = pose.root_position - np.array([0.0, 0.0, lowest])
-    near = {c.body for c in floor_contacts(model, pose)}
+    pose.root_position = pose.root_position - np.array([0.0, 0.0, min(lowest_heights(model, fr).values())])
+    near = {c.body for c in floor_contacts(model, fr)}  # heights above the lowest: the same after the shift
     return [Contact(body=b, normal=np.array([0.0, 0.0, 1.0])) for b in model.body_names if b in near or b in feet]
 
 

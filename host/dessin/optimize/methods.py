@@ -36,14 +36,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from dessin.model.body import BodyModel, default_model
+from dessin.physics.statics import CONTACT_MODELS
 from dessin.model.pose import Pose
 from dessin.optimize.nlp import MAX_ITER as NLP_MAX_ITER
 from dessin.optimize.search_space import SearchSpace, Space
 
-from threadpoolctl import ThreadpoolController
-
 METHODS = ("fast", "paper")
-CONTACT_MODELS = ("friction", "paper")
 BUDGETS = ("full", "quick")  # the paper method's (optimize(budget=...)); the fast method has one
 QUICK_PAPER_MAXITER = 60  # paper, quick budget: CMA-ES iterations
 
@@ -304,10 +302,12 @@ def optimize(
 _CONTROLLER: dict = {}
 
 
-def _blas_controller() -> ThreadpoolController:
+def _blas_controller():
     """threadpoolctl's view of the loaded BLAS libraries, made again only when casadi (and its
     libraries) has been loaded since: making it scans every loaded library, 2-3 ms a call
     once casadi is in, which was a tenth of a live-view step."""
+    from threadpoolctl import ThreadpoolController  # not at import: start-up time (bench-startup)
+
     key = "casadi" in sys.modules
     if key not in _CONTROLLER:
         _CONTROLLER[key] = ThreadpoolController()
