@@ -22,6 +22,7 @@ from dessin.errors import EXIT_USAGE, UserError
 COMMANDS = (
     "scenarios",
     "optimize",
+    "batch",
     "bench",
     "statics",
     "render",

@@ -1,0 +1,101 @@
+"""The same tasks on a Ray cluster: a local one, or the one at an address.
+
+Ray is an optional dependency (``pip install 'dessin[cluster]'``) and big, so
+it is imported here only, when ``--ray`` asks for it. Each task is the pool's
+:func:`~dessin.batch.worker.solve` as a Ray task of one CPU, so both give the
+same results. On a cluster every node needs dessin installed and the inputs
+at the same paths; the results come back here and are written here.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import secrets
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from dessin.batch.tasks import Task
+from dessin.batch.worker import Options, Outcome, solve
+from dessin.errors import UserError
+
+INSTALL_HINT = "pip install 'dessin[cluster]'"
+
+
+def import_ray():
+    """The ``ray`` module, or a :class:`UserError` saying how to get it."""
+    try:
+        import ray
+    except ImportError:
+        raise UserError(f"Ray is not installed; {INSTALL_HINT}", where="--ray") from None
+    return ray
+
+
+@contextmanager
+def connected(address: str | None, workers: int):
+    """This process connected to Ray: to the one it already is, or else to ``address``, or else to a
+    local Ray of ``workers`` CPUs of its own, without its dashboard, its logs in a temporary folder,
+    shut down and removed afterwards."""
+    ray = import_ray()
+    if ray.is_initialized():
+        yield ray
+        return
+    temp = tempfile.mkdtemp(prefix="dessin-ray-") if address is None else None
+    token = _own_token() if temp else None
+    try:
+        _init(ray, address, workers, temp)
+        yield ray
+    finally:
+        ray.shutdown()
+        if temp:
+            shutil.rmtree(temp, ignore_errors=True)
+        if token:
+            del os.environ["RAY_AUTH_TOKEN"]
+
+
+def run(tasks: list[Task], options: Options, workers: int, address: str | None = None) -> Iterator[Outcome]:
+    """Yield each task's outcome as it finishes on Ray (see :func:`connected`). Closing the iterator
+    early cancels what is left."""
+    if not tasks:
+        return
+    with connected(address, workers) as ray:
+        remote = ray.remote(num_cpus=1, max_retries=0)(solve)
+        pending = {remote.remote(t, options): t for t in tasks}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                task = pending.pop(done[0])
+                try:
+                    yield ray.get(done[0])
+                except ray.exceptions.RayError as e:  # the worker died, the node was lost
+                    yield Outcome(task, None, f"{task.label}: Ray could not run it ({type(e).__name__}); run again to retry")
+        finally:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+
+
+def _own_token() -> str | None:
+    """A fresh token for a local Ray of our own, unless the user configured one.
+
+    Ray authenticates its local processes with a token, and without one it
+    makes ~/.ray/auth_token: a file in the user's home for a cluster that
+    lives as long as this command. The workers inherit the variable.
+    """
+    if os.environ.get("RAY_AUTH_TOKEN") or os.environ.get("RAY_AUTH_TOKEN_PATH"):
+        return None
+    os.environ["RAY_AUTH_TOKEN"] = token = secrets.token_hex(32)
+    return token
+
+
+def _init(ray, address: str | None, workers: int, temp: str | None) -> None:
+    quiet = {"log_to_driver": False, "logging_level": logging.ERROR, "configure_logging": True}
+    try:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, _temp_dir=temp, **quiet)
+        else:
+            ray.init(address=address, **quiet)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        where = "--ray" if address is None else f"--ray {address}"
+        raise UserError(f"cannot start Ray: {str(e).splitlines()[0] if str(e) else type(e).__name__}", where=where) from None

@@ -1,0 +1,137 @@
+"""The batch throughput benchmark: poses per second on one worker, on all of them, and on a local Ray.
+
+The poses: the shipped scenarios, then each again with one joint turned 5
+degrees further per round (:func:`dessin.optimize.benchmark.edited`), so no
+two are the same. Each run is a whole ``dessin batch`` into an empty folder
+(pool start, loading, optimizing, checks, writes, summary), timed by the wall
+clock; one-worker and all-worker runs alternate, best of ``rounds`` each, so
+both see the same load. Then: a re-run over the finished folder (resume),
+and the same poses on a local Ray (its start-up timed apart, since a cluster
+is started once for many batches), whose objectives are compared with the
+pool's.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from dessin.batch import runner
+from dessin.batch.worker import Options
+from dessin.model.pose import load_pose, scenario_names
+from dessin.optimize.benchmark import edited
+
+
+def write_inputs(folder: Path, count: int) -> list[str]:
+    """``count`` distinct pose files in ``folder``, the scenarios first."""
+    names = scenario_names()
+    paths = []
+    for i in range(count):
+        pose = load_pose(names[i % len(names)])
+        for _ in range(i // len(names)):
+            pose = edited(pose)
+        path = folder / f"{names[i % len(names)]}-{i // len(names)}.json"
+        pose.save(path)
+        paths.append(str(path))
+    return paths
+
+
+def _timed(inputs, folder, workers, **kw) -> tuple[float, runner.Result]:
+    t0 = time.perf_counter()
+    result = runner.run(inputs, folder, Options(), workers=workers, progress=False, **kw)
+    return time.perf_counter() - t0, result
+
+
+def _rate(n: int, seconds: float) -> dict:
+    return {"seconds": seconds, "poses_per_second": n / seconds}
+
+
+def _max_relative(a: runner.Result, b: runner.Result) -> float:
+    """The largest relative difference of the two runs' objectives after, input by input."""
+    out = 0.0
+    for ra, rb in zip(a.rows, b.rows, strict=True):
+        x, y = ra["objective_after"], rb["objective_after"]
+        out = max(out, abs(x - y) / max(abs(x), abs(y), 1e-300))
+    return out
+
+
+def run(*, poses: int = 12, workers: int = 2, rounds: int = 2, ray: bool = True, progress=None) -> dict:
+    """Run the benchmark; returns the JSON-able results (see :func:`table`)."""
+    say = progress or (lambda m: None)
+    load_before = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="dessin-bench-batch-") as tmp:
+        tmp = Path(tmp)
+        (tmp / "in").mkdir()
+        inputs = write_inputs(tmp / "in", poses)
+        one, many = [], []
+        for r in range(rounds):
+            say(f"round {r + 1}/{rounds}: 1 worker, then {workers}")
+            one.append(_timed(inputs, tmp / f"one-{r}", 1))
+            many.append(_timed(inputs, tmp / f"many-{r}", workers))
+        first_s, pool_result = min(many, key=lambda m: m[0])
+        resume_s, _ = _timed(inputs, tmp / f"many-{many.index((first_s, pool_result))}", workers)
+        t1, tn = min(s for s, _ in one), first_s
+        results = {
+            "poses": poses,
+            "workers": workers,
+            "rounds": rounds,
+            "cores": os.cpu_count(),
+            "load_average_before": list(load_before),
+            "one_worker": _rate(poses, t1),
+            "all_workers": _rate(poses, tn),
+            "speedup": t1 / tn,
+            "scaling_efficiency": t1 / tn / workers,
+            "resume_seconds": resume_s,
+            "resume_fraction_of_first_run": resume_s / tn,
+            "failed": pool_result.failed,
+        }
+        if ray:
+            results["ray"] = _ray(inputs, tmp, workers, rounds, pool_result, say)
+    results["load_average_after"] = list(os.getloadavg())
+    return results
+
+
+def _ray(inputs, tmp: Path, workers: int, rounds: int, pool_result: runner.Result, say) -> dict:
+    from dessin.batch import cluster
+
+    say(f"local Ray of {workers} CPUs")
+    t0 = time.perf_counter()
+    with cluster.connected(None, workers):
+        start_s = time.perf_counter() - t0
+        runs = [_timed(inputs, tmp / f"ray-{r}", workers, ray=True) for r in range(rounds)]
+    seconds, result = min(runs, key=lambda m: m[0])
+    return {
+        "start_seconds": start_s,
+        **_rate(len(inputs), seconds),
+        "first_run_seconds": runs[0][0],
+        "max_relative_objective_difference_to_pool": _max_relative(result, pool_result),
+        "failed": result.failed,
+    }
+
+
+def table(results: dict) -> str:
+    """The results as a table for people."""
+    n, w = results["poses"], results["workers"]
+    lines = [
+        f"dessin batch throughput: {n} poses, fast method, best of {results['rounds']} runs; "
+        f"load average before {results['load_average_before'][0]:.2f}, after {results['load_average_after'][0]:.2f}",
+        f"{'run':<24}{'seconds':>9}{'poses/s':>9}{'speedup':>9}{'efficiency':>11}",
+        f"{'pool, 1 worker':<24}{results['one_worker']['seconds']:>9.2f}{results['one_worker']['poses_per_second']:>9.2f}"
+        f"{1.0:>9.2f}{1.0:>11.2f}",
+        f"{f'pool, {w} workers':<24}{results['all_workers']['seconds']:>9.2f}{results['all_workers']['poses_per_second']:>9.2f}"
+        f"{results['speedup']:>9.2f}{results['scaling_efficiency']:>11.2f}",
+    ]
+    if "ray" in results:
+        ray = results["ray"]
+        speedup = ray["poses_per_second"] / results["one_worker"]["poses_per_second"]
+        lines.append(f"{f'local Ray, {w} CPUs':<24}{ray['seconds']:>9.2f}{ray['poses_per_second']:>9.2f}"
+                     f"{speedup:>9.2f}{speedup / w:>11.2f}")
+    lines.append(f"re-run over the finished folder: {results['resume_seconds']:.3f} s "
+                 f"({100 * results['resume_fraction_of_first_run']:.1f} % of the {w}-worker run)")
+    if "ray" in results:
+        ray = results["ray"]
+        lines.append(f"Ray: start-up {ray['start_seconds']:.2f} s (apart), first batch {ray['first_run_seconds']:.2f} s; "
+                     f"objectives vs the pool: max relative difference {ray['max_relative_objective_difference_to_pool']:.1e}")
+    return "\n".join(lines)

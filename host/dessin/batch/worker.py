@@ -1,0 +1,93 @@
+"""One task, start to end, in whatever process runs it (a pool worker, a Ray worker).
+
+The result travels back to the process that writes the files, so a Ray
+worker on another machine needs the inputs (at the same path) but never
+writes anywhere. Every failure of the task becomes its result: one input
+that cannot be read or optimized must not stop the others.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from dessin.batch.tasks import Task, is_bvh
+from dessin.errors import UserError
+
+
+@dataclass(frozen=True)
+class Options:
+    """How every task is optimized (the ``dessin optimize`` options)."""
+
+    method: str = "fast"
+    contact_model: str = "friction"
+    seed: int = 0
+    maxiter: int | None = None  # paper method's iteration limit; None: its default
+
+
+@dataclass
+class Outcome:
+    task: Task
+    pose: dict | None  # the suggestion as a pose document, its report included
+    error: str | None  # why the task failed, naming its input
+
+
+def _load(task: Task):
+    if is_bvh(task.input):
+        from dessin.formats import bvh
+
+        return bvh.load(task.input, frame=task.frame)
+    from dessin.model.pose import load_pose
+
+    return load_pose(task.input)
+
+
+def _suggest(task: Task, options: Options):
+    from dessin.optimize.feasibility import checks
+    from dessin.optimize.methods import PaperSettings, optimize
+    from dessin.optimize.objective import Problem
+
+    pose = _load(task)
+    if not pose.contacts:
+        raise UserError("no contacts, so nothing holds the body up; add one (see dessin optimize)", where=task.label)
+    settings = PaperSettings(maxiter=options.maxiter) if options.maxiter else None
+    out = optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
+                   paper_settings=settings)
+    out.report["feasibility"] = checks(Problem(pose, contact_model=options.contact_model), out)
+    return out
+
+
+def _blas_threads() -> int:
+    return max((lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"), default=1)
+
+
+def solve(task: Task, options: Options) -> Outcome:
+    """The suggestion for ``task`` with its report, or why there is none."""
+    t0 = time.perf_counter()
+    try:
+        # Each worker gets one core; BLAS threads would only fight over it (the matrices are small).
+        with threadpool_limits(limits=1, user_api="blas"):
+            out = _suggest(task, options)
+            blas_threads = _blas_threads()
+    except UserError as e:
+        return Outcome(task, None, _naming(task, str(e)))
+    except Exception as e:  # a bug, but still only this input's: report it and go on
+        return Outcome(task, None, f"{task.label}: {type(e).__name__}: {e}")
+    out.report["batch"] = {
+        "input": task.input,
+        "frame": task.frame,
+        "seconds": time.perf_counter() - t0,
+        "blas_threads": blas_threads,
+    }
+    return Outcome(task, out.to_dict(), None)
+
+
+def _naming(task: Task, message: str) -> str:
+    """``message`` led by the task's label (a UserError names the file, not the frame)."""
+    for where in (task.label, task.input):
+        if message.startswith(where + ": "):
+            message = message[len(where) + 2:]
+            break
+    return f"{task.label}: {message}"
