@@ -201,3 +201,11 @@ def test_ray_missing_says_how_to_get_it(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == ["dessin: error: --ray: Ray is not installed; pip install 'dessin[cluster]'"]
     assert not out.exists()
+
+
+def test_an_output_that_is_a_file_is_refused(tmp_path, capsys):
+    (tmp_path / "results").write_text("not a folder")
+    assert main(["batch", "pose1", "-o", str(tmp_path / "results")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [f"dessin: error: {tmp_path / 'results'}: is a file; give a folder for the results"]
+    assert (tmp_path / "results").read_text() == "not a folder"

@@ -36,6 +36,8 @@ class Result:
 
 def prepare_folder(folder: Path) -> None:
     """Create the output folder if need be; a :class:`UserError` if it cannot be written."""
+    if folder.exists() and not folder.is_dir():
+        raise UserError("is a file; give a folder for the results", where=str(folder))
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:

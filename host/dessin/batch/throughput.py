@@ -60,6 +60,10 @@ def _max_relative(a: runner.Result, b: runner.Result) -> float:
 def run(*, poses: int = 12, workers: int = 2, rounds: int = 2, ray: bool = True, progress=None) -> dict:
     """Run the benchmark; returns the JSON-able results (see :func:`table`)."""
     say = progress or (lambda m: None)
+    if ray:
+        from dessin.batch.cluster import import_ray
+
+        import_ray()  # before the pool runs: without Ray, say so at once
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="dessin-bench-batch-") as tmp:
         tmp = Path(tmp)
