@@ -9,7 +9,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from dessin.batch.tasks import Task
-from dessin.batch.worker import Options, Outcome, solve
+from dessin.batch.worker import Options, Outcome, preload, solve
 
 
 def default_workers() -> int:
@@ -33,6 +33,7 @@ def run(tasks: list[Task], options: Options, workers: int) -> Iterator[Outcome]:
     """Yield each task's outcome as it finishes. Closing the iterator early stops the workers at once."""
     if not tasks:
         return
+    preload()
     executor = ProcessPoolExecutor(max_workers=min(workers, len(tasks)), initializer=_worker_start)
     pending = {executor.submit(solve, t, options): t for t in tasks}
     try:

@@ -5,7 +5,8 @@ degrees further per round (:func:`dessin.optimize.benchmark.edited`), so no
 two are the same. Each run is a whole ``dessin batch`` into an empty folder
 (pool start, loading, optimizing, checks, writes, summary), timed by the wall
 clock; one-worker and all-worker runs alternate, best of ``rounds`` each, so
-both see the same load. Then: a re-run over the finished folder (resume),
+both see the same load (the imports are done before the first, as every run
+in one process shares them). Then: a re-run over the finished folder (resume),
 and the same poses on a local Ray (its start-up timed apart, since a cluster
 is started once for many batches), whose objectives are compared with the
 pool's.
@@ -19,7 +20,7 @@ import time
 from pathlib import Path
 
 from dessin.batch import runner
-from dessin.batch.worker import Options
+from dessin.batch.worker import Options, preload
 from dessin.model.pose import load_pose, scenario_names
 from dessin.optimize.benchmark import edited
 
@@ -64,6 +65,7 @@ def run(*, poses: int = 12, workers: int = 2, rounds: int = 2, ray: bool = True,
         from dessin.batch.cluster import import_ray
 
         import_ray()  # before the pool runs: without Ray, say so at once
+    preload()
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="dessin-bench-batch-") as tmp:
         tmp = Path(tmp)

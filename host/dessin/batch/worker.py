@@ -59,6 +59,14 @@ def _suggest(task: Task, options: Options):
     return out
 
 
+def preload() -> None:
+    """Import what :func:`solve` needs, so forked workers share one import instead of each doing its own."""
+    import dessin.formats.bvh  # noqa: F401
+    import dessin.optimize.feasibility  # noqa: F401
+    import dessin.optimize.methods  # noqa: F401
+    import dessin.optimize.objective  # noqa: F401
+
+
 def _blas_threads() -> int:
     return max((lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"), default=1)
 
