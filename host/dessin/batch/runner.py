@@ -61,14 +61,7 @@ def run(inputs: list[str], folder: Path, options: Options, *, workers: int, ever
         import_ray()  # before any work: without Ray, say so at once
     prepare_folder(folder)
     tasks, unreadable = expand(inputs, every)
-    rows: dict[Task, dict] = {}
-    pending = []
-    for task in tasks:
-        report = finished(folder / task.output)
-        if report is None:
-            pending.append(task)
-        else:
-            rows[task] = summary.row(task, report, resumed=True)
+    rows, pending = _earlier(tasks, folder)
     for bad in unreadable:
         say(f"dessin: failed: {bad.reason}")
         rows[Task(bad.input, None, "")] = summary.row(Task(bad.input, None, ""), None, error=bad.reason)
@@ -84,6 +77,18 @@ def run(inputs: list[str], folder: Path, options: Options, *, workers: int, ever
     settings = {**asdict(options), "every": every, "executor": "ray" if ray else "pool", "workers": workers}
     paths = summary.write(folder, ordered, settings)
     return Result(ordered, paths, len(pending))
+
+
+def _earlier(tasks: list[Task], folder: Path) -> tuple[dict[Task, dict], list[Task]]:
+    """The summary rows of the tasks an earlier run finished, and the tasks still to do."""
+    rows, pending = {}, []
+    for task in tasks:
+        report = finished(folder / task.output)
+        if report is None:
+            pending.append(task)
+        else:
+            rows[task] = summary.row(task, report, resumed=True)
+    return rows, pending
 
 
 def _outcomes(tasks: list[Task], options: Options, workers: int, ray: bool, address: str | None):

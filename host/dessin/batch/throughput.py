@@ -45,8 +45,11 @@ def _timed(inputs, folder, workers, **kw) -> tuple[float, runner.Result]:
     return time.perf_counter() - t0, result
 
 
-def _rate(n: int, seconds: float) -> dict:
-    return {"seconds": seconds, "poses_per_second": n / seconds}
+def _rate(n: int, seconds: float, result: runner.Result) -> dict:
+    """Wall time and rate; ``task_seconds``: the tasks' own times added up (more than the
+    one-worker run's when the workers slow each other down or other work takes the cores)."""
+    return {"seconds": seconds, "poses_per_second": n / seconds,
+            "task_seconds": sum(r["seconds"] for r in result.rows if r["seconds"] is not None)}
 
 
 def _max_relative(a: runner.Result, b: runner.Result) -> float:
@@ -76,17 +79,16 @@ def run(*, poses: int = 12, workers: int = 2, rounds: int = 2, ray: bool = True,
             say(f"round {r + 1}/{rounds}: 1 worker, then {workers}")
             one.append(_timed(inputs, tmp / f"one-{r}", 1))
             many.append(_timed(inputs, tmp / f"many-{r}", workers))
-        first_s, pool_result = min(many, key=lambda m: m[0])
-        resume_s, _ = _timed(inputs, tmp / f"many-{many.index((first_s, pool_result))}", workers)
-        t1, tn = min(s for s, _ in one), first_s
+        (t1, one_result), (tn, pool_result) = min(one, key=lambda m: m[0]), min(many, key=lambda m: m[0])
+        resume_s, _ = _timed(inputs, tmp / f"many-{many.index((tn, pool_result))}", workers)
         results = {
             "poses": poses,
             "workers": workers,
             "rounds": rounds,
             "cores": os.cpu_count(),
             "load_average_before": list(load_before),
-            "one_worker": _rate(poses, t1),
-            "all_workers": _rate(poses, tn),
+            "one_worker": _rate(poses, t1, one_result),
+            "all_workers": _rate(poses, tn, pool_result),
             "speedup": t1 / tn,
             "scaling_efficiency": t1 / tn / workers,
             "resume_seconds": resume_s,
@@ -110,7 +112,7 @@ def _ray(inputs, tmp: Path, workers: int, rounds: int, pool_result: runner.Resul
     seconds, result = min(runs, key=lambda m: m[0])
     return {
         "start_seconds": start_s,
-        **_rate(len(inputs), seconds),
+        **_rate(len(inputs), seconds, result),
         "first_run_seconds": runs[0][0],
         "max_relative_objective_difference_to_pool": _max_relative(result, pool_result),
         "failed": result.failed,
@@ -123,17 +125,16 @@ def table(results: dict) -> str:
     lines = [
         f"dessin batch throughput: {n} poses, fast method, best of {results['rounds']} runs; "
         f"load average before {results['load_average_before'][0]:.2f}, after {results['load_average_after'][0]:.2f}",
-        f"{'run':<24}{'seconds':>9}{'poses/s':>9}{'speedup':>9}{'efficiency':>11}",
-        f"{'pool, 1 worker':<24}{results['one_worker']['seconds']:>9.2f}{results['one_worker']['poses_per_second']:>9.2f}"
-        f"{1.0:>9.2f}{1.0:>11.2f}",
-        f"{f'pool, {w} workers':<24}{results['all_workers']['seconds']:>9.2f}{results['all_workers']['poses_per_second']:>9.2f}"
-        f"{results['speedup']:>9.2f}{results['scaling_efficiency']:>11.2f}",
+        f"{'run':<24}{'seconds':>9}{'poses/s':>9}{'speedup':>9}{'efficiency':>11}{'task s':>9}",
     ]
+    one = results["one_worker"]
+    runs = [("pool, 1 worker", one, 1), (f"pool, {w} workers", results["all_workers"], w)]
     if "ray" in results:
-        ray = results["ray"]
-        speedup = ray["poses_per_second"] / results["one_worker"]["poses_per_second"]
-        lines.append(f"{f'local Ray, {w} CPUs':<24}{ray['seconds']:>9.2f}{ray['poses_per_second']:>9.2f}"
-                     f"{speedup:>9.2f}{speedup / w:>11.2f}")
+        runs.append((f"local Ray, {w} CPUs", results["ray"], w))
+    for name, r, k in runs:
+        speedup = r["poses_per_second"] / one["poses_per_second"]
+        lines.append(f"{name:<24}{r['seconds']:>9.2f}{r['poses_per_second']:>9.2f}{speedup:>9.2f}{speedup / k:>11.2f}"
+                     f"{r['task_seconds']:>9.2f}")
     lines.append(f"re-run over the finished folder: {results['resume_seconds']:.3f} s "
                  f"({100 * results['resume_fraction_of_first_run']:.1f} % of the {w}-worker run)")
     if "ray" in results:
