@@ -49,6 +49,14 @@ def _group(pgid: int) -> list[int]:
     return members
 
 
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for its parent to collect it has ended)."""
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
 @pytest.fixture(scope="module")
 def twelve(tmp_path_factory):
     """Twelve distinct pose files: the six scenarios, then each with a shoulder turned 5 degrees."""
@@ -148,7 +156,7 @@ def test_ctrl_c_stops_the_workers_and_loses_nothing(twelve, tmp_path):
     assert proc.stderr.read() == "dessin: interrupted\n"
     assert len(members) == 3  # the command and its two workers ...
     time.sleep(0.2)
-    assert not [m for m in members if os.path.exists(f"/proc/{m}")]  # ... all gone
+    assert not [m for m in members if _alive(m)]  # ... all gone
     kept = _outputs(out)
     assert 1 <= len(kept) < 12
     assert all("report" in doc for doc in kept.values())  # whole files only
@@ -209,3 +217,24 @@ def test_an_output_that_is_a_file_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.strip().splitlines() == [f"dessin: error: {tmp_path / 'results'}: is a file; give a folder for the results"]
     assert (tmp_path / "results").read_text() == "not a folder"
+
+
+def test_workers_end_when_the_batch_is_killed(twelve, tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([*DESSIN, "batch", *twelve, "-o", str(out), "--workers", "2"],
+                            start_new_session=True, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not _outputs(out) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    workers = [m for m in _group(proc.pid) if m != proc.pid]
+    assert len(workers) == 2
+    proc.kill()  # no finally runs: a crash
+    proc.wait()
+    deadline = time.monotonic() + 10
+    while [w for w in workers if _alive(w)] and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = [w for w in workers if _alive(w)]
+    for w in left:  # do not leave them running when the test fails
+        os.kill(w, signal.SIGKILL)
+    assert not left
+    assert all("report" in doc for doc in _outputs(out).values())

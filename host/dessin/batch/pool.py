@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import os
 import signal
+import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from dessin.batch.tasks import Task
 from dessin.batch.worker import Options, Outcome, preload, solve
+
+
+PARENT_CHECK_S = 0.5  # how often a worker looks whether the batch that started it is still there
 
 
 def default_workers() -> int:
@@ -27,6 +32,15 @@ def _worker_start() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, signal.SIG_DFL)
+    threading.Thread(target=_end_with_parent, args=(os.getppid(),), daemon=True).start()
+
+
+def _end_with_parent(parent: int) -> None:
+    """End this worker when its parent is gone (killed, crashed): nobody would take its results,
+    and it would wait for work forever (it holds its own end of the task queue open)."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_CHECK_S)
+    os._exit(1)
 
 
 def run(tasks: list[Task], options: Options, workers: int) -> Iterator[Outcome]:
