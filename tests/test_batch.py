@@ -107,6 +107,14 @@ def test_a_rerun_does_only_what_is_missing(pool_run, twelve):
     assert [r["resumed"] for r in result.rows] == [i not in (3, 7) for i in range(12)]
 
 
+def test_a_rerun_with_other_options_does_everything_again(tmp_path):
+    first = runner.run(["pose5", "pose6"], tmp_path, Options(), workers=2, progress=False)
+    again = runner.run(["pose5", "pose6"], tmp_path, Options(seed=1), workers=2, progress=False)
+    assert (first.submitted, again.submitted) == (2, 2)
+    assert [r["resumed"] for r in again.rows] == [False, False]
+    assert all(d["report"]["seed"] == 1 for d in _outputs(tmp_path).values())
+
+
 def test_failing_inputs_are_reported_and_the_rest_done(tmp_path, capsys):
     frames = [load_pose(name) for name in ("pose3", "pose5", "pose3")]
     (tmp_path / "walk.bvh").write_text(bvh.dumps(frames))

@@ -61,7 +61,7 @@ def run(inputs: list[str], folder: Path, options: Options, *, workers: int, ever
         import_ray()  # before any work: without Ray, say so at once
     prepare_folder(folder)
     tasks, unreadable = expand(inputs, every)
-    rows, pending = _earlier(tasks, folder)
+    rows, pending = _earlier(tasks, folder, asdict(options))
     for bad in unreadable:
         say(f"dessin: failed: {bad.reason}")
         rows[Task(bad.input, None, "")] = summary.row(Task(bad.input, None, ""), None, error=bad.reason)
@@ -79,11 +79,11 @@ def run(inputs: list[str], folder: Path, options: Options, *, workers: int, ever
     return Result(ordered, paths, len(pending))
 
 
-def _earlier(tasks: list[Task], folder: Path) -> tuple[dict[Task, dict], list[Task]]:
-    """The summary rows of the tasks an earlier run finished, and the tasks still to do."""
+def _earlier(tasks: list[Task], folder: Path, options: dict) -> tuple[dict[Task, dict], list[Task]]:
+    """The summary rows of the tasks an earlier run finished with ``options``, and the tasks still to do."""
     rows, pending = {}, []
     for task in tasks:
-        report = finished(folder / task.output)
+        report = finished(folder / task.output, options)
         if report is None:
             pending.append(task)
         else:

@@ -85,15 +85,18 @@ def _check_unique(tasks: list[Task]) -> None:
         seen[t.output] = t.label
 
 
-def finished(path: Path) -> dict | None:
-    """The report of an output an earlier run wrote, or None if it must be (re)done.
+def finished(path: Path, options: dict) -> dict | None:
+    """The report of an output an earlier run wrote with these ``options``, or None if it must be (re)done.
 
     Outputs are written atomically, so one that exists is whole; one that does
-    not read as a suggestion (edited by hand, say) is done again.
+    not read as a suggestion (edited by hand, say), or was made with other
+    options (another method, seed, ...), is done again.
     """
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
     report = doc.get("report") if isinstance(doc, dict) else None
-    return report if isinstance(report, dict) and "batch" in report else None
+    if not isinstance(report, dict) or not isinstance(report.get("batch"), dict):
+        return None
+    return report if report["batch"].get("options") == options else None

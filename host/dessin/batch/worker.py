@@ -9,7 +9,7 @@ that cannot be read or optimized must not stop the others.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 from threadpoolctl import threadpool_info, threadpool_limits
 
@@ -88,6 +88,7 @@ def solve(task: Task, options: Options) -> Outcome:
         "frame": task.frame,
         "seconds": time.perf_counter() - t0,
         "blas_threads": blas_threads,
+        "options": asdict(options),  # a re-run with other options does the task again
     }
     return Outcome(task, out.to_dict(), None)
 
