@@ -15,9 +15,10 @@ from pathlib import Path
 
 from dessin import atomic
 from dessin.batch.tasks import SUMMARY_NAMES, Task
+from dessin.optimize import feasibility
 
-CHECKS = ("feasible", "contacts_held", "no_pulling", "in_friction_cones", "residual_ok")
-FIGURES = ("contact_drift_m", "min_normal_force_n", "max_tangential_excess_n", "residual_force_n", "residual_moment_nm")
+CHECKS = ("feasible", *feasibility.CHECKS)
+FIGURES = tuple(feasibility.LIMITS)
 COLUMNS = ("input", "frame", "output", "status", "resumed", "objective_before", "objective_after",
            "torque_reduction_pct", *CHECKS, *FIGURES, "seconds", "error")
 
