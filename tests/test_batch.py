@@ -79,7 +79,8 @@ def test_twelve_poses_on_two_workers_give_twelve_suggestions(pool_run, twelve):
     for name, doc in outputs.items():
         report = doc["report"]
         assert report["objective_after"] < report["objective_before"], name
-        assert report["batch"]["blas_threads"] == 1, name  # one BLAS thread per worker
+        assert report["batch"]["blas_threads"] == 1, name  # one BLAS thread per worker ...
+        assert 0 < report["batch"]["cpu_seconds"] <= 1.1 * report["batch"]["seconds"] + 0.05, name  # ... and no more
         source = load_pose(report["batch"]["input"])
         assert doc["contacts"] == source.to_dict()["contacts"]  # the input's scene, kept
     with open(out / "summary.csv", newline="") as f:

@@ -4,7 +4,7 @@ A row is read from the output file's report (so inputs an earlier run
 finished appear as they were, ``resumed`` true) or, for a failed task, its
 error. Figures: objective (T + D + Q) before and after, joint-torque
 reduction, the physical checks of :mod:`dessin.optimize.feasibility`, and the
-seconds the task took in its worker (load, optimize, checks).
+seconds the task took in its worker (load, optimize, checks), wall clock and CPU.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from dessin.optimize import feasibility
 CHECKS = ("feasible", *feasibility.CHECKS)
 FIGURES = tuple(feasibility.LIMITS)
 COLUMNS = ("input", "frame", "output", "status", "resumed", "objective_before", "objective_after",
-           "torque_reduction_pct", *CHECKS, *FIGURES, "seconds", "error")
+           "torque_reduction_pct", *CHECKS, *FIGURES, "seconds", "cpu_seconds", "error")
 
 
 def row(task: Task, report: dict | None, *, resumed: bool = False, error: str | None = None) -> dict:
@@ -37,6 +37,7 @@ def row(task: Task, report: dict | None, *, resumed: bool = False, error: str | 
         objective_after=report.get("objective_after"),
         torque_reduction_pct=report.get("torque_reduction_pct"),
         seconds=report.get("batch", {}).get("seconds"),
+        cpu_seconds=report.get("batch", {}).get("cpu_seconds"),
         **{k: feasibility.get(k) for k in (*CHECKS, *FIGURES)},
     )
     return out

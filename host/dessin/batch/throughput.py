@@ -46,10 +46,12 @@ def _timed(inputs, folder, workers, **kw) -> tuple[float, runner.Result]:
 
 
 def _rate(n: int, seconds: float, result: runner.Result) -> dict:
-    """Wall time and rate; ``task_seconds``: the tasks' own times added up (more than the
-    one-worker run's when the workers slow each other down or other work takes the cores)."""
+    """Wall time and rate; ``task_seconds`` / ``task_cpu_seconds``: the tasks' own wall and CPU
+    times added up. Wall above CPU: other work took the cores; CPU above the one-worker run's:
+    the workers slow each other down (shared caches, memory)."""
     return {"seconds": seconds, "poses_per_second": n / seconds,
-            "task_seconds": sum(r["seconds"] for r in result.rows if r["seconds"] is not None)}
+            "task_seconds": sum(r["seconds"] or 0.0 for r in result.rows),
+            "task_cpu_seconds": sum(r["cpu_seconds"] or 0.0 for r in result.rows)}
 
 
 def _max_relative(a: runner.Result, b: runner.Result) -> float:
@@ -125,7 +127,7 @@ def table(results: dict) -> str:
     lines = [
         f"dessin batch throughput: {n} poses, fast method, best of {results['rounds']} runs; "
         f"load average before {results['load_average_before'][0]:.2f}, after {results['load_average_after'][0]:.2f}",
-        f"{'run':<24}{'seconds':>9}{'poses/s':>9}{'speedup':>9}{'efficiency':>11}{'task s':>9}",
+        f"{'run':<24}{'seconds':>9}{'poses/s':>9}{'speedup':>9}{'efficiency':>11}{'task s':>9}{'task cpu s':>11}",
     ]
     one = results["one_worker"]
     runs = [("pool, 1 worker", one, 1), (f"pool, {w} workers", results["all_workers"], w)]
@@ -134,7 +136,7 @@ def table(results: dict) -> str:
     for name, r, k in runs:
         speedup = r["poses_per_second"] / one["poses_per_second"]
         lines.append(f"{name:<24}{r['seconds']:>9.2f}{r['poses_per_second']:>9.2f}{speedup:>9.2f}{speedup / k:>11.2f}"
-                     f"{r['task_seconds']:>9.2f}")
+                     f"{r['task_seconds']:>9.2f}{r['task_cpu_seconds']:>11.2f}")
     lines.append(f"re-run over the finished folder: {results['resume_seconds']:.3f} s "
                  f"({100 * results['resume_fraction_of_first_run']:.1f} % of the {w}-worker run)")
     if "ray" in results:

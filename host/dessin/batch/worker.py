@@ -73,7 +73,7 @@ def _blas_threads() -> int:
 
 def solve(task: Task, options: Options) -> Outcome:
     """The suggestion for ``task`` with its report, or why there is none."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         # Each worker gets one core; BLAS threads would only fight over it (the matrices are small).
         with threadpool_limits(limits=1, user_api="blas"):
@@ -87,6 +87,7 @@ def solve(task: Task, options: Options) -> Outcome:
         "input": task.input,
         "frame": task.frame,
         "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,  # below seconds when other work takes the core
         "blas_threads": blas_threads,
         "options": asdict(options),  # a re-run with other options does the task again
     }
