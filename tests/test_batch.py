@@ -25,8 +25,9 @@ from dessin.batch import runner
 from dessin.batch.throughput import write_inputs
 from dessin.batch.worker import Options
 from dessin.cli import main
-from dessin.formats import bvh
 from dessin.model.pose import load_pose
+
+from mocap_writer import Convention, write
 
 DESSIN = [sys.executable, "-m", "dessin"]
 
@@ -118,7 +119,7 @@ def test_a_rerun_with_other_options_does_everything_again(tmp_path):
 
 def test_failing_inputs_are_reported_and_the_rest_done(tmp_path, capsys):
     frames = [load_pose(name) for name in ("pose3", "pose5", "pose3")]
-    (tmp_path / "walk.bvh").write_text(bvh.dumps(frames))
+    (tmp_path / "walk.bvh").write_text(write(frames, Convention("mixamo", "ZYX", "cm", "Y", "T")))  # a mocap tool's file
     (tmp_path / "broken.bvh").write_text("HIERARCHY\nROOT pelvis\n")
     (tmp_path / "floating.json").write_text(json.dumps({"format": "dessin.pose/1", "root": {"position": [0, 0, 1]}}))
     inputs = ["pose5", str(tmp_path / "missing.json"), str(tmp_path / "walk.bvh"), str(tmp_path / "broken.bvh"),

@@ -12,7 +12,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from dessin.errors import UserError, cannot_read
+from dessin.errors import UserError
 
 SUMMARY_NAMES = ("summary.csv", "summary.json")  # written beside the outputs, so no input may take them
 
@@ -41,21 +41,10 @@ def is_bvh(source: str) -> bool:
     return Path(source).suffix.lower() == ".bvh"
 
 
-def bvh_frame_count(path: str) -> int:
-    """How many MOTION frames the file holds (a :class:`UserError` if it cannot be read)."""
-    from dessin.formats import bvh
-
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise UserError("no such file", where=path) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise UserError(cannot_read(e), where=path) from None
-    return len(bvh.parse(text, where=path)[2])
-
-
 def expand(inputs: list[str], every: int = 1) -> tuple[list[Task], list[Unreadable]]:
     """The tasks of ``inputs`` in order, and the inputs that give none."""
+    from dessin.formats import bvh
+
     if every < 1:
         raise UserError(f"must be 1 or more, got {every}", where="--every")
     tasks, unreadable = [], []
@@ -65,7 +54,7 @@ def expand(inputs: list[str], every: int = 1) -> tuple[list[Task], list[Unreadab
             tasks.append(Task(source, None, f"{stem}.json"))
             continue
         try:
-            count = bvh_frame_count(source)
+            count = bvh.frame_count(source)
         except UserError as e:
             unreadable.append(Unreadable(source, str(e)))
             continue
