@@ -30,6 +30,7 @@ COMMANDS = (
     "imports",
     "view",
     "doll",
+    "bringup",
     "sim",
     "demo",
     "doll_bench",

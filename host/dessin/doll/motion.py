@@ -3,7 +3,8 @@
 The sequence of :func:`move`:
 1. with torque off, each servo is set up (:func:`configure`): Return Delay
    Time 0, current-based position mode (XL330; extended position for XL430), the time-based
-   profile bit of Drive Mode, and a Goal Current cap (doll file, [motion]);
+   profile bit of Drive Mode, a stiffer Position P Gain (XL330: less sag under load) and a
+   Goal Current cap (doll file, [motion]);
 2. Goal Position = Present Position, read back, *then* torque on: no jump;
 3. goals are the target servo angles clamped to the calibrated limits, in
    each servo's present turn (ticks.py);
@@ -32,6 +33,7 @@ from dessin.doll.ticks import RAD_PER_TICK
 
 POLL_S = 0.01  # between progress readings
 MOTION_TICKS = 3  # a servo counts as moving once it left its start by this much
+PROFILE_AND_GOAL = ("profile_acceleration", "profile_velocity", "goal_position")  # consecutive in the table
 
 
 class NotArrived(DollFault):
@@ -84,6 +86,9 @@ def configure(link: DollLink) -> None:
         change = {i: v | time_bit for i, v in dms.items() if not v & time_bit}
         if change:
             link.bus.sync_write_verified(dm_addr, dm_size, change)
+        if "position_p_gain" in drive[model]:  # stiffer than the default: a smaller sag under load
+            pg_addr, pg_size = item(model, "position_p_gain")
+            link.bus.sync_write_verified(pg_addr, pg_size, {i: int(drive[model]["position_p_gain"]) for i in ids})
         if drive[model]["current_control"]:
             gc_addr, gc_size = item(model, "goal_current")
             link.bus.sync_write_verified(gc_addr, gc_size, {i: int(doll.motion["goal_current_ma"]) for i in ids})
@@ -107,26 +112,39 @@ def joint_errors(link: DollLink, goal, final) -> dict[str, float]:
     return out
 
 
-def move(link: DollLink, target_angles, *, torque_on: bool = True) -> MoveResult:
-    """Move every servo to ``target_angles`` (rad, bus order) and verify."""
+def hold_still(link: DollLink):
+    """Goal = Present, read back, then torque on: the doll holds the pose it stands in.
+    Returns the reading: :func:`move` ``held=`` it starts from (the loop does this while it
+    optimizes, so these round trips are not between the press and the first motion)."""
+    start = link.read()
+    link._group("goal_position", dict(zip(link.servo_ids, start.ticks.tolist())), signed=True)
+    link.torque(True)
+    return start
+
+
+def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None) -> MoveResult:
+    """Move every servo to ``target_angles`` (rad, bus order) and verify. ``held``: the reading
+    :func:`hold_still` returned (torque is on already): the profile and the goal then go out
+    together in one Sync Write."""
     doll, ids = link.doll, link.servo_ids
     m = doll.motion
     target = np.asarray(target_angles, dtype=float)
     lo, hi = link.ticks.limits[:, 0], link.ticks.limits[:, 1]
     clamped = [doll.servos[k].label for k in np.flatnonzero((target < lo - 1e-9) | (target > hi + 1e-9))]
 
-    start = link.read()
-    if torque_on:
-        link._group("goal_position", dict(zip(ids, start.ticks.tolist())), signed=True)
-        link.torque(True)
-        start = link.read()
+    # Round trips are what a U2D2's latency timer makes slow (16 ms each by
+    # default): the profile and Goal = Present go out in one Sync Write of the
+    # three consecutive items, verified by one Sync Read, before torque on.
+    start = held if held is not None else link.read()
     goal_ticks = link.ticks.goal_ticks(target, start.ticks)
     goal = link.ticks.angles(goal_ticks)
     duration = plan_duration(link, start.angles, goal)
     ms = int(round(duration * 1000))
-    link._group("profile_acceleration", {i: ms // 4 for i in ids})
-    link._group("profile_velocity", {i: ms for i in ids})
-    link._group("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
+    first = start.ticks if torque_on and held is None else goal_ticks
+    link.write_block(PROFILE_AND_GOAL, {i: [ms // 4, ms, int(t)] for i, t in zip(ids, first)})
+    if torque_on and held is None:
+        link.torque(True)
+        link._group("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
     t_sent = time.perf_counter()
 
     tol_ticks = np.deg2rad(m["tolerance_deg"]) / RAD_PER_TICK
