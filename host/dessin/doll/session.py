@@ -25,16 +25,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.doll import scene as scenes
-from dessin.doll.search import suggest
+from dessin.doll.search import prepare_for, suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.motion import MoveResult, NotArrived, configure, hold_still, move
 from dessin.model.pose import Pose
 
 PRESS_POLL_S = 0.005
-# The loop's optimizer budget: "quick" (one local solve) suggests as well as "full"
-# on the six scenarios at a third of the wait (README, doll section: bench-doll numbers).
-DEFAULT_BUDGET = "quick"
 WARM_START_DEG = 10.0
 
 
@@ -99,13 +96,12 @@ class InBackground(threading.Thread):
 
 class Session:
     def __init__(self, link: DollLink, history: History, scene: scenes.Scene, *, method: str = "fast",
-                 seed: int = 0, budget: str = DEFAULT_BUDGET, log=None, enter_key=None):
+                 seed: int = 0, log=None, enter_key=None):
         self.link = link
         self.history = history
         self.scene = scene
         self.method = method
         self.seed = seed
-        self.budget = budget
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self.enter_key = enter_key or (lambda: sys.stdin.readline())
         self.last_press = None
@@ -150,6 +146,12 @@ class Session:
         pose = scenes.place(joints, self.scene, self.link.doll.model, name="captured from the doll")
         return pose, reading.angles
 
+    def prepare(self) -> None:
+        """Build the optimizer for poses like the one the doll is in now (the same bodies
+        touching), before the first prompt: the press then waits only for the solve."""
+        pose, angles = self.capture()
+        prepare_for(pose, self.link.map, angles)
+
     def cycle(self, report: CycleReport, t_press: float) -> CycleReport:
         link = self.link
         report.scene = self.scene.source
@@ -165,8 +167,7 @@ class Session:
         self.holding = holding = InBackground(lambda: (link.led(LED_BUSY), hold_still(link))[1])
         t = time.perf_counter()
         warm = self.warm_start(captured)
-        suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, budget=self.budget,
-                                    warm_start=warm)
+        suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, warm_start=warm)
         held = holding.result()
         self.last_suggested = suggested
         suggested.name = "suggested for the doll"
@@ -194,6 +195,8 @@ class Session:
             configure(link)
             link.led(LED_IDLE)
             self.arm()
+            if self.method == "fast":
+                self.prepare()
             while True:
                 self.log("pose the doll, then press the button" + (" (Enter)" if link.doll.button_id is None else ""))
                 t_press = self.wait_press()

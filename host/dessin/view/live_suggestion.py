@@ -4,10 +4,12 @@
 (:meth:`submit`, never blocking) and keeps a suggestion for it. A worker
 thread waits for a pose that differs from the last one it solved (by more
 than ``tolerance`` in any joint angle, radians, or in the root position, m)
-and has stayed still for ``settle`` seconds (the user paused), then runs the
+and has stayed still for ``settle`` seconds (default 0: the suggestion follows
+the pose while it moves, a warm re-solve takes milliseconds), then runs the
 optimizer in a separate *process* (so the window's frames are
 not starved of the interpreter lock), warm-started from the previous
-suggestion (DESIGN: "re-optimized from the last solution"). :meth:`request`
+suggestion (DESIGN: "re-optimized from the last solution"; the solver process
+keeps that solution's forces and multipliers, so the re-solve is warm in both). :meth:`request`
 (the window's O key) asks for a fresh, cold-started solve of the current pose.
 
 The statics of what is shown, for the arrows and colours: the suggestion's
@@ -35,26 +37,21 @@ from dessin.model.pose import Pose
 
 
 INPUT_STATICS_PERIOD_S = 0.3  # how often the input's statics are refreshed before any suggestion
-LIVE_LOCAL_MAXITER = 60  # a warm-started update's L-BFGS-B budget: a fresh suggestion every few seconds
+LOOK_PERIOD_S = 1 / 60  # the worker looks for a new pose at most this often: twice the 30 Hz it must follow
+# A warm re-solve stops after this many IPOPT iterations, so the suggestion follows a moving
+# pose at 30 Hz or more (dessin bench --live-seconds); an unfinished step is continued, warm,
+# until one converges (at most LIVE_MAX_STEPS in a row).
+LIVE_MAX_ITER = 8
+LIVE_MAX_STEPS = 50
+UNFINISHED = "Maximum_Iterations_Exceeded"
 
 
-def default_optimize(pose: Pose, warm_start: Pose | None, local_maxiter: int | None = None) -> Pose:
-    """The fast method at the live view's budget.
-
-    ``local_maxiter`` given: one local search of that many iterations, no
-    restart (tests use a tiny one). Otherwise a warm-started update (the
-    user is posing) gets ``LIVE_LOCAL_MAXITER``, and a cold start (first
-    pose, the O key) the method's full settings.
-    """
+def default_optimize(pose: Pose, warm_start: Pose | None) -> Pose:
+    """The fast method: from the previous suggestion in steps of LIVE_MAX_ITER iterations
+    when there is one, else to convergence."""
     from dessin.optimize.methods import FastSettings, optimize
 
-    if local_maxiter is not None:
-        settings = FastSettings(local_maxiter=local_maxiter, restart=False)
-    elif warm_start is not None:
-        settings = FastSettings(local_maxiter=LIVE_LOCAL_MAXITER)
-    else:
-        settings = None
-    return optimize(pose, method="fast", warm_start=warm_start, fast_settings=settings)
+    return optimize(pose, method="fast", warm_start=warm_start, fast_settings=FastSettings(warm_max_iter=LIVE_MAX_ITER))
 
 
 @dataclass
@@ -85,7 +82,7 @@ class LiveSuggester:
         optimize=default_optimize,
         *,
         tolerance: float = np.deg2rad(1.0),
-        settle: float = 0.3,
+        settle: float = 0.0,
         auto: bool = True,
         use_process: bool = True,
     ):
@@ -99,6 +96,7 @@ class LiveSuggester:
         self._fresh = False
         self._stop = False
         self._snap = Snapshot(None, None, None, None, False, None, 0, None)
+        self._steps = 0  # unfinished warm steps in a row on the same input
         # A lower priority for the solver process keeps the window's frames first in line on a
         # small machine (measured: 29 -> see the benchmark, with two cores shared).
         self._pool = (
@@ -133,7 +131,8 @@ class LiveSuggester:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self._lock:
-                pending = self._fresh or (self.auto and changed(self._snap.input, self._latest, self.tolerance))
+                pending = self._fresh or (self.auto and (changed(self._snap.input, self._latest, self.tolerance)
+                                                         or self._unfinished(self._snap)))
                 if not pending and not self._snap.busy:
                     return True
             time.sleep(0.02)
@@ -163,7 +162,7 @@ class LiveSuggester:
         while True:
             with self._wake:
                 while not self._stop and not self._fresh and self._latest is handled:
-                    self._wake.wait(timeout=self.settle)  # wake up to notice the pose has settled
+                    self._wake.wait(timeout=max(self.settle, 0.05))  # wake up to notice the pose has settled
                     if self._latest is handled and self._due(self._snap.input, handled, still_since):
                         break
                 if self._stop:
@@ -185,17 +184,22 @@ class LiveSuggester:
                 self._solve(pose, None)
             elif self._due(snap.input, pose, still_since):
                 self._solve(pose, snap.suggestion)
-            time.sleep(0.1)  # at most ~10 looks a second: leave the interpreter to the window
+            time.sleep(LOOK_PERIOD_S)  # leave the interpreter to the window between looks
 
     def _due(self, solved: Pose | None, pose: Pose | None, still_since: float) -> bool:
         """An automatic solve is due when the input differs from the last solved one and has
-        been still for ``settle`` seconds (no chasing a limb while the user moves it)."""
+        been still for ``settle`` seconds (0: follow the pose as it moves), or when the last
+        step stopped at its iteration limit."""
         return (
             self.auto
             and pose is not None
-            and changed(solved, pose, self.tolerance)
+            and (changed(solved, pose, self.tolerance) or self._unfinished(self._snap))
             and time.monotonic() - still_since >= self.settle
         )
+
+    def _unfinished(self, snap: Snapshot) -> bool:
+        report = snap.suggestion.report if snap.suggestion is not None else {}
+        return report.get("nlp_status") == UNFINISHED and self._steps < LIVE_MAX_STEPS
 
     def _solve(self, pose: Pose, warm: Pose | None) -> None:
         self._set(busy=True)
@@ -208,6 +212,8 @@ class LiveSuggester:
         except Exception as e:  # noqa: BLE001 - shown in the window title, the loop goes on
             self._set(busy=False, error=f"{type(e).__name__}: {e}", input=pose)
             return
+        same = self.snapshot().input is pose
+        self._steps = self._steps + 1 if same and (result.report or {}).get("nlp_status") == UNFINISHED else 0
         self._set(
             input=pose,
             suggestion=result,
