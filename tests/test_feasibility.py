@@ -8,7 +8,8 @@ import pytest
 
 from dessin.commands.statics import statics_report
 from dessin.model.pose import load_pose
-from dessin.optimize.feasibility import LIMITS, checks
+from dessin.optimize.feasibility import checks
+from dessin.optimize.suggestion import PHYSICAL_LIMITS as LIMITS
 from dessin.optimize.objective import Problem
 from dessin.physics.constraints import DEFAULT_FRICTION
 

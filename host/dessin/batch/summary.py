@@ -18,7 +18,7 @@ from dessin.batch.tasks import SUMMARY_NAMES, Task
 from dessin.optimize import feasibility
 
 CHECKS = ("feasible", *feasibility.CHECKS)
-FIGURES = tuple(feasibility.LIMITS)
+FIGURES = feasibility.FIGURES
 COLUMNS = ("input", "frame", "output", "status", "resumed", "objective_before", "objective_after",
            "torque_reduction_pct", *CHECKS, *FIGURES, "seconds", "cpu_seconds", "error")
 
@@ -30,7 +30,7 @@ def row(task: Task, report: dict | None, *, resumed: bool = False, error: str | 
     if report is None:
         out.update(status="failed", error=error)
         return out
-    feasibility = report.get("feasibility", {})
+    physical = report.get("feasibility", {})
     out.update(
         status="ok",
         objective_before=report.get("objective_before"),
@@ -38,7 +38,7 @@ def row(task: Task, report: dict | None, *, resumed: bool = False, error: str | 
         torque_reduction_pct=report.get("torque_reduction_pct"),
         seconds=report.get("batch", {}).get("seconds"),
         cpu_seconds=report.get("batch", {}).get("cpu_seconds"),
-        **{k: feasibility.get(k) for k in (*CHECKS, *FIGURES)},
+        **{k: physical.get(k) for k in (*CHECKS, *FIGURES)},
     )
     return out
 
