@@ -5,8 +5,10 @@ degrees further per round (:func:`dessin.optimize.benchmark.edited`), so no
 two are the same. Each run is a whole ``dessin batch`` into an empty folder
 (pool start, loading, optimizing, checks, writes, summary), timed by the wall
 clock; one-worker and all-worker runs alternate, best of ``rounds`` each, so
-both see the same load (the imports are done before the first, as every run
-in one process shares them). Then: a re-run over the finished folder (resume),
+both see the same load. The imports and the optimizer's solver builds (one
+per contact layout, :func:`dessin.optimize.methods.prepare`) are done before
+the first run, timed apart: every run in one process shares them (forked
+workers inherit them), so the runs measure solving, not start-up. Then: a re-run over the finished folder (resume),
 and the same poses on a local Ray (its start-up timed apart, since a cluster
 is started once for many batches), whose objectives are compared with the
 pool's.
@@ -37,6 +39,16 @@ def write_inputs(folder: Path, count: int) -> list[str]:
         pose.save(path)
         paths.append(str(path))
     return paths
+
+
+def _build_solvers(inputs: list[str]) -> float:
+    """Build the solvers every input needs, in this process; returns the seconds it took."""
+    from dessin.optimize.methods import prepare
+
+    t0 = time.perf_counter()
+    for path in inputs:
+        prepare(load_pose(path))
+    return time.perf_counter() - t0
 
 
 def _timed(inputs, folder, workers, **kw) -> tuple[float, runner.Result]:
@@ -76,6 +88,7 @@ def run(*, poses: int = 12, workers: int = 2, rounds: int = 2, ray: bool = True,
         tmp = Path(tmp)
         (tmp / "in").mkdir()
         inputs = write_inputs(tmp / "in", poses)
+        build_s = _build_solvers(inputs)
         one, many = [], []
         for r in range(rounds):
             say(f"round {r + 1}/{rounds}: 1 worker, then {workers}")
@@ -89,6 +102,7 @@ def run(*, poses: int = 12, workers: int = 2, rounds: int = 2, ray: bool = True,
             "rounds": rounds,
             "cores": os.cpu_count(),
             "load_average_before": list(load_before),
+            "solver_build_seconds": build_s,
             "one_worker": _rate(poses, t1, one_result),
             "all_workers": _rate(poses, tn, pool_result),
             "speedup": t1 / tn,
@@ -137,6 +151,8 @@ def table(results: dict) -> str:
         speedup = r["poses_per_second"] / one["poses_per_second"]
         lines.append(f"{name:<24}{r['seconds']:>9.2f}{r['poses_per_second']:>9.2f}{speedup:>9.2f}{speedup / k:>11.2f}"
                      f"{r['task_seconds']:>9.2f}{r['task_cpu_seconds']:>11.2f}")
+    lines.append(f"solver builds before the runs (once per process, inherited by the pool's workers): "
+                 f"{results['solver_build_seconds']:.2f} s")
     lines.append(f"re-run over the finished folder: {results['resume_seconds']:.3f} s "
                  f"({100 * results['resume_fraction_of_first_run']:.1f} % of the {w}-worker run)")
     if "ray" in results:
