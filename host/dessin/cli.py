@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import signal
 import sys
 import warnings
@@ -25,6 +26,7 @@ COMMANDS = (
     "batch",
     "bench",
     "statics",
+    "pose",
     "render",
     "export",
     "imports",
@@ -34,6 +36,7 @@ COMMANDS = (
     "sim",
     "demo",
     "doll_bench",
+    "bench_startup",
 )
 
 
@@ -43,6 +46,12 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 
 class _Parser(argparse.ArgumentParser):
     """Usage mistakes as one line (and exit 2), like every other error."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # A value that starts with a minus and a digit (--size -5x10, --seed -1) is a value,
+        # so its own check can say what is wrong with it, not "expected one argument".
+        self._negative_number_matcher = re.compile(r"^-\d")
 
     def error(self, message):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

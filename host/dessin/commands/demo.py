@@ -8,29 +8,28 @@ the pty with the real dynamixel-sdk: read, optimize (LED busy), safe motion,
 verify; the hand presses again to release. The report gives each stage's
 time, the joint-torque reduction, the contacts used and every joint's
 arrival error. Files go to ``--out``: the captured and suggested poses, the
-history, report.json, and before/after pictures when ``dessin render``
-(branch view) is installed.
+history, report.json, and before/after pictures (``dessin render``).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dessin import atomic
 from dessin.doll import scene as doll_scene
-from dessin.doll.bus import DollFault, open_doll_bus
 from dessin.doll.description import load_doll
+from dessin.optimize.methods import METHODS
 from dessin.doll.history import History
-from dessin.doll.link import DollLink
-from dessin.doll.motion import configure
 from dessin.model.pose import load_pose, scenario_names
-from dessin.doll.session import Session
-from dessin.doll.simulated import SimDoll
+
+# The simulator, the bus client and the session are imported by run(), so `--help` starts fast.
+if TYPE_CHECKING:
+    from dessin.doll.simulated import SimDoll
 
 EXIT_FAULT = 3
 
@@ -38,7 +37,7 @@ EXIT_FAULT = 3
 def register(sub) -> None:
     p = sub.add_parser("demo", help="the whole loop on the built-in simulated doll: pose, press, suggestion, move")
     p.add_argument("--scenario", default="pose3", help="the paper scenario the hand poses the doll into (default pose3)")
-    p.add_argument("--method", default="fast", choices=("fast", "paper"))
+    p.add_argument("--method", default="fast", choices=METHODS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="demo-output", help="folder for poses, history, report and pictures (default demo-output/)")
     p.set_defaults(func=run)
@@ -65,8 +64,6 @@ class Hand:
 
 
 def _pictures(out: Path) -> list[str]:
-    if importlib.util.find_spec("dessin.commands.render") is None:
-        return []
     made = []
     for name in ("before", "after"):
         png = out / f"{name}.png"
@@ -80,12 +77,16 @@ def _pictures(out: Path) -> list[str]:
 
 
 def run(args) -> int:
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.session import Session
+    from dessin.doll.simulated import SimDoll
+
     if args.scenario not in scenario_names() and not Path(args.scenario).exists():
         from dessin.errors import UserError
 
         raise UserError(f"--scenario {args.scenario!r}: not a shipped scenario ({', '.join(scenario_names())}) nor a pose file")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = atomic.make_folder(args.out)
     doll = load_doll()
     scenario = load_pose(args.scenario)
     scene = doll_scene.resolve(args.scenario)
@@ -145,6 +146,10 @@ def run(args) -> int:
 
 def _read_rate(sim: SimDoll, doll, n: int = 30) -> float:
     """Pose read-backs per second (Sync Read of every servo and the board, decoded to ZXY)."""
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.motion import configure
+
     bus = open_doll_bus(sim.port, doll)
     try:
         link = DollLink(bus, doll)

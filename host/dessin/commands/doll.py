@@ -10,17 +10,19 @@ from __future__ import annotations
 
 import json
 import sys
-
+from typing import TYPE_CHECKING
 
 from dessin import atomic
-from dessin.doll.bus import Bus, DollFault, model_name, open_doll_bus, scan, find_port
 from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.doll.scene import resolve
+from dessin.optimize.methods import METHODS
 from dessin.doll.history import History
-from dessin.doll.link import DollLink
-from dessin.doll.motion import configure, move
-from dessin.doll.session import Session
+
+# The bus, link, motion and session modules (dynamixel-sdk, the optimizer) are
+# imported inside the commands that drive the doll, so `--help` starts fast.
+if TYPE_CHECKING:
+    from dessin.doll.link import DollLink
 
 EXIT_FAULT = 3
 
@@ -36,7 +38,7 @@ def register(sub) -> None:
     _doll_args(p)
     p.add_argument("--once", action="store_true", help="one cycle (pose, press, suggestion, press to release), then exit")
     p.add_argument("--scene", help="standing, sitting, desk, or a pose file whose contacts/targets/loads to use (default: detect floor contacts)")
-    p.add_argument("--method", default="fast", choices=("fast", "paper"))
+    p.add_argument("--method", default="fast", choices=METHODS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
     p.set_defaults(func=run)
@@ -72,6 +74,10 @@ def fault_exit(e: BaseException) -> int:
 
 
 def run(args) -> int:
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.doll.session import Session
+
     doll = load_doll(args.doll)
     scene = resolve(args.scene)
     history = History(args.history)
@@ -90,6 +96,8 @@ def run(args) -> int:
 
 
 def read(args) -> int:
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
     from dessin.doll.scene import place
 
     doll = load_doll(args.doll)
@@ -114,6 +122,8 @@ def read(args) -> int:
 
 
 def scan_cmd(args) -> int:
+    from dessin.doll.bus import Bus, find_port, model_name, scan
+
     port = find_port(args.port)
     with Bus(port, args.baud, retries=2) as bus:
         found = scan(bus, range(0, args.max_id + 1))
@@ -139,16 +149,21 @@ def history_cmd(args) -> int:
             print(f"no history yet ({history.path})")
         for e in entries:
             report = e.pose.get("report") or {}
-            extra = f"  torque -{report['torque_reduction_pct']:.0f} %" if "torque_reduction_pct" in report else ""
+            extra = f"  joint-torque reduction {report['torque_reduction_pct']:.1f} %" if "torque_reduction_pct" in report else ""
             print(f"{e.index:4d}  {e.time}  {e.kind:<9}  {e.pose.get('name', '')}{extra}")
         return 0
     pose = history.entry(args.send).to_pose()
 
     def send(link: DollLink) -> int:
+        from dessin.doll.bus import DollFault
+        from dessin.doll.motion import configure, move
+
         configure(link)
         reading = link.read()
         target = link.map.servos_from_joints(pose.joints, reference=reading.angles)
         result = move(link, target)
+        print(f"moved to history entry {args.send}; arrival error, degrees from the goal:")
+        print(f"  {'joint':<14} {'error':>6}")
         for j, err in result.joint_error_deg.items():
             print(f"  {j:<14} {err:6.2f} deg")
         if not result.ok:
@@ -163,6 +178,9 @@ def history_cmd(args) -> int:
 def _drive(args, action) -> int:
     """Open the doll with torque off and run ``action(link)``; whatever happens, torque
     off at the end; a fault is one error line and exit 3."""
+    from dessin.doll.bus import DollFault, open_doll_bus
+    from dessin.doll.link import DollLink
+
     doll = load_doll(args.doll)
     bus = open_doll_bus(args.port, doll)
     link = DollLink(bus, doll)

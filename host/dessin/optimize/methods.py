@@ -35,14 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from dessin.model.body import BodyModel, default_model
+from dessin.physics.statics import CONTACT_MODELS
 from dessin.model.pose import Pose
 from dessin.optimize.nlp import MAX_ITER as NLP_MAX_ITER
 from dessin.optimize.search_space import SearchSpace, Space
 
-from threadpoolctl import threadpool_limits
-
 METHODS = ("fast", "paper")
-CONTACT_MODELS = ("friction", "paper")
 BUDGETS = ("full", "quick")  # the paper method's (optimize(budget=...)); the fast method has one
 QUICK_PAPER_MAXITER = 60  # paper, quick budget: CMA-ES iterations
 
@@ -294,6 +292,8 @@ def optimize(
     model = model or default_model()
     start = warm_start if warm_start is not None else pose
     space = search_space or SearchSpace(start, model, free_axes=free_axes, free_root=free_root)
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1, user_api="blas"):  # small matrices: threads only add overhead
         out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings)
     out.report["budget"] = budget

@@ -215,6 +215,8 @@ def nnls(
     done = np.zeros(b, dtype=bool)
     if start is not None and np.any(start):
         x, done = _check(prob, np.broadcast_to(np.asarray(start, dtype=bool), (b, n)), tol)
+    from scipy.optimize import nnls as scipy_nnls  # the rare fallback: keep scipy out of start-up
+
     for i in np.flatnonzero(~done):
         from scipy.optimize import nnls as scipy_nnls  # only this path needs SciPy (0.3 s of imports)
 

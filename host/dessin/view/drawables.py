@@ -21,10 +21,10 @@ statics) into drawable layers, independent of OpenGL:
 contact points, centre of mass, its drop line and floor mark, the support
 polygon).
 
-World frame (DESIGN.md): X forward, Y left, Z up, metres. The floor is the
+World frame (docs/DESIGN.md): X forward, Y left, Z up, metres. The floor is the
 lowest horizontal contact plane of the pose (z = 0 when it has none). A
 contact's plane passes through the body's lowest point along its normal
-(DESIGN.md); without statics the contact points drawn are the body's points
+(docs/DESIGN.md); without statics the contact points drawn are the body's points
 within ``ON_PLANE`` of that plane.
 """
 
