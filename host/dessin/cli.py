@@ -26,6 +26,7 @@ from dessin.errors import EXIT_USAGE, UserError
 COMMANDS = {
     "scenarios": ("scenarios",),
     "optimize": ("optimize",),
+    "batch": ("batch", "bench-batch"),
     "bench": ("bench",),
     "statics": ("statics",),
     "pose": ("pose",),
