@@ -7,8 +7,7 @@ within the ranges of motion. Run: .venv/bin/python scripts/make_scenarios.py
 import json, sys, numpy as np
 from scipy.optimize import least_squares
 from dessin.model.body import default_model
-from dessin.model.kinematics import forward, whole_body_com
-from dessin.model.pose import pose_from_dict
+from dessin.model.kinematics import forward
 m = default_model()
 D = np.deg2rad
 AX = {"z": 0, "x": 1, "y": 2}

@@ -7,7 +7,7 @@ import pytest
 
 from dessin.doll import calibration
 from dessin.doll.bus import open_doll_bus
-from dessin.doll.description import doll_from_dict, load_doll
+from dessin.doll.description import load_doll
 from dessin.doll.link import DollLink
 from dessin.doll.simulated import SimDoll
 

@@ -12,7 +12,6 @@
 import json
 import time
 
-import numpy as np
 import pytest
 
 from dessin.doll.description import load_doll

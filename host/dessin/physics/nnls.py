@@ -215,11 +215,9 @@ def nnls(
     done = np.zeros(b, dtype=bool)
     if start is not None and np.any(start):
         x, done = _check(prob, np.broadcast_to(np.asarray(start, dtype=bool), (b, n)), tol)
-    from scipy.optimize import nnls as scipy_nnls  # the rare fallback: keep scipy out of start-up
+    from scipy.optimize import nnls as scipy_nnls  # the rare fallback: keep SciPy (0.3 s of imports) out of start-up
 
     for i in np.flatnonzero(~done):
-        from scipy.optimize import nnls as scipy_nnls  # only this path needs SciPy (0.3 s of imports)
-
         x[i] = scipy_nnls(*stacked(i), maxiter=10 * n)[0]
     return x, np.ones(b, dtype=bool)
 

@@ -327,7 +327,6 @@ class Renderer:
         aspect = size[0] / size[1]
         view = camera.view()
         mvp = camera.matrix(aspect)
-        rot = view[:3, :3]
         # Lights ride with the camera (view space: x right, y up, z towards the viewer), so
         # every view is lit from the upper left, the way drawings usually are.
         key = _unit([-0.45, 0.6, 0.65])
