@@ -41,7 +41,7 @@ def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost(suggestions):
     last = nlp._LAST[(id(MODEL), layout)]
     decision = nlp.Decision(space, MODEL)
     p = nlp.parameters(built, at, problem, decision.base_joints)
-    torque_nlp = float(built.terms(np.concatenate([last["q"], last["lam"]]), p)[0])
+    torque_nlp = float(built.terms(np.concatenate([last["q"], last["lam"], last["r"], last["y"]]), p)[0])
     ev = problem.evaluate(*space.decode(x))
     assert torque_nlp == pytest.approx(float(ev.T_torque[0]), rel=1e-5)
 

@@ -69,3 +69,23 @@ def test_guess_then_compiled_fallback_gives_the_same_optimum():
     x, ok = nnls(h, g, a, e, k, start=guess, stacked=stacked)
     assert ok.all()
     np.testing.assert_allclose(x, exact, atol=1e-6)
+
+
+def test_a_single_problem_takes_its_own_path_to_the_same_optimum():
+    """B = 1 (each suggestion's input and result) runs a plain-indexing copy of the method:
+    it must give the batch's optimum, from no guess, a poor guess and the right one."""
+    rng = np.random.default_rng(3)
+    b, n = 6, 20
+    t_rows, t, a, e, h, g = _heavy_rows(rng, b, n, 10, 3)
+    batch, ok = nnls(h, g, a, e, K)
+    assert ok.all()
+    for i in range(b):
+        one = slice(i, i + 1)
+        for start in (None, rng.random(n) < 0.5, batch[i] > 0):
+            x, ok1 = nnls(h[one], g[one], a[one], e[one], K, start=start)
+            assert ok1.all()
+            np.testing.assert_allclose(x[0], batch[i], atol=1e-8)
+        plain, _ = nnls(h[one], g[one])  # no heavy rows
+        ref = scipy_nnls(np.vstack([t_rows[i], np.sqrt(RIDGE) * np.eye(n)]), np.concatenate([t[i], np.zeros(n)]))[0]
+        np.testing.assert_allclose(plain[0], ref, atol=1e-8)
+    assert ((batch > 0).sum(axis=1) < n).all()  # the bounds are active: a real test

@@ -4,7 +4,10 @@ Variables: the pose (root position and the free joint angles, or the doll's
 servo angles), the magnitudes ``lambda >= 0`` of the friction-pyramid edges
 of every touching contact point, and the six equilibrium residuals ``r``,
 tied to the forces by six equality constraints (putting ``k |r|^2`` of the
-forces straight into the objective is badly conditioned). The objective is
+forces straight into the objective is badly conditioned), and, lifted
+(:class:`~dessin.optimize.symbolic.Lifting`), the body frames, the subtree
+force and moment sums and the whole-body centre of mass, each tied to its
+expression by equalities. The objective is
 :class:`~dessin.optimize.objective.Problem`'s with the friction contact
 model, term for term (:mod:`dessin.optimize.symbolic`): at a solution the
 forces are the force problem's own minimiser (the same convex problem, the
@@ -52,6 +55,9 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_s
 # candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
 # universal graph builds in ~1.6 s instead of ~0.2 s and solves ~1.7x slower.
 UNIVERSAL_LAYOUT = False
+# Lifted: measured side by side (docs/optimizer.md), IPOPT needs far fewer iterations (pose3
+# 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit) and the Hessian's graph is a quarter.
+LIFTED = True
 
 
 def applicable(problem) -> bool:
@@ -139,10 +145,12 @@ class Built:
     P: object  # symbolic.Params
     nq: int  # pose variables
     nlam: int
+    ny: int  # lifted quantities (0: not lifted)
     nlp: dict  # the SX problem, for the other solvers built on first use
     cold: object  # casadi nlpsol
     warm: dict  # max_iter -> nlpsol with IPOPT's warm-start options
-    terms: object  # casadi Function z, p -> the objective's terms (torque, contact, slide, target, pose, ridge)
+    terms: object  # casadi Function w, p -> the objective's terms (torque, contact, slide, target, pose, ridge)
+    lift: object  # casadi Function z, p, y -> the lifting's constraint residuals (see lifted_start)
     build_seconds: float
 
 
@@ -161,22 +169,39 @@ def solver_for(model: BodyModel, layout: Layout) -> Built:
         return hit
 
 
-def _build(model: BodyModel, layout: Layout) -> Built:
+def _build(model: BodyModel, layout: Layout, lifted: bool | None = None) -> Built:
     import casadi as ca
 
+    lifted = LIFTED if lifted is None else lifted
     t0 = time.perf_counter()
-    z, par, terms, residual, P = build_expressions(model, layout)
+    z, par, terms, residual, P, lift = build_expressions(model, layout, lifted)
     r = ca.SX.sym("r", 6)
-    w = ca.vertcat(z, r)
+    y = lift.stacked(lift.symbols)
+    w = ca.vertcat(z, r, y)
     f = terms["torque"] + terms["contact"] + terms["slide"] + terms["target"] + terms["pose"] + terms["ridge"]
     f += par[P.index["k_equilibrium"]] * ca.sumsqr(r)
-    nlp = {"x": w, "p": par, "f": f, "g": r - residual}
+    nlp = {"x": w, "p": par, "f": f, "g": ca.vertcat(r - residual, lift.stacked(lift.constraints))}
     base = {"print_time": False, "ipopt": dict(IPOPT_OPTIONS)}
     cold = ca.nlpsol("dessin_cold", "ipopt", nlp, base)
     names = list(terms)
-    term_fn = ca.Function("terms", [z, par], [terms[n] for n in names], ["z", "p"], names)
+    term_fn = ca.Function("terms", [w, par], [terms[n] for n in names], ["w", "p"], names)
+    lift_fn = ca.Function("lift", [z, par, y], [lift.stacked(lift.constraints)])
     nq = decision_size(model, layout)
-    return Built(layout, P, nq, len(layout.slots) * layout.sides, nlp, cold, {}, term_fn, time.perf_counter() - t0)
+    return Built(layout, P, nq, len(layout.slots) * layout.sides, y.numel(), nlp, cold, {}, term_fn, lift_fn,
+                 time.perf_counter() - t0)
+
+
+def lifted_start(built: Built, zq: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The lifted quantities' values at the pose and forces ``zq``: each constraint is
+    ``y_i - expr_i(earlier y) = 0``, so sweeping ``y <- y - h(y)`` is exact after as many
+    sweeps as the longest chain of quantities (about 15: the tree's depth, twice)."""
+    y = np.zeros(built.ny)
+    for _ in range(built.ny + 1):
+        nxt = y - np.asarray(built.lift(zq, p, y)).ravel()
+        if np.array_equal(nxt, y):
+            break
+        y = nxt
+    return y
 
 
 def _warm_solver(built: Built, max_iter: int = MAX_ITER):
@@ -369,12 +394,13 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
     cols = (at.point[:, None] * layout.sides + np.arange(layout.sides)).ravel()
     ubl[cols] = np.inf
     args = {"p": p, "lbg": 0.0, "ubg": 0.0,
-            "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6, -np.inf)]),
-            "ubx": np.concatenate([decision.upper, ubl, np.full(6, np.inf)])}
+            "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6 + built.ny, -np.inf)]),
+            "ubx": np.concatenate([decision.upper, ubl, np.full(6 + built.ny, np.inf)])}
     last = _LAST.get(key)
     dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
     if dual:  # the start is the last solution: its forces and multipliers too
-        args.update(x0=np.concatenate([q0, last["lam"], last["r"]]), lam_x0=last["lam_x"], lam_g0=last["lam_g"])
+        args.update(x0=np.concatenate([q0, last["lam"], last["r"], last["y"]]), lam_x0=last["lam_x"],
+                    lam_g0=last["lam_g"])
         solver = _warm_solver(built, warm_max_iter)
     else:  # the forces of the force problem at the start
         ev0 = start if start is not None else problem.evaluate(*space.decode(x0))
@@ -382,15 +408,17 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
         if cols.size:
             lam0[cols] = ev0.statics.magnitudes[0]
         r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
-        args["x0"] = np.concatenate([q0, lam0, r0])
+        zq = np.concatenate([q0, lam0])
+        args["x0"] = np.concatenate([zq, r0, lifted_start(built, zq, p)])
         solver = built.cold
     result = solver(**args)
     stats = solver.stats()
     w = np.asarray(result["x"]).ravel()
-    q, lam, r = w[: built.nq], w[built.nq: built.nq + built.nlam], w[built.nq + built.nlam:]
-    _LAST[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(),
+    nz = built.nq + built.nlam
+    q, lam, r, y = w[: built.nq], w[built.nq: nz], w[nz: nz + 6], w[nz + 6:]
+    _LAST[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(), "y": y.copy(),
                   "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
-    ridge = float(built.terms(w[: built.nq + built.nlam], p)[-1])
+    ridge = float(p[built.P.index["ridge"]][0] * lam @ lam)
     problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
     return {
         "x": decision.from_nlp(q), "status": stats["return_status"], "success": bool(stats["success"]),

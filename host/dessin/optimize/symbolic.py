@@ -33,7 +33,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from dessin.model.body import BodyModel
-from dessin.model.kinematics import subtree_mask
 from dessin.model.passive import passive_model
 
 
@@ -134,14 +133,47 @@ def _joints_from_decision(ca, model: BodyModel, layout: Layout, q, par, P):
     return theta
 
 
-def build_expressions(model: BodyModel, layout: Layout):
-    """SX expressions of one pose: returns ``(z, p, terms, residual)``.
+class Lifting:
+    """Intermediate quantities (body frames, subtree force sums, the whole-body COM), either
+    kept as expressions or *lifted*: each made a variable ``y`` tied to its expression by an
+    equality ``y - expr = 0``.
+
+    Lifting makes every expression local (a body's frame depends on its parent's frame and
+    its own angles, not on every angle above it), so the Hessian of the Lagrangian is sparse
+    and cheap to evaluate, at the price of more variables and constraints (sparse ones, which
+    MUMPS factors quickly). Each constraint's expression involves only quantities lifted
+    before it, which is how :func:`dessin.optimize.nlp.lifted_start` finds their values.
+    """
+
+    def __init__(self, ca, on: bool):
+        self.ca, self.on = ca, on
+        self.symbols, self.constraints = [], []
+
+    def __call__(self, expr, name: str):
+        ca = self.ca
+        if not self.on:
+            return expr
+        v = ca.SX.sym(name, *expr.shape)
+        self.symbols.append(ca.vec(v))
+        self.constraints.append(ca.vec(v - expr))
+        return v
+
+    def stacked(self, parts):
+        return self.ca.vertcat(*parts) if parts else self.ca.SX(0, 1)
+
+
+def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
+    """SX expressions of one pose: returns ``(z, p, terms, residual, P, lifting)``.
 
     ``z`` = [pose variables, lambda (slots x sides)], ``p`` the parameters;
     ``terms``: dict of SX scalars (torque, slide, contact, target, pose, ridge);
-    ``residual``: the (6,) SX equilibrium residual (force, moment about the COM).
+    ``residual``: the (6,) SX equilibrium residual (force, moment about the COM);
+    ``lifting``: the :class:`Lifting` (``lifted``: its symbols are more variables,
+    its constraints more equalities, and the terms are expressions of them too).
     """
     import casadi as ca
+
+    lift = Lifting(ca, lifted)
 
     P = parameter_layout(model, layout)
     nq = decision_size(model, layout)
@@ -162,15 +194,14 @@ def build_expressions(model: BodyModel, layout: Layout):
     for i in range(1, n):
         pa = model.parent[i]
         j = i - 1
-        org[i] = org[pa] + ca.mtimes(rot[pa], ca.DM(model.offset[i]))
+        org[i] = lift(org[pa] + ca.mtimes(rot[pa], ca.DM(model.offset[i])), f"o{i}")
         rz = ca.mtimes(rot[pa], _rot(ca, "z", theta[j][0]))
         rzx = ca.mtimes(rz, _rot(ca, "x", theta[j][1]))
-        rot[i] = ca.mtimes(rzx, _rot(ca, "y", theta[j][2]))
+        rot[i] = lift(ca.mtimes(rzx, _rot(ca, "y", theta[j][2])), f"R{i}")
         axes[j] = (rot[pa][:, 2], rz[:, 0], rzx[:, 1])
     com = [org[i] + ca.mtimes(rot[i], ca.DM(model.com[i])) for i in range(n)]
 
     g = ca.DM(model.gravity)
-    mask = subtree_mask(model)  # (18, 19)
     # point masses: the 19 bodies' COMs, then the load slots (mass parameters)
     masses = [float(m) for m in model.mass]
     points = list(com)
@@ -180,7 +211,7 @@ def build_expressions(model: BodyModel, layout: Layout):
         points.append(org[b] + ca.mtimes(rot[b], ca.DM(local)))
     mass_body = list(range(n)) + [b for b, _ in layout.loads]
     total = sum(masses)
-    whole_com = sum(m * x for m, x in zip(masses, points)) / total
+    whole_com = lift(sum(m * x for m, x in zip(masses, points)) / total, "com")
 
     # contact forces
     gens = ca.reshape(par[P.index["generators"]], 3, k * sides)  # column (k * sides + s)
@@ -189,20 +220,28 @@ def build_expressions(model: BodyModel, layout: Layout):
         x_pts.append(org[b] + ca.mtimes(rot[b], ca.DM(local)))
         f_pts.append(ca.mtimes(gens[:, kk * sides:(kk + 1) * sides], lam[kk * sides:(kk + 1) * sides]))
 
-    # cut-the-tree moments m_j = -sum_subtree (x - o_j) x F
+    # Cut-the-tree moments m_j = -sum_subtree (x - o_j) x F = -(S_j - o_j x F_j), with the
+    # subtree sums F_j = sum F and S_j = sum x x F folded from the leaves up: O(bodies)
+    # expressions instead of O(joints x bodies), which shrinks the Hessian's graph in proportion.
+    force_sum = [ca.SX.zeros(3) for _ in range(n)]
+    moment_sum = [ca.SX.zeros(3) for _ in range(n)]
+    for mm, x, b in zip(masses, points, mass_body):
+        weight = mm * g
+        force_sum[b] += weight
+        moment_sum[b] += ca.cross(x, weight)
+    for (b, _), x, f in zip(layout.slots, x_pts, f_pts):
+        force_sum[b] += f
+        moment_sum[b] += ca.cross(x, f)
+    for i in range(n - 1, 0, -1):  # children after parents: body i's subtree is complete
+        force_sum[i] = lift(force_sum[i], f"F{i}")
+        moment_sum[i] = lift(moment_sum[i], f"S{i}")
+        force_sum[model.parent[i]] += force_sum[i]
+        moment_sum[model.parent[i]] += moment_sum[i]
     km = passive_model(model)
     w_joint = par[P.index["joint_weight"]]
     torque_cost = 0
     for j in range(model.n_joints):
-        inside = mask[j]
-        o = org[j + 1]
-        m = ca.SX.zeros(3)
-        for mm, x, b in zip(masses, points, mass_body):
-            if inside[b]:
-                m -= ca.cross(x - o, mm * g)
-        for (b, _), x, f in zip(layout.slots, x_pts, f_pts):
-            if inside[b]:
-                m -= ca.cross(x - o, f)
+        m = ca.cross(org[j + 1], force_sum[j + 1]) - moment_sum[j + 1]
         e = 0
         for a in range(3):
             tau = ca.dot(axes[j][a], m)
@@ -247,4 +286,4 @@ def build_expressions(model: BodyModel, layout: Layout):
         "pose": par[P.index["w_pose"]] * q_cost,
         "ridge": par[P.index["ridge"]] * ca.sumsqr(lam),
     }
-    return z, par, terms, residual, P
+    return z, par, terms, residual, P, lift

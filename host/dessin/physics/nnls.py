@@ -245,6 +245,9 @@ def lawson_hanson(prob: _Problem, tol: float, start: np.ndarray | None = None):
     else violates.
     """
     b, n = prob.g.shape
+    if b == 1:
+        x1, ok = _lawson_hanson_one(prob, tol, None if start is None else start[0])
+        return x1[None], np.array([ok])
     x = np.zeros((b, n))
     passive = np.zeros((b, n), dtype=bool)
     y = np.zeros((b, n))
@@ -320,3 +323,82 @@ def _inner(prob: _Problem, x, passive, y, n) -> None:
         keep = passive[worse] & (xs > 1e-14 * np.maximum(np.abs(xs).max(axis=1, keepdims=True), 1.0))
         passive[worse] = keep
         x[worse] = np.where(keep, xs, 0.0)
+
+
+# ---------------------------------------------------------------- one problem
+
+
+class _One:
+    """One problem's passive solves, with plain indexing: the batch machinery's
+    gathers cost more than the small solves themselves (a single force solve, as
+    at every suggestion's input and result, took 6-9 ms in the batch code and takes 2.6-2.8 ms
+    here, pose1 and pose6)."""
+
+    def __init__(self, prob: _Problem):
+        row = 0 if prob.rows is None else int(prob.rows[0])
+        self.h, self.g = prob.h_all[row], prob.g_all[row]
+        self.a, self.e, self.k = prob.a_all[row], prob.e_all[row], prob.k
+        self.m = self.e.size
+
+    def solve(self, passive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(x, y): the optimum on ``passive`` (zero off it) and the dual there."""
+        idx = np.flatnonzero(passive)
+        p, m = idx.size, self.m
+        kkt = np.empty((p + m, p + m))
+        kkt[:p, :p] = self.h[np.ix_(idx, idx)]
+        kkt[p:, :p] = self.a[:, idx]
+        kkt[:p, p:] = kkt[p:, :p].T
+        kkt[p:, p:] = np.diag(np.full(m, -1.0 / self.k)) if m else 0.0
+        sol = np.linalg.solve(kkt, np.concatenate([self.g[idx], self.e]))
+        x = np.zeros(self.g.size)
+        x[idx] = sol[:p]
+        y = self.h @ x - self.g
+        if m:
+            y += self.a.T @ sol[p:]
+        return x, y
+
+
+def _lawson_hanson_one(prob: _Problem, tol: float, start: np.ndarray | None) -> tuple[np.ndarray, bool]:
+    """:func:`lawson_hanson` for a single problem, step for step the same method."""
+    one = _One(prob)
+    n = one.g.size
+    passive = np.zeros(n, dtype=bool)
+    x, y = np.zeros(n), -one.g
+    if start is not None and start.any():
+        passive = start.copy()
+        for _ in range(n + 1):  # _shrink: drop what comes out negative until the optimum is >= 0
+            x, y = one.solve(passive)
+            neg = passive & (x <= 0.0)
+            if not neg.any():
+                break
+            passive &= ~neg
+    g_scale = max(float(np.abs(one.g).max(initial=0.0)), 1e-300)
+    banned = np.zeros(n, dtype=bool)
+    for _ in range(3 * n):
+        w_out = np.where(passive | banned, -np.inf, -y)
+        j = int(np.argmax(w_out))
+        if not w_out[j] > tol * max(g_scale, float(np.abs(y).max(initial=0.0)), 1e-300):
+            return x, True
+        passive[j] = True
+        x, y = _inner_one(one, x, passive, n)
+        if passive[j]:
+            banned[:] = False  # progress: every variable may be offered again
+        else:
+            banned[j] = True
+    return x, False
+
+
+def _inner_one(one: _One, x: np.ndarray, passive: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_inner` for one problem: ``passive`` is updated in place; returns (x, y)."""
+    for _ in range(n + 1):
+        s, ys = one.solve(passive)
+        bad = passive & (s <= 0.0)
+        if not bad.any():
+            return s, ys
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(bad, x / (x - s), np.inf)
+        x = x + min(max(float(ratio.min()), 0.0), 1.0) * (s - x)
+        keep = passive & (x > 1e-14 * max(float(np.abs(x).max()), 1.0))
+        passive[:] = keep
+        x = np.where(keep, x, 0.0)
+    return x, one.solve(passive)[1]
