@@ -49,8 +49,11 @@ WARM_MU_INIT = 1e-6  # a warm start begins near the old solution's barrier
 # the six scenarios against 235 with IPOPT's 1e-2).
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL, "mu_strategy": "adaptive",
                  "bound_push": 1e-6, "bound_frac": 1e-6}
+# mu_oracle probing: measured side by side on the lifted NLP, warm re-solves after the
+# benchmark's edit take 4 and 6 iterations on pose1 and pose4 instead of 6 and 11 (the others
+# the same); on cold starts it costs iterations (pose6 26 against 16), so only here.
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_start_bound_push": 1e-9,
-                "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9}
+                "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
 # One graph per pose layout (its touching points, targets, loads), not one holding every
 # candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
 # universal graph builds in ~1.6 s instead of ~0.2 s and solves ~1.7x slower.
