@@ -38,7 +38,7 @@ def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost(suggestions):
     x = space.encode_pose(out)
     layout, at = nlp.layout_for(problem, space)
     built = nlp.solver_for(MODEL, layout)
-    last = nlp._LAST[(id(MODEL), layout)]
+    last = nlp._LAST[nlp.solver_key(MODEL, layout)]
     decision = nlp.Decision(space, MODEL)
     p = nlp.parameters(built, at, problem, decision.base_joints)
     torque_nlp = float(built.terms(np.concatenate([last["q"], last["lam"], last["r"], last["y"]]), p)[0])

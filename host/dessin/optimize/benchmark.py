@@ -86,6 +86,25 @@ def _universal_seconds(pose: Pose, contact_model: str) -> dict:
     return {"seconds": time.perf_counter() - t, "build_s": build, "objective": out["nlp_objective"], "iterations": out["iterations"]}
 
 
+def _not_lifted(pose: Pose, contact_model: str) -> dict:
+    """The fast method with the NLP not lifted (the former formulation), side by side: the
+    cold solve (build excluded) and the warm re-solve after the edit."""
+    from dessin.optimize import nlp
+
+    saved, nlp.LIFTED = nlp.LIFTED, False
+    try:
+        t = time.perf_counter()
+        prepare(pose, contact_model)
+        build = time.perf_counter() - t
+        cold = optimize(pose, "fast", contact_model)
+        warm = optimize(edited(pose), "fast", contact_model, warm_start=cold)
+    finally:
+        nlp.LIFTED = saved
+    return {"seconds": cold.report["seconds"], "iterations": cold.report["iterations"], "build_s": build,
+            "objective": cold.report["objective_after"], "warm_seconds": warm.report["seconds"],
+            "warm_iterations": warm.report["iterations"], "warm_objective": warm.report["objective_after"]}
+
+
 def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, progress=None) -> dict:
     """Run the benchmark; returns the JSON-able results (see ``table``)."""
     names = list(scenarios or scenario_names())
@@ -114,6 +133,7 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         rec["warm"] = _row(changed, optimize(changed, "fast", contact_model, warm_start=fast))
         if contact_model == "friction":
             rec["universal"] = _universal_seconds(pose, contact_model)
+            rec["not_lifted"] = _not_lifted(pose, contact_model)
             from dessin.optimize.methods import make_problem
 
             rec["physical"] = physical_checks(make_problem(pose, default_model(), contact_model), fast)
@@ -153,6 +173,9 @@ def summarize(results: list[dict]) -> dict:
         "physical_ok_everywhere": all(r.get("physical_ok", True) for r in results),
         "build_median_s": statistics.median(r["fast"]["build_s"] for r in results),
     }
+    if all("not_lifted" in r for r in results):
+        summary["not_lifted_median_s"] = statistics.median(r["not_lifted"]["seconds"] for r in results)
+        summary["not_lifted_warm_median_s"] = statistics.median(r["not_lifted"]["warm_seconds"] for r in results)
     if all("universal" in r for r in results):
         summary["universal_median_s"] = statistics.median(r["universal"]["seconds"] for r in results)
         summary["universal_worst_s"] = max(r["universal"]["seconds"] for r in results)
@@ -225,6 +248,11 @@ def table_one(rec: dict) -> str:
         u = rec["universal"]
         lines.append(f"universal layout: {u['seconds']:.3f} s, {u['iterations']} iterations, objective {u['objective']:.3f} "
                      f"(build {u['build_s']:.2f} s)")
+    if "not_lifted" in rec:
+        u = rec["not_lifted"]
+        lines.append(f"not lifted: {u['seconds']:.3f} s, {u['iterations']} iterations, objective {u['objective']:.3f} "
+                     f"(build {u['build_s']:.2f} s); warm {u['warm_seconds']:.3f} s, {u['warm_iterations']} iterations, "
+                     f"objective {u['warm_objective']:.3f}")
     if "physical" in rec:
         c = rec["physical"]
         lines.append(f"physical checks: drift {1000 * c['drift_m']:.2f} mm, pull {c['pull_n']:.2g} N, cone excess "
@@ -270,6 +298,9 @@ def table(results: dict) -> str:
     if "universal_median_s" in s:
         lines.append(f"universal layout (not chosen): solve median {s['universal_median_s'] * 1000:.0f} ms, worst "
                      f"{s['universal_worst_s'] * 1000:.0f} ms, build {s['universal_build_s']:.2f} s")
+    if "not_lifted_median_s" in s:
+        lines.append(f"not lifted (same IPOPT options): solve median {s['not_lifted_median_s'] * 1000:.0f} ms, warm re-solve "
+                     f"median {s['not_lifted_warm_median_s'] * 1000:.1f} ms")
     if "one_shot" in results:
         o = results["one_shot"]
         lines.append(f"one-shot `dessin optimize {o['scenario']} -o out.json` as a process: fast {o['fast_median_s']:.2f} s, "

@@ -58,8 +58,9 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_s
 # candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
 # universal graph builds in ~1.6 s instead of ~0.2 s and solves ~1.7x slower.
 UNIVERSAL_LAYOUT = False
-# Lifted: measured side by side (docs/optimizer.md), IPOPT needs far fewer iterations (pose3
-# 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit) and the Hessian's graph is a quarter.
+# Lifted: measured side by side (docs/optimizer.md, `dessin bench`'s "not lifted" row), IPOPT
+# needs far fewer iterations (pose3 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit)
+# and the Hessian's graph is a quarter. Read when a solver is built or looked up.
 LIFTED = True
 
 
@@ -162,20 +163,24 @@ _LOCK = threading.Lock()
 _LAST: dict[tuple, dict] = {}  # layout key -> the last solution (for warm starts)
 
 
+def solver_key(model: BodyModel, layout: Layout) -> tuple:
+    """What a built solver (and the last solution, for warm starts) is kept under."""
+    return id(model), layout, LIFTED
+
+
 def solver_for(model: BodyModel, layout: Layout) -> Built:
     """The IPOPT solvers of ``layout`` (cold and warm options), built on first use in this process."""
-    key = (id(model), layout)
+    key = solver_key(model, layout)
     with _LOCK:
         hit = _BUILT.get(key)
         if hit is None:
-            hit = _BUILT[key] = _build(model, layout)
+            hit = _BUILT[key] = _build(model, layout, LIFTED)
         return hit
 
 
-def _build(model: BodyModel, layout: Layout, lifted: bool | None = None) -> Built:
+def _build(model: BodyModel, layout: Layout, lifted: bool) -> Built:
     import casadi as ca
 
-    lifted = LIFTED if lifted is None else lifted
     t0 = time.perf_counter()
     z, par, terms, residual, P, lift = build_expressions(model, layout, lifted)
     r = ca.SX.sym("r", 6)
@@ -384,7 +389,7 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
     """
     model = problem.model
     layout, at = layout_for(problem, space, universal)
-    key = (id(model), layout)
+    key = solver_key(model, layout)
     fresh = key not in _BUILT
     built = solver_for(model, layout)
     decision = Decision(space, model)
