@@ -52,6 +52,35 @@ def test_every_suggestion_passes_the_physical_checks(suggestions):
         assert physically_ok(checks), (name, checks)
 
 
+def test_the_lifted_start_meets_the_liftings_equalities():
+    # Each lifted quantity (frames, subtree sums, the COM) starts at its own value at the
+    # input: the lifting's constraints hold there to round-off, so IPOPT starts feasible.
+    pose = load_pose("pose2b")  # a load and hand targets: every kind of lifted quantity
+    problem, space = Problem(pose), SearchSpace(pose, MODEL)
+    layout, at = nlp.layout_for(problem, space)
+    built = nlp.solver_for(MODEL, layout)
+    decision = nlp.Decision(space, MODEL)
+    p = nlp.parameters(built, at, problem, decision.base_joints)
+    zq = np.concatenate([decision.to_nlp(space.encode_pose(pose)), np.ones(built.nlam)])
+    y = nlp.lifted_start(built, zq, p)
+    assert built.ny > 300
+    assert np.abs(np.asarray(built.lift(zq, p, y))).max() < 1e-12
+    assert np.abs(np.asarray(built.lift(zq, p, np.zeros(built.ny)))).max() > 0.1  # a real check
+
+
+@pytest.mark.parametrize("name", ["pose1", "pose3"])
+def test_lifted_and_explicit_programs_reach_the_same_optimum(name, monkeypatch):
+    # The lifting adds variables and equalities, not a different objective: with the body
+    # frames and force sums as plain expressions the solver lands on the same pose.
+    pose = load_pose(name)
+    lifted = optimize(pose)
+    monkeypatch.setattr(nlp, "LIFTED", False)
+    explicit = optimize(pose)
+    assert explicit.report["iterations"] != lifted.report["iterations"]  # another program was solved
+    assert explicit.report["objective_after"] == pytest.approx(lifted.report["objective_after"], rel=1e-6)
+    assert np.abs(explicit.joints - lifted.joints).max() < 1e-3
+
+
 def test_never_worse_than_the_input_whatever_ipopt_says(suggestions, monkeypatch):
     # From a suggestion (a near-optimal input), no iteration allowed and the start pushed
     # 0.1 into the bounds' interior: IPOPT hands back a worse point at its iteration limit
