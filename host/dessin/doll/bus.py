@@ -79,6 +79,11 @@ def item(model: str, name: str) -> tuple[int, int]:
     return tuple(table()["item"][model][name])
 
 
+def in_eeprom(model: str, name: str) -> bool:
+    """Whether an item lies in the model's EEPROM area (kept through power-off; torque off to write)."""
+    return item(model, name)[0] < int(table()["ram_start"][model])
+
+
 def decode_hardware_error(bits: int) -> list[str]:
     names = table()["hardware_error_bits"]
     return [names.get(str(b), f"hardware error bit {b}") for b in range(8) if bits >> b & 1]
