@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll
 from dessin.doll.link import DollLink
-from dessin.doll.motion import configure
+from dessin.doll.drive_settings import configure
 from dessin.model.pose import load_pose
 from dessin.doll.simulated import SimDoll
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from dessin.doll.description import load_doll
-from dessin.doll.motion import configure, move
+from dessin.doll.drive_settings import configure
+from dessin.doll.motion import move
 
 DOLL = load_doll()
 
@@ -35,9 +36,14 @@ class Recorder:
 
 def test_set_up_is_current_based_position_with_the_cap(rig):
     sim, link = rig
-    for s in DOLL.servos:  # as shipped (the simulated doll starts at 0, as `dessin setup` leaves it)
-        sim.servo(s.id).configure("Return Delay Time", 250)
-    configure(link)
+    for s in DOLL.servos:  # as shipped (the simulated doll starts as `dessin setup` leaves it)
+        for name, value in (("Return Delay Time", 250), ("Operating Mode", 3), ("Drive Mode", 0)):
+            sim.servo(s.id).configure(name, value)
+    asked = []
+    configure(link, lambda changes: asked.extend(changes) or True)
+    assert sorted((c.servo_id, c.item, c.now, c.want) for c in asked) == sorted(
+        (s.id, name, now, want) for s in DOLL.servos
+        for name, now, want in (("return_delay_time", 250, 0), ("operating_mode", 3, 5), ("drive_mode", 0, 4)))
     for s in DOLL.servos:
         servo = sim.servo(s.id)
         assert servo.mem.get("Operating Mode") == 5

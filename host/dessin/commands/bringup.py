@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from dessin.commands.doll import _doll_args
+from dessin.commands.doll import _doll_args, confirm
 from dessin.doll.description import load_doll, reference_doll_path, user_doll_path
 from dessin.errors import UserError
 
@@ -154,7 +154,7 @@ def _calibrate(link, args, out) -> int:
     for line in calibration.limits_table(doll, cal):
         print(line)
     redo = cal.redo(doll)
-    if not args.yes and not _confirm(f"write these to {out} and the servos' EEPROM Position Limits?"):
+    if not args.yes and not confirm(f"write these to {out} and the servos' EEPROM Position Limits?"):
         _say("nothing was written: the file and the servos keep their old limits.")
         return 1
     with _signals_held():  # Ctrl-C here would leave the servos and the file disagreeing
@@ -167,11 +167,6 @@ def _calibrate(link, args, out) -> int:
         _say("not swept far enough, old limits kept: " + ", ".join(redo) + "; run `dessin calibrate` again and sweep them")
         return 1
     return 0
-
-
-def _confirm(question: str) -> bool:
-    print(f"{question} [y/N]", file=sys.stderr, flush=True)
-    return sys.stdin.readline().strip().lower() in ("y", "yes")
 
 
 class _signals_held:

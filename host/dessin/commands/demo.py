@@ -148,7 +148,7 @@ def _read_rate(sim: SimDoll, doll, n: int = 30) -> float:
     """Pose read-backs per second (Sync Read of every servo and the board, decoded to ZXY)."""
     from dessin.doll.bus import open_doll_bus
     from dessin.doll.link import DollLink
-    from dessin.doll.motion import configure
+    from dessin.doll.drive_settings import configure
 
     bus = open_doll_bus(sim.port, doll)
     try:

@@ -25,6 +25,8 @@ if TYPE_CHECKING:
     from dessin.doll.link import DollLink
 
 EXIT_FAULT = 3
+YES_HELP = ("write the EEPROM settings dessin drives with (Return Delay Time 0, operating mode, drive mode) "
+            "where a servo differs, without asking")
 
 
 def _doll_args(p, *, doll: bool = True) -> None:
@@ -41,6 +43,7 @@ def register(sub) -> None:
     p.add_argument("--method", default="fast", choices=METHODS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
+    p.add_argument("--yes", action="store_true", help=YES_HELP)
     p.set_defaults(func=run)
 
     p = sub.add_parser("read", help="print the doll's current pose as a pose file")
@@ -60,12 +63,41 @@ def register(sub) -> None:
     p.add_argument("--send", type=int, metavar="N", help="move the doll to entry N (then press Enter to release)")
     p.add_argument("--show", type=int, metavar="N", help="print entry N as a pose file")
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
+    p.add_argument("--yes", action="store_true", help=YES_HELP)
     p.set_defaults(func=history_cmd)
 
 
 def _print_report(report) -> None:
     for line in report.lines():
         print(line, flush=True)
+
+
+def confirm(question: str) -> bool:
+    """A [y/N] question on stderr; only y or yes (a line on stdin) is yes."""
+    print(f"{question} [y/N]", file=sys.stderr, flush=True)
+    return sys.stdin.readline().strip().lower() in ("y", "yes")
+
+
+def confirm_eeprom(yes: bool):
+    """``confirm`` for drive_settings.configure: --yes, else a [y/N] prompt when stdin is a
+    terminal; otherwise no (a script never blocks, and configure's error line says what to do)."""
+
+    def ask(changes) -> bool:
+        from dessin.doll.drive_settings import per_servo
+
+        lines = per_servo(changes)
+        if yes:
+            for line in lines:
+                print(f"{line}: writing to its EEPROM (--yes)", flush=True)
+            return True
+        if not sys.stdin.isatty():
+            return False
+        print("these EEPROM settings differ from what dessin drives with:", file=sys.stderr)
+        for line in lines:
+            print(f"  {line}", file=sys.stderr)
+        return confirm(f"write them to the {len(lines)} servo(s)' EEPROM (torque off)?")
+
+    return ask
 
 
 def fault_exit(e: BaseException) -> int:
@@ -85,7 +117,8 @@ def run(args) -> int:
     bus = open_doll_bus(args.port, doll)
     try:
         link = DollLink(bus, doll)
-        session = Session(link, history, scene, method=args.method, seed=args.seed)
+        session = Session(link, history, scene, method=args.method, seed=args.seed,
+                          confirm_eeprom=confirm_eeprom(args.yes))
         try:
             session.run(once=args.once, on_report=_print_report)
         except DollFault as e:
@@ -156,9 +189,10 @@ def history_cmd(args) -> int:
 
     def send(link: DollLink) -> int:
         from dessin.doll.bus import DollFault
-        from dessin.doll.motion import configure, move
+        from dessin.doll.drive_settings import configure
+        from dessin.doll.motion import move
 
-        configure(link)
+        configure(link, confirm_eeprom(args.yes))
         reading = link.read()
         target = link.map.servos_from_joints(pose.joints, reference=reading.angles)
         result = move(link, target)

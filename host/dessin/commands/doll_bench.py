@@ -86,7 +86,7 @@ def read_back(seconds: float, usb_latency_ms: float = 0.0) -> dict:
     """Pose read-backs per second against `dessin sim` running as a separate process."""
     from dessin.doll.bus import open_doll_bus
     from dessin.doll.link import DollLink
-    from dessin.doll.motion import configure
+    from dessin.doll.drive_settings import configure
 
     doll = load_doll()
     sim = subprocess.Popen([sys.executable, "-m", "dessin", "sim", "--usb-latency-ms", str(usb_latency_ms)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -96,7 +96,7 @@ def read_back(seconds: float, usb_latency_ms: float = 0.0) -> dict:
         try:
             link = DollLink(bus, doll)
             link.torque(False)
-            configure(link)  # Return Delay Time 0, as the loop runs
+            configure(link)  # the RAM gains and cap, as the loop runs (the simulator starts set up)
             n, t0 = 0, time.perf_counter()
             while time.perf_counter() - t0 < seconds:
                 link.joints(link.read().angles)

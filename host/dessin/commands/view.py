@@ -6,6 +6,7 @@ import sys
 
 from dessin import atomic
 from dessin.view.camera import VIEWS
+from dessin.commands.doll import YES_HELP, confirm_eeprom
 from dessin.commands.render import parse_size, png_path
 from dessin.doll.description import DOLL_HELP
 from dessin.errors import UserError
@@ -17,6 +18,7 @@ def register(sub) -> None:
     p.add_argument("--port", help="mirror the doll on this serial port")
     p.add_argument("--doll", metavar="FILE", help=DOLL_HELP)
     p.add_argument("--sim", action="store_true", help="mirror the built-in simulated doll")
+    p.add_argument("--yes", action="store_true", help=YES_HELP)
     p.add_argument("--demo", action="store_true", help="a virtual user slowly bends the pose's joints")
     p.add_argument("--no-suggest", action="store_true", help="show the pose only, no background optimisation")
     p.add_argument("--camera", choices=sorted(VIEWS), default="three-quarter")
@@ -35,7 +37,8 @@ def _source(args):
     from dessin.model.pose import Pose, load_pose
 
     if args.port or args.sim:
-        link = pose_source.connect_sim(args.doll) if args.sim else pose_source.connect(args.port, args.doll)
+        link = (pose_source.connect_sim(args.doll) if args.sim
+                else pose_source.connect(args.port, args.doll, confirm_eeprom(args.yes)))
         return link.read_pose, link.send, link
     from pathlib import Path
 

@@ -1,10 +1,11 @@
 """Safe motion: the doll moves itself to a pose without hurting anyone.
 
 The sequence of :func:`move`:
-1. with torque off, each servo is set up (:func:`configure`): Return Delay
-   Time 0, current-based position mode (XL330; extended position for XL430), the time-based
-   profile bit of Drive Mode, a stiffer Position P Gain (XL330: less sag under load) and a
-   Goal Current cap (doll file, [motion]);
+1. with torque off, each servo is set up (:func:`dessin.doll.drive_settings.configure`): in EEPROM, and only
+   where they differ and the user confirmed, Return Delay Time 0, current-based position
+   mode (XL330; extended position for XL430) and the time-based profile bit of Drive
+   Mode; in RAM a stiffer Position P Gain (XL330: less sag under load) and a Goal
+   Current cap (doll file, [motion]);
 2. Goal Position = Present Position, read back, *then* torque on: no jump;
 3. goals are the target servo angles clamped to the calibrated limits, in
    each servo's present turn (ticks.py);
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dessin.doll.bus import DollFault, item, table
+from dessin.doll.bus import DollFault
 from dessin.doll.link import DollLink
 from dessin.doll.servo_angles import chain_rotation
 from dessin.doll.ticks import RAD_PER_TICK
@@ -57,41 +58,6 @@ class MoveResult:
     @property
     def ok(self) -> bool:
         return not self.not_arrived
-
-
-def configure(link: DollLink) -> None:
-    """EEPROM/RAM set-up for driving (torque must be off: EEPROM is locked otherwise)."""
-    doll = link.doll
-    drive = table()["drive"]
-    time_bit = table()["drive_mode"]["time_based_bit"]
-    by_model: dict[str, list[int]] = {}
-    for s in doll.servos:
-        by_model.setdefault(s.model, []).append(s.id)
-    for model, ids in by_model.items():
-        # Return Delay Time 0 (default 500 us a reply): 27 replies a read cost 13 ms otherwise.
-        rd_addr, rd_size = item(model, "return_delay_time")
-        delays, _ = link.bus.read_values(rd_addr, rd_size, ids)
-        change = {i: 0 for i, v in delays.items() if v}
-        if change:
-            link.bus.sync_write_verified(rd_addr, rd_size, change)
-        mode_addr, mode_size = item(model, "operating_mode")
-        modes, _ = link.bus.read_values(mode_addr, mode_size, ids)
-        want = drive[model]["operating_mode"]
-        # Only write a mode that differs: a mode change resets gains and profiles.
-        change = {i: want for i, m in modes.items() if m != want}
-        if change:
-            link.bus.sync_write_verified(mode_addr, mode_size, change)
-        dm_addr, dm_size = item(model, "drive_mode")
-        dms, _ = link.bus.read_values(dm_addr, dm_size, ids)
-        change = {i: v | time_bit for i, v in dms.items() if not v & time_bit}
-        if change:
-            link.bus.sync_write_verified(dm_addr, dm_size, change)
-        if "position_p_gain" in drive[model]:  # stiffer than the default: a smaller sag under load
-            pg_addr, pg_size = item(model, "position_p_gain")
-            link.bus.sync_write_verified(pg_addr, pg_size, {i: int(drive[model]["position_p_gain"]) for i in ids})
-        if drive[model]["current_control"]:
-            gc_addr, gc_size = item(model, "goal_current")
-            link.bus.sync_write_verified(gc_addr, gc_size, {i: int(doll.motion["goal_current_ma"]) for i in ids})
 
 
 def plan_duration(link: DollLink, start, goal) -> float:

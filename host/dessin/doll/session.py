@@ -28,7 +28,8 @@ from dessin.doll import scene as scenes
 from dessin.doll.search import prepare_for, suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
-from dessin.doll.motion import MoveResult, NotArrived, configure, hold_still, move
+from dessin.doll.drive_settings import configure
+from dessin.doll.motion import MoveResult, NotArrived, hold_still, move
 from dessin.model.pose import Pose
 from dessin.optimize.suggestion import headline
 
@@ -94,7 +95,7 @@ class InBackground(threading.Thread):
 
 class Session:
     def __init__(self, link: DollLink, history: History, scene: scenes.Scene, *, method: str = "fast",
-                 seed: int = 0, log=None, enter_key=None):
+                 seed: int = 0, log=None, enter_key=None, confirm_eeprom=None):
         self.link = link
         self.history = history
         self.scene = scene
@@ -102,6 +103,7 @@ class Session:
         self.seed = seed
         self.log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
         self.enter_key = enter_key or (lambda: sys.stdin.readline())
+        self.confirm_eeprom = confirm_eeprom  # drive_settings.configure's: None refuses EEPROM writes
         self.last_press = None
         self.press_reading = None  # the reading that saw the press (None: the Enter key, or used)
         self.holding: InBackground | None = None  # the bus work that runs while the optimizer thinks
@@ -190,7 +192,7 @@ class Session:
         reports = []
         try:
             link.torque(False)
-            configure(link)
+            configure(link, self.confirm_eeprom)
             link.led(LED_IDLE)
             self.arm()
             if self.method == "fast":

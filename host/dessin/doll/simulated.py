@@ -21,7 +21,6 @@ import threading
 
 import numpy as np
 
-from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll, load_doll
 from dessin.doll.gravity import DollGravity
 from dessin.errors import UserError
@@ -42,8 +41,8 @@ GRAVITY_PERIOD_S = 0.04  # how often the loads follow the pose (a moving doll's 
 class SimDoll:
     """``factory``: the servos and the board as shipped, off the bus until plugged
     (:meth:`dxlsim.Bus.plug`); otherwise as `dessin setup` and `dessin calibrate`
-    leave them: the doll's IDs at its baud rate, Return Delay Time 0, the
-    calibrated Position Limits.
+    leave them: the doll's IDs at its baud rate and every EEPROM setting setup
+    writes (Return Delay Time 0, the drive modes, the calibrated Position Limits).
     Devices hear the host only at their own Baud Rate, as on a real bus."""
 
     def __init__(self, doll: Doll | None = None, *, link: str | None = None, seed: int = 0, byte_time: bool = False,
@@ -53,13 +52,13 @@ class SimDoll:
         try:
             from dxlsim.doll import DollMechanics
             self.mechanics = DollMechanics.from_file(self.doll.path)
-            configured = {"Baud Rate": dxlsim.baud_code(self.doll.baud_rate), "Return Delay Time": 0}
+            configured = {"Baud Rate": dxlsim.baud_code(self.doll.baud_rate)}
             self.bus = dxlsim.Bus.from_doll(self.doll.path, seed=seed, factory=factory, eeprom=configured)
         except Exception as e:  # an unreadable doll file, a baud rate no servo has, the firmware library not building
             raise UserError(f"cannot start the simulated doll: {e}") from None
         self.slots = self.bus.doll_devices[:len(self.doll.servos)]  # the servo in each joint slot, bus order
         if not factory:
-            self._program_position_limits()
+            self._set_up_eeprom()
         if self.doll.button_id is not None and len(self.bus.doll_devices) == len(self.doll.servos):
             raise UserError("the simulated button board (sim/dxlsim/button_board.py) is not available")
         self.server = dxlsim.PtyServer(self.bus, link=link, byte_time=byte_time, enforce_baud=True,
@@ -70,12 +69,15 @@ class SimDoll:
         self._stop = threading.Event()
         self._loads = threading.Thread(target=self._follow_pose, name="doll-gravity", daemon=True)
 
-    def _program_position_limits(self) -> None:
-        """EEPROM Min/Max Position Limit as `dessin calibrate` leaves them on a physical doll."""
-        for servo, lim in zip(self.slots, file_position_limits(self.doll)):
-            if lim is not None:
-                servo.configure("Min Position Limit", lim[0])
-                servo.configure("Max Position Limit", lim[1])
+    def _set_up_eeprom(self) -> None:
+        """Each servo's EEPROM as `dessin setup` leaves it on a physical doll (Return Delay Time,
+        operating mode, drive mode, Homing Offset, the calibrated Position Limits): the very
+        settings setup writes, so the host finds nothing to change and asks nothing."""
+        from dessin.doll.servo_setup import devices
+
+        for servo, dev in zip(self.slots, devices(self.doll)):  # the servos; the board comes last
+            for name, value in dev.settings:
+                servo.configure(name.replace("_", " ").title(), value)
 
     @property
     def port(self) -> str:

@@ -22,14 +22,15 @@ from dessin.doll import scene as doll_scene
 from dessin.doll.bus import DollFault, open_doll_bus
 from dessin.doll.description import load_doll
 from dessin.doll.link import DollLink
-from dessin.doll.motion import configure, move
+from dessin.doll.drive_settings import configure
+from dessin.doll.motion import move
 from dessin.model.pose import Pose
 
 READ_PERIOD_S = 0.02
 
 
 class DollViewLink:
-    def __init__(self, bus, doll, sim=None):
+    def __init__(self, bus, doll, sim=None, confirm_eeprom=None):
         self.bus, self.doll, self.sim = bus, doll, sim
         self.link = DollLink(bus, doll)
         self.scene = doll_scene.resolve(None)
@@ -38,7 +39,7 @@ class DollViewLink:
         self.moving = False
         with self.lock:
             self.link.torque(False)
-            configure(self.link)
+            configure(self.link, confirm_eeprom)
             self._latest = self._read()
         self._stop = threading.Event()
         self._reader = threading.Thread(target=self._read_loop, name="doll-reader", daemon=True)
@@ -101,9 +102,15 @@ class DollViewLink:
             self.sim.close()
 
 
-def connect(port: str, doll: str | None) -> DollViewLink:
+def connect(port: str, doll: str | None, confirm_eeprom=None) -> DollViewLink:
+    """``confirm_eeprom``: drive_settings.configure's (None: EEPROM that differs is an error)."""
     d = load_doll(doll)
-    return DollViewLink(open_doll_bus(port, d), d)
+    bus = open_doll_bus(port, d)
+    try:
+        return DollViewLink(bus, d, confirm_eeprom=confirm_eeprom)
+    except BaseException:
+        bus.close()
+        raise
 
 
 def connect_sim(doll: str | None) -> DollViewLink:

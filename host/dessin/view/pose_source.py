@@ -13,7 +13,7 @@ with two functions (e.g. wrapping ``dessin.doll.link.DollLink`` and the
 calibration; ``read_pose`` must return the latest sample without waiting,
 so a reader thread polling the bus suits it),
 
-    connect(port: str, doll: str | None) -> ViewLink      # dessin view --port P --doll F
+    connect(port, doll, confirm_eeprom) -> ViewLink       # dessin view --port P --doll F [--yes]
     connect_sim(doll: str | None) -> ViewLink             # dessin view --sim
 
 and the view picks them up when that module exists.
@@ -154,8 +154,8 @@ def _link_module():
         ) from None
 
 
-def connect(port: str, doll: str | None) -> ViewLink:
-    return _link_module().connect(port, doll)
+def connect(port: str, doll: str | None, confirm_eeprom=None) -> ViewLink:
+    return _link_module().connect(port, doll, confirm_eeprom)
 
 
 def connect_sim(doll: str | None) -> ViewLink:
