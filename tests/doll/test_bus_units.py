@@ -43,3 +43,17 @@ def test_goals_stay_in_the_present_turn_and_within_limits():
     far = t.goal_ticks(np.full(n, 10.0), present)  # beyond every limit: clamped
     assert np.allclose(t.angles(far), doll.limits[:, 1], atol=np.pi / 4096)
     assert np.all(np.abs(far - present) < 4096 / 2)
+
+
+@pytest.mark.parametrize("model", ["XL330-M288", "XL430-W250"])
+def test_the_host_knows_which_items_are_eeprom_as_the_servos_do(model):
+    """bus.in_eeprom (the host's table) against the simulator's control table, from the e-manual."""
+    from dxlsim.control_table import ControlTable
+
+    from dessin.doll.bus import in_eeprom, table
+
+    sim = ControlTable.load(model)
+    by_address = {i.address: i for i in sim.by_name.values()}
+    names = table()["item"][model]
+    assert {n: in_eeprom(model, n) for n in names} == {n: by_address[a].area == "EEPROM" for n, (a, _) in names.items()}
+    assert {"return_delay_time", "operating_mode", "drive_mode"} <= {n for n in names if in_eeprom(model, n)}
