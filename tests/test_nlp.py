@@ -126,3 +126,24 @@ def test_the_optimize_command_does_import_it(tmp_path):
             "print('casadi' in sys.modules, file=sys.stderr)")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.stderr.strip().splitlines()[-1] == "True"
+
+
+def test_ctrl_c_during_a_solve_reaches_the_caller():
+    """CasADi catches a Ctrl-C inside IPOPT and only ends that solve early: without nlp's
+    _signals_kept the doll loop went on and moved the doll (seen under load in
+    tests/doll/test_commands.py). Most of a solve is IPOPT, so a SIGINT sent while solving
+    in a loop lands there."""
+    import os
+    import signal
+    import threading
+    import time
+
+    pose = load_pose("pose3")
+    optimize(pose)  # the solver built: the loop below is solves
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    end = time.monotonic() + 5
+    with pytest.raises(KeyboardInterrupt):
+        while time.monotonic() < end:
+            optimize(pose)
+    timer.join()

@@ -78,12 +78,18 @@ def test_ctrl_c_mid_move_leaves_torque_off(tmp_path, sim):
     err.wait_for("press the button")
     sim.send("press")
     end = time.monotonic() + 60
-    while not any(s.get("torque") for s in sim.send("state")["servos"]):  # the move has begun
+    while not any(s.get("torque") for s in sim.send("state")["servos"]):  # torque on: held, about to move
         assert time.monotonic() < end
         time.sleep(0.01)
     p.send_signal(signal.SIGINT)
-    assert p.wait(timeout=30) == 130
-    assert all(s["torque"] == 0 for s in sim.send("state")["servos"] if s["id"] in DOLL.ids)
+    assert p.wait(timeout=60) == 130
+    # The run's last act is the torque-off Sync Write (no reply); the simulator answers `state`
+    # on its control thread, which on a loaded machine can run before the pty thread has read
+    # those bytes: wait for torque off (it must come, from bytes already sent), not a moment.
+    end = time.monotonic() + 10
+    while any(s["torque"] for s in sim.send("state")["servos"] if s["id"] in DOLL.ids):
+        assert time.monotonic() < end, "torque still on 10 s after the run exited"
+        time.sleep(0.05)
     assert "Traceback" not in err.rest()
 
 

@@ -26,8 +26,10 @@ Outcomes: IPOPT's return status goes into the report; whatever the status,
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -177,6 +179,41 @@ def _build(model: BodyModel, layout: Layout) -> Built:
     term_fn = ca.Function("terms", [z, par], [terms[n] for n in names], ["z", "p"], names)
     nq = decision_size(model, layout)
     return Built(layout, P, nq, len(layout.slots) * layout.sides, nlp, cold, {}, term_fn, time.perf_counter() - t0)
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+@contextmanager
+def _signals_kept():
+    """CasADi catches the exception a signal handler raises inside IPOPT (Ctrl-C's
+    KeyboardInterrupt, the CLI's stop on kill or a closed terminal) and only ends the solve
+    early (status NonIpopt_Exception_Thrown): the caller would go on, and the doll loop would
+    move the doll after a Ctrl-C. The signals that come during the solve are noted (and still
+    stop IPOPT at once) and raised again once the solver is back, for their usual handlers.
+    Handlers are the main thread's: a solve on another thread is left as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came: list[int] = []
+
+    def note(signum, frame):
+        came.append(signum)
+        raise KeyboardInterrupt  # what stops IPOPT
+
+    previous = {s: h for s in STOP_SIGNALS if (h := signal.getsignal(s)) is not None}
+    for s in previous:
+        signal.signal(s, note)
+    try:
+        yield
+    except KeyboardInterrupt:  # ours, from a signal outside IPOPT: delivered again below
+        if not came:
+            raise
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if came:
+        signal.raise_signal(came[0])
 
 
 def _warm_solver(built: Built, max_iter: int = MAX_ITER):
@@ -384,7 +421,8 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
         r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
         args["x0"] = np.concatenate([q0, lam0, r0])
         solver = built.cold
-    result = solver(**args)
+    with _signals_kept():
+        result = solver(**args)
     stats = solver.stats()
     w = np.asarray(result["x"]).ravel()
     q, lam, r = w[: built.nq], w[built.nq: built.nq + built.nlam], w[built.nq + built.nlam:]
