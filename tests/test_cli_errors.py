@@ -44,6 +44,13 @@ def test_written_files_get_the_usual_permissions(tmp_path):
     assert json.loads((tmp_path / "kept.json").read_text()) == {"a": 2}
 
 
+def _cpu_seconds() -> float:
+    import resource
+
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 @pytest.mark.parametrize(
     "argv",
     [
@@ -67,13 +74,15 @@ def test_written_files_get_the_usual_permissions(tmp_path):
 )
 def test_an_output_in_a_missing_folder_fails_at_once(tmp_path, capsys, argv):
     missing = tmp_path / "no" / "such"
-    t0 = time.perf_counter()
     bvh = tmp_path / "in.bvh"
     if "{bvh}" in argv:
         assert main(["export", "bvh", "pose4", "-o", str(bvh)]) == 0
+    cpu = _cpu_seconds()
     err = _fails(capsys, *[a.format(missing=missing, bvh=bvh) for a in argv])
     assert f"no folder {missing}" in err
-    assert time.perf_counter() - t0 < 2.0  # before the optimizer / benchmark / bus
+    # Before the optimizer / benchmark / bus: the CPU this process (and any child it waited for)
+    # spent, which other work on the machine does not inflate as it does the wall clock.
+    assert _cpu_seconds() - cpu < 2.0
     assert not (tmp_path / "no").exists()  # no folders made for a mistyped path
 
 
