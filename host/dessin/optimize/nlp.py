@@ -165,6 +165,14 @@ _LOCK = threading.Lock()
 _LAST: dict[tuple, dict] = {}  # layout key -> the last solution (for warm starts)
 
 
+def lifted(layout: Layout) -> bool:
+    """Whether ``layout``'s program is lifted: the model's joint angles, yes; a doll's servo
+    chains, no. Measured side by side (`dessin bench-doll`, load ~0.8): the doll's solves take
+    44-64 ms not lifted against 54-84 ms lifted (press to first motion median 85 against 98 ms);
+    its joint angles come through asin/atan2 of each chain, which lifting leaves as they are."""
+    return LIFTED and layout.chains is None
+
+
 def solver_key(model: BodyModel, layout: Layout) -> tuple:
     """What a built solver (and the last solution, for warm starts) is kept under."""
     return id(model), layout, LIFTED
@@ -176,7 +184,7 @@ def solver_for(model: BodyModel, layout: Layout) -> Built:
     with _LOCK:
         hit = _BUILT.get(key)
         if hit is None:
-            hit = _BUILT[key] = _build(model, layout, LIFTED)
+            hit = _BUILT[key] = _build(model, layout, lifted(layout))
         return hit
 
 

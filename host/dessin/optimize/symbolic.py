@@ -108,15 +108,17 @@ def parameter_layout(model: BodyModel, layout: Layout) -> Params:
 
 
 def _joints_from_decision(ca, model: BodyModel, layout: Layout, q, par, P):
-    """(18, 3) list of SX joint angles from the decision's angle part ``q``."""
+    """The joints from the decision's angle part ``q``: (18, 3) list of SX ZXY angles, and
+    per joint its rotation when a servo chain gives it directly (else None)."""
     nj = model.n_joints
     base = par[P.index["base_joints"]]
     theta = [[base[3 * j + a] for a in range(3)] for j in range(nj)]
+    chain_rot = [None] * nj
     if layout.chains is None:
         free = np.flatnonzero((~model.locked).ravel())
         for i, flat in enumerate(free):
             theta[flat // 3][flat % 3] = q[i]
-        return theta
+        return theta, chain_rot
     # The doll: each joint's rotation is its servo chain; its ZXY angles the
     # branch of the Euler solution the start pose is on, shifted by whole turns.
     # Joints without servos stay at the base's angles (0 for the doll).
@@ -130,7 +132,8 @@ def _joints_from_decision(ca, model: BodyModel, layout: Layout, q, par, P):
         z = ca.atan2(-s * r[0, 1], s * r[1, 1])
         y = ca.atan2(-s * r[2, 0], s * r[2, 2])
         theta[j] = [z + turns[3 * c], x + turns[3 * c + 1], y + turns[3 * c + 2]]
-    return theta
+        chain_rot[j] = r
+    return theta, chain_rot
 
 
 class Lifting:
@@ -182,7 +185,7 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
     par = ca.SX.sym("p", P.size)
     q, lam = z[3:nq], z[nq:]
     root = z[:3]
-    theta = _joints_from_decision(ca, model, layout, q, par, P)
+    theta, chain_rot = _joints_from_decision(ca, model, layout, q, par, P)
 
     # forward kinematics
     n = model.n_bodies
@@ -196,9 +199,13 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
         j = i - 1
         org[i] = lift(org[pa] + ca.mtimes(rot[pa], ca.DM(model.offset[i])), f"o{i}")
         rz = ca.mtimes(rot[pa], _rot(ca, "z", theta[j][0]))
-        rzx = ca.mtimes(rz, _rot(ca, "x", theta[j][1]))
-        rot[i] = lift(ca.mtimes(rzx, _rot(ca, "y", theta[j][2])), f"R{i}")
-        axes[j] = (rot[pa][:, 2], rz[:, 0], rzx[:, 1])
+        if chain_rot[j] is None:
+            rzx = ca.mtimes(rz, _rot(ca, "x", theta[j][1]))
+            rot[i] = lift(ca.mtimes(rzx, _rot(ca, "y", theta[j][2])), f"R{i}")
+        else:  # the servos' own product: the same rotation without going through asin/atan2
+            rot[i] = lift(ca.mtimes(rot[pa], chain_rot[j]), f"R{i}")
+        # the ZXY axes; the y axis is the body's own (Ry leaves it where R_parent Rz Rx put it)
+        axes[j] = (rot[pa][:, 2], rz[:, 0], rot[i][:, 1])
     com = [org[i] + ca.mtimes(rot[i], ca.DM(model.com[i])) for i in range(n)]
 
     g = ca.DM(model.gravity)
