@@ -4,12 +4,12 @@ The board here is sim/dxlsim/button_board.py (the C core through ctypes) beside
 one XL330 servo; the SDK cannot tell it from hardware.
 """
 
-import sys
 
 import pytest
-from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncRead, PacketHandler, PortHandler, port_handler
+from dynamixel_sdk import COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncRead, PacketHandler, PortHandler
 
 from dxlsim import Bus, PtyServer
+from sdk_timing import prompt_sdk_threads
 from dxlsim.button_board import ButtonBoard
 
 BOARD = 100
@@ -25,26 +25,12 @@ class Clock:
         return self.t
 
 
-# The SDK's LATENCY_TIMER here: its default 16 ms times a status out after ~34 ms, and the
-# simulator's pty thread, which shares this process's GIL, was measured descheduled for up to
-# ~170 ms on the shared 2-core machine (tests/sim/conftest.py, which does the same). A reply
-# that misses its timeout fails that exchange and arrives as the next one's answer.
-LATENCY_MS = 100
-
-
 @pytest.fixture(autouse=True)
 def prompt_threads():
-    """A 0.5 ms switch interval keeps the hand-overs between the SDK's busy-polling reads and the
-    pty thread prompt; the larger LATENCY_TIMER gives a loaded machine room. The two exchanges
-    that expect no reply (an ID changed, Status Return Level 1) wait ~200 ms for it."""
-    interval, latency = sys.getswitchinterval(), port_handler.LATENCY_TIMER
-    sys.setswitchinterval(0.0005)
-    port_handler.LATENCY_TIMER = LATENCY_MS
-    try:
+    """The SDK's timing as tests/sim uses it (tests/sdk_timing.py): the two exchanges that
+    expect no reply (an ID changed, Status Return Level 1) wait ~200 ms for it."""
+    with prompt_sdk_threads():
         yield
-    finally:
-        sys.setswitchinterval(interval)
-        port_handler.LATENCY_TIMER = latency
 
 
 @pytest.fixture

@@ -6,9 +6,10 @@ import sys
 from dataclasses import dataclass
 
 import pytest
-from dynamixel_sdk import PacketHandler, PortHandler, port_handler
+from dynamixel_sdk import PacketHandler, PortHandler
 
 from dxlsim import Bus, PtyServer
+from sdk_timing import prompt_sdk_threads
 
 
 class ManualClock:
@@ -35,32 +36,12 @@ class Sim:
         return self.bus.servo(dxl_id)
 
 
-# The SDK's LATENCY_TIMER for these tests (its default 16 ms gives a ~34 ms status timeout).
-LATENCY_MS = 100
-
-
 @pytest.fixture(autouse=True)
 def prompt_threads():
-    """Keep SDK exchanges inside their timeouts on a loaded machine.
-
-    The simulator's pty thread shares this process's GIL with the SDK, whose
-    reads busy-poll; at Python's default 5 ms switch interval a few hand-overs
-    can add up.  A 0.5 ms interval keeps the exchange prompt (``dessin sim``
-    runs in its own process and does not need this).  And the SDK's
-    LATENCY_TIMER (the USB adapter latency it budgets for: 16 ms, so a read
-    times out after ~34 ms) is raised to LATENCY_MS: on a 2-core machine shared
-    with other jobs the simulator thread was measured descheduled for up to
-    ~170 ms (p999 ~105 ms).  Tests that expect a timeout wait ~200 ms; the fault
-    tests, which retry anyway, use the SDK's default.
-    """
-    interval, latency = sys.getswitchinterval(), port_handler.LATENCY_TIMER
-    sys.setswitchinterval(0.0005)
-    port_handler.LATENCY_TIMER = LATENCY_MS
-    try:
+    """Keep SDK exchanges inside their timeouts on a loaded machine (tests/sdk_timing.py); the
+    fault tests, which retry anyway, use the SDK's default."""
+    with prompt_sdk_threads():
         yield
-    finally:
-        sys.setswitchinterval(interval)
-        port_handler.LATENCY_TIMER = latency
 
 
 @pytest.fixture
