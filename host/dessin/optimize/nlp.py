@@ -58,7 +58,8 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_s
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
 # One graph per pose layout (its touching points, targets, loads), not one holding every
 # candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
-# universal graph builds in ~1.6 s instead of ~0.2 s and solves ~1.7x slower.
+# universal graph builds in 0.37 s instead of 0.22 s and solves slower on every scenario
+# (median 43 against 33 ms, worst 137 against 58 ms).
 UNIVERSAL_LAYOUT = False
 # Lifted: measured side by side (docs/optimizer.md, `dessin bench`'s "not lifted" row), IPOPT
 # needs far fewer iterations (pose3 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit)
@@ -165,7 +166,7 @@ _LOCK = threading.Lock()
 _LAST: dict[tuple, dict] = {}  # layout key -> the last solution (for warm starts)
 
 
-def lifted(layout: Layout) -> bool:
+def lifted_program(layout: Layout) -> bool:
     """Whether ``layout``'s program is lifted: the model's joint angles, yes; a doll's servo
     chains, no. Measured side by side (`dessin bench-doll`, load ~0.8): the doll's solves take
     44-64 ms not lifted against 54-84 ms lifted (press to first motion median 85 against 98 ms);
@@ -184,7 +185,7 @@ def solver_for(model: BodyModel, layout: Layout) -> Built:
     with _LOCK:
         hit = _BUILT.get(key)
         if hit is None:
-            hit = _BUILT[key] = _build(model, layout, lifted(layout))
+            hit = _BUILT[key] = _build(model, layout, lifted_program(layout))
         return hit
 
 

@@ -229,7 +229,8 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
 
     # Cut-the-tree moments m_j = -sum_subtree (x - o_j) x F = -(S_j - o_j x F_j), with the
     # subtree sums F_j = sum F and S_j = sum x x F folded from the leaves up: O(bodies)
-    # expressions instead of O(joints x bodies), which shrinks the Hessian's graph in proportion.
+    # expressions instead of O(joints x bodies) (unlifted, the Hessian's graph 14 % smaller),
+    # and the sums are what the lifting makes variables.
     force_sum = [ca.SX.zeros(3) for _ in range(n)]
     moment_sum = [ca.SX.zeros(3) for _ in range(n)]
     for mm, x, b in zip(masses, points, mass_body):
