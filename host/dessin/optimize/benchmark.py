@@ -68,30 +68,22 @@ def _row(pose: Pose, out: Pose) -> dict:
     return r
 
 
-def _universal_seconds(pose: Pose, contact_model: str) -> dict:
-    """The fast solve in the universal layout (build excluded): time and objective."""
-    from dessin.optimize import nlp
-    from dessin.optimize.methods import make_problem
-    from dessin.optimize.search_space import SearchSpace
-
-    model = default_model()
-    problem = make_problem(pose, model, contact_model)
-    space = SearchSpace(pose, model)
-    t = time.perf_counter()
-    nlp.prepare(problem, space, universal=True)
-    build = time.perf_counter() - t
-    problem = make_problem(pose, model, contact_model)
-    t = time.perf_counter()
-    out = nlp.solve(problem, space, space.encode_pose(pose), universal=True)
-    return {"seconds": time.perf_counter() - t, "build_s": build, "objective": out["nlp_objective"], "iterations": out["iterations"]}
+# The NLP's choices that `dessin bench` measures beside the shipped ones: record key ->
+# (label, the dessin.optimize.nlp settings it changes).
+VARIANTS = {
+    "universal": ("universal layout", {"UNIVERSAL_LAYOUT": True}),
+    "not_lifted": ("not lifted", {"LIFTED": False}),
+}
 
 
-def _not_lifted(pose: Pose, contact_model: str) -> dict:
-    """The fast method with the NLP not lifted (the former formulation), side by side: the
-    cold solve (build excluded) and the warm re-solve after the edit."""
+def _variant(pose: Pose, contact_model: str, settings: dict) -> dict:
+    """The fast method with other NLP settings, side by side with the shipped ones: the build,
+    the cold solve and the warm re-solve after the edit."""
     from dessin.optimize import nlp
 
-    saved, nlp.LIFTED = nlp.LIFTED, False
+    saved = {name: getattr(nlp, name) for name in settings}
+    for name, value in settings.items():
+        setattr(nlp, name, value)
     try:
         t = time.perf_counter()
         prepare(pose, contact_model)
@@ -99,7 +91,8 @@ def _not_lifted(pose: Pose, contact_model: str) -> dict:
         cold = optimize(pose, "fast", contact_model)
         warm = optimize(edited(pose), "fast", contact_model, warm_start=cold)
     finally:
-        nlp.LIFTED = saved
+        for name, value in saved.items():
+            setattr(nlp, name, value)
     return {"seconds": cold.report["seconds"], "iterations": cold.report["iterations"], "build_s": build,
             "objective": cold.report["objective_after"], "warm_seconds": warm.report["seconds"],
             "warm_iterations": warm.report["iterations"], "warm_objective": warm.report["objective_after"]}
@@ -132,8 +125,8 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         changed = edited(pose)
         rec["warm"] = _row(changed, optimize(changed, "fast", contact_model, warm_start=fast))
         if contact_model == "friction":
-            rec["universal"] = _universal_seconds(pose, contact_model)
-            rec["not_lifted"] = _not_lifted(pose, contact_model)
+            for key, (_, settings) in VARIANTS.items():
+                rec[key] = _variant(pose, contact_model, settings)
             from dessin.optimize.methods import make_problem
 
             rec["physical"] = physical_checks(make_problem(pose, default_model(), contact_model), fast)
@@ -173,13 +166,14 @@ def summarize(results: list[dict]) -> dict:
         "physical_ok_everywhere": all(r.get("physical_ok", True) for r in results),
         "build_median_s": statistics.median(r["fast"]["build_s"] for r in results),
     }
-    if all("not_lifted" in r for r in results):
-        summary["not_lifted_median_s"] = statistics.median(r["not_lifted"]["seconds"] for r in results)
-        summary["not_lifted_warm_median_s"] = statistics.median(r["not_lifted"]["warm_seconds"] for r in results)
-    if all("universal" in r for r in results):
-        summary["universal_median_s"] = statistics.median(r["universal"]["seconds"] for r in results)
-        summary["universal_worst_s"] = max(r["universal"]["seconds"] for r in results)
-        summary["universal_build_s"] = max(r["universal"]["build_s"] for r in results)
+    for key in VARIANTS:
+        rows = [r[key] for r in results if key in r]
+        if len(rows) == len(results):
+            summary[f"{key}_median_s"] = statistics.median(v["seconds"] for v in rows)
+            summary[f"{key}_worst_s"] = max(v["seconds"] for v in rows)
+            summary[f"{key}_build_s"] = max(v["build_s"] for v in rows)
+            if all("warm_seconds" in v for v in rows):  # runs before the warm column: none
+                summary[f"{key}_warm_median_s"] = statistics.median(v["warm_seconds"] for v in rows)
     return summary
 
 
@@ -193,7 +187,7 @@ def combine(parts: list[dict]) -> dict:
                 raise ValueError(f"cannot combine runs with different {key}: {first[key]!r} and {p[key]!r}")
     scenarios = [r for p in parts for r in p["scenarios"]]
     return {**{k: first[k] for k in ("contact_model", "seeds", "quick", "paper_maxiter", "warm_edit")},
-            "load_average": [p["load_average"] for p in parts], "combined_runs": len(parts),
+            "load_average": [run for p in parts for run in _runs(p["load_average"])], "combined_runs": len(parts),
             "scenarios": scenarios, "summary": summarize(scenarios)}
 
 
@@ -244,15 +238,13 @@ def table_one(rec: dict) -> str:
     lines.append(_line("fast", f) + f"   {f.get('nlp_status', '')}; seconds over seeds "
                  + " ".join(f"{s * 1000:.0f}" for s in rec["fast_seconds"]) + f" ms; build {f['build_s']:.2f} s")
     lines.append(_line("warm", rec["warm"]) + f"   (input with {EDIT_JOINT} y {EDIT_DEG:+.0f} deg, from the fast result)")
-    if "universal" in rec:
-        u = rec["universal"]
-        lines.append(f"universal layout: {u['seconds']:.3f} s, {u['iterations']} iterations, objective {u['objective']:.3f} "
-                     f"(build {u['build_s']:.2f} s)")
-    if "not_lifted" in rec:
-        u = rec["not_lifted"]
-        lines.append(f"not lifted: {u['seconds']:.3f} s, {u['iterations']} iterations, objective {u['objective']:.3f} "
-                     f"(build {u['build_s']:.2f} s); warm {u['warm_seconds']:.3f} s, {u['warm_iterations']} iterations, "
-                     f"objective {u['warm_objective']:.3f}")
+    for key, (label, _) in VARIANTS.items():
+        if key in rec:
+            u = rec[key]
+            warm = (f"; warm {u['warm_seconds']:.3f} s, {u['warm_iterations']} iterations, objective "
+                    f"{u['warm_objective']:.3f}" if "warm_seconds" in u else "")
+            lines.append(f"{label}: {u['seconds']:.3f} s, {u['iterations']} iterations, objective {u['objective']:.3f} "
+                         f"(build {u['build_s']:.2f} s){warm}")
     if "physical" in rec:
         c = rec["physical"]
         lines.append(f"physical checks: drift {1000 * c['drift_m']:.2f} mm, pull {c['pull_n']:.2g} N, cone excess "
@@ -265,9 +257,13 @@ def table_one(rec: dict) -> str:
     return "\n".join(lines)
 
 
+def _runs(load) -> list:
+    """A run's load averages as a list of runs' (a combined run holds several)."""
+    return load if load and isinstance(load[0], list) else [load]
+
+
 def _loads(load) -> str:
-    runs = load if load and isinstance(load[0], list) else [load]
-    return "; ".join(" ".join(f"{v:.2f}" for v in run) for run in runs)
+    return "; ".join(" ".join(f"{v:.2f}" for v in run) for run in _runs(load))
 
 
 def _verdict(value: float, target: float, *, at_least: bool = False) -> str:
@@ -295,12 +291,12 @@ def table(results: dict) -> str:
         f"fast objective at or below the lowest paper seed everywhere: {s['fast_at_or_below_lowest_everywhere']}; "
         f"same pose for every seed: {s['fast_identical_for_seeds_everywhere']}; physical checks: {s['physical_ok_everywhere']}",
     ]
-    if "universal_median_s" in s:
-        lines.append(f"universal layout (not chosen): solve median {s['universal_median_s'] * 1000:.0f} ms, worst "
-                     f"{s['universal_worst_s'] * 1000:.0f} ms, build {s['universal_build_s']:.2f} s")
-    if "not_lifted_median_s" in s:
-        lines.append(f"not lifted (same IPOPT options): solve median {s['not_lifted_median_s'] * 1000:.0f} ms, warm re-solve "
-                     f"median {s['not_lifted_warm_median_s'] * 1000:.1f} ms")
+    for key, (label, _) in VARIANTS.items():
+        if f"{key}_median_s" in s:
+            warm = s.get(f"{key}_warm_median_s")
+            lines.append(f"{label} (not chosen, same IPOPT options): solve median {s[f'{key}_median_s'] * 1000:.0f} ms, "
+                         f"worst {s[f'{key}_worst_s'] * 1000:.0f} ms, build {s[f'{key}_build_s']:.2f} s"
+                         + (f"; warm re-solve median {warm * 1000:.1f} ms" if warm is not None else ""))
     if "one_shot" in results:
         o = results["one_shot"]
         lines.append(f"one-shot `dessin optimize {o['scenario']} -o out.json` as a process: fast {o['fast_median_s']:.2f} s, "

@@ -60,7 +60,7 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_s
 # candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
 # universal graph builds in 0.37 s instead of 0.22 s and solves slower on every scenario
 # (median 43 against 33 ms, worst 137 against 58 ms).
-UNIVERSAL_LAYOUT = False
+UNIVERSAL_LAYOUT = False  # read at each call (dessin bench measures the other choice)
 # Lifted: measured side by side (docs/optimizer.md, `dessin bench`'s "not lifted" row), IPOPT
 # needs far fewer iterations (pose3 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit)
 # and the Hessian's graph is a quarter. Read when a solver is built or looked up.
@@ -133,10 +133,11 @@ def _chains(space):
     return tuple((int(j), axes, tuple(int(i) for i in idx)) for j, axes, idx in smap.chains), int(smap.n)
 
 
-def layout_for(problem, space, universal: bool = UNIVERSAL_LAYOUT) -> tuple[Layout, Slots]:
+def layout_for(problem, space) -> tuple[Layout, Slots]:
+    """``problem``'s layout (universal when UNIVERSAL_LAYOUT is set at the call) and its slots."""
     chains, n_servos = _chains(space)
     sides = int(problem.weights["pyramid_sides"])
-    if universal:
+    if UNIVERSAL_LAYOUT:
         out = universal_layout(problem, sides, chains, n_servos)
         if out is not None:
             return out
@@ -270,9 +271,9 @@ def _warm_solver(built: Built, max_iter: int = MAX_ITER):
         return built.warm[max_iter]
 
 
-def prepare(problem, space, universal: bool = UNIVERSAL_LAYOUT) -> None:
+def prepare(problem, space) -> None:
     """Build ``problem``'s cold and warm solvers now (see :func:`dessin.optimize.methods.prepare`)."""
-    layout, _ = layout_for(problem, space, universal)
+    layout, _ = layout_for(problem, space)
     _warm_solver(solver_for(problem.model, layout))
 
 
@@ -420,8 +421,7 @@ def _doll_branches(decision: Decision, x0) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- solving
 
 
-def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, warm_max_iter: int = MAX_ITER,
-          universal: bool = UNIVERSAL_LAYOUT) -> dict:
+def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, warm_max_iter: int = MAX_ITER) -> dict:
     """Minimise ``problem``'s T + D + Q over ``space`` from ``x0`` (a vector of ``space``).
 
     ``start``: ``problem``'s Evaluation at ``x0`` when the caller has it (its forces
@@ -434,7 +434,7 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
     own T + D + Q there (its ridge tie-breaker left out).
     """
     model = problem.model
-    layout, at = layout_for(problem, space, universal)
+    layout, at = layout_for(problem, space)
     key = solver_key(model, layout)
     fresh = key not in _BUILT
     built = solver_for(model, layout)
@@ -479,5 +479,5 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
         "x": decision.from_nlp(q), "status": stats["return_status"], "success": bool(stats["success"]),
         "iterations": int(stats["iter_count"]), "nlp_objective": float(result["f"]) - ridge,
         "build_seconds": built.build_seconds if fresh else 0.0, "evaluations": int(stats["n_call_nlp_f"]),
-        "warm_dual": bool(dual), "layout": "universal" if universal and len(layout.targets) == model.n_bodies else "bodies",
+        "warm_dual": bool(dual), "layout": "universal" if UNIVERSAL_LAYOUT and len(layout.targets) == model.n_bodies else "bodies",
     }
