@@ -22,32 +22,23 @@ from __future__ import annotations
 import numpy as np
 
 from dessin.model.body import BodyModel
-from dessin.model.kinematics import forward
 from dessin.model.pose import Pose
+from dessin.optimize.objective import Evaluation
 from dessin.physics.constraints import body_points
 
 
-def _terms(ev, i: int = 0) -> dict:
-    return {"T": float(ev.T[i]), "D": float(ev.D[i]), "Q": float(ev.Q[i])}
-
-
-def geometry(model: BodyModel, before: Pose, after: Pose) -> dict:
-    """Contact drift and slide, target error: how well the constraints's constraints were kept."""
-    fb = forward(model, before.root_position, before.root_rotation, before.joints)
-    fa = forward(model, after.root_position, after.root_rotation, after.joints)
-    drift = slide = target = 0.0
+def contact_slide(model: BodyModel, before: Pose, frames_before, frames_after) -> float:
+    """The largest movement of a contact body's point within its plane, from the two poses'
+    frames (``(Frames, index in its batch)`` each: the objective's own, no second pass)."""
+    (fb, ib), (fa, ia) = frames_before, frames_after
+    slide = 0.0
     for c in before.contacts:
         i = model.body_index(c.body)
         _, pts = body_points(model, c.body)  # the points the objective holds (its COM when it has none)
-        d = fa.point(i, pts)[0] - fb.point(i, pts)[0]
+        d = fa.point(i, pts)[ia] - fb.point(i, pts)[ib]
         normal = d @ c.normal
-        drift = max(drift, float(np.abs(normal).max()))
         slide = max(slide, float(np.linalg.norm(d - normal[:, None] * c.normal, axis=1).max()))
-    for t in before.targets:
-        i = model.body_index(t.body)
-        d = (fa.com[0, i] - fb.com[0, i]) * t.axes
-        target = max(target, float(np.linalg.norm(d)))
-    return {"contact_drift_m": drift, "contact_slide_m": slide, "target_error_m": target}
+    return slide
 
 
 def headline(report: dict) -> str:
@@ -60,14 +51,15 @@ def headline(report: dict) -> str:
 
 
 def _pair(problem, before: Pose, after: Pose):
-    """``(evaluation, i_before, i_after)``: ``before`` and ``after`` in one evaluation, or only
-    ``after`` beside the problem's own evaluation of its input when ``before`` is that input."""
+    """``(evaluation of both, frames of before, frames of after)``: ``before`` and ``after`` in
+    one evaluation, or only ``after`` beside the problem's own evaluation of its input when
+    ``before`` is that input. Frames come as ``(Frames, index in its batch)``."""
     initial = getattr(problem, "initial", None)
     if initial is not None and before is problem.pose:
         ev = problem.evaluate(after.root_position[None], after.joints[None])
-        return _Stacked(initial, ev), 0, 1
+        return _Stacked(initial, ev), (initial.frames, 0), (ev.frames, 0)
     ev = problem.evaluate(np.stack([before.root_position, after.root_position]), np.stack([before.joints, after.joints]))
-    return ev, 0, 1
+    return ev, (ev.frames, 0), (ev.frames, 1)
 
 
 class _Stacked:
@@ -80,6 +72,8 @@ class _Stacked:
         self.target_error = np.concatenate([a.target_error, b.target_error])
         self.statics = _StackedStatics(a.statics, b.statics)
 
+    terms = Evaluation.terms
+
 
 class _StackedStatics:
     def __init__(self, a, b):
@@ -88,35 +82,27 @@ class _StackedStatics:
 
 
 def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
-    """The report's numbers for ``after`` as a suggestion for ``before`` (``problem`` built on ``before``)."""
-    ev, _, _ = _pair(problem, before, after)
-    tb, ta = _terms(ev, 0), _terms(ev, 1)
-    feasible = getattr(getattr(ev, "statics", None), "feasible", None)
-    out = {
+    """The report's numbers for ``after`` as a suggestion for ``before`` (``problem`` built on
+    ``before``; ``after`` keeps its root rotation, as every suggestion does)."""
+    ev, frames_before, frames_after = _pair(problem, before, after)
+    tb, ta = ev.terms(0), ev.terms(1)
+    drift, err = np.asarray(ev.contact_drift), np.asarray(ev.target_error)
+    statics = ev.statics
+    return {
         "objective_before": float(ev.total[0]),
         "objective_after": float(ev.total[1]),
         "terms_before": tb,
         "terms_after": ta,
         "torque_reduction_pct": 100.0 * (1.0 - ta["T"] / tb["T"]) if tb["T"] > 0 else 0.0,
-        **geometry(model, before, after),
+        # the objective's own measures, on the points it constrains (the contact points touching in the input)
+        "contact_drift_m": float(drift[1].max()) if drift.shape[1] else 0.0,
+        "contact_slide_m": contact_slide(model, before, frames_before, frames_after),
+        "target_error_m": float(err[1].max()) if err.shape[1] else 0.0,
+        "residual_after": {"force": [float(v) for v in statics.residual_force[1]],
+                           "moment": [float(v) for v in statics.residual_moment[1]]},
+        "feasible_before": bool(np.asarray(statics.feasible)[0]),
+        "feasible_after": bool(np.asarray(statics.feasible)[1]),
     }
-    # the objective's own measures, on the points it constrains (the contact points touching in the input)
-    if getattr(ev, "contact_drift", None) is not None:
-        drift = np.asarray(ev.contact_drift)
-        out["contact_drift_m"] = float(drift[1].max()) if drift.shape[1] else 0.0
-    if getattr(ev, "target_error", None) is not None:
-        err = np.asarray(ev.target_error)
-        out["target_error_m"] = float(err[1].max()) if err.shape[1] else 0.0
-    statics = getattr(ev, "statics", None)
-    if statics is not None and getattr(statics, "residual_force", None) is not None:
-        out["residual_after"] = {
-            "force": [float(v) for v in statics.residual_force[1]],
-            "moment": [float(v) for v in statics.residual_moment[1]],
-        }
-    if feasible is not None:
-        out["feasible_before"] = bool(np.asarray(feasible)[0])
-        out["feasible_after"] = bool(np.asarray(feasible)[1])
-    return out
 
 
 def physical_checks(problem, pose: Pose) -> dict:
