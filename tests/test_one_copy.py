@@ -16,7 +16,7 @@ from dessin.model.body import default_model
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose
 from dessin.model.rotation import cross
-from dessin.optimize.suggestion import geometry
+from dessin.optimize.objective import Problem
 from dessin.physics.constraints import FLOOR_TOLERANCE_M, body_points, lowest_heights
 
 MODEL = default_model()
@@ -33,7 +33,8 @@ def test_a_contact_on_a_body_without_points_holds_its_centre_of_mass():
     com = [forward(MODEL, p.root_position, p.root_rotation, p.joints).com[0, i] for p in (before, after)]
     moved = abs(float((com[1] - com[0]) @ [1.0, 0.0, 0.0]))
     assert moved > 0.05  # the origin (the shoulder) stays put; the COM does not
-    assert geometry(MODEL, before, after)["contact_drift_m"] == pytest.approx(moved, rel=1e-9)
+    drift = Problem(before, model=MODEL).evaluate(after.root_position[None], after.joints[None]).contact_drift
+    assert float(drift.max()) == pytest.approx(moved, rel=1e-9)  # what every report's contact_drift_m is
     _, local = body_points(MODEL, body)
     assert np.allclose(local, MODEL.com[i][None])
 
