@@ -230,11 +230,13 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 @contextmanager
 def _signals_kept():
     """CasADi catches the exception a signal handler raises inside IPOPT (Ctrl-C's
-    KeyboardInterrupt, the CLI's stop on kill or a closed terminal) and only ends the solve
-    early (status NonIpopt_Exception_Thrown): the caller would go on, and the doll loop would
-    move the doll after a Ctrl-C. The signals that come during the solve are noted (and still
-    stop IPOPT at once) and raised again once the solver is back, for their usual handlers.
-    Handlers are the main thread's: a solve on another thread is left as it is."""
+    KeyboardInterrupt, the CLI's stop on kill or a closed terminal), prints a warning of its
+    own and only ends the solve early (status NonIpopt_Exception_Thrown): the caller would go
+    on, and the doll loop would move the doll after a Ctrl-C. So the signals that come during
+    the solve are only noted, and raised again once the solver is back (a solve takes tens of
+    milliseconds; about a second at IPOPT's iteration limit), for their usual handlers and
+    their usual one line. Handlers are the main
+    thread's: a solve on another thread is left as it is."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -242,16 +244,12 @@ def _signals_kept():
 
     def note(signum, frame):
         came.append(signum)
-        raise KeyboardInterrupt  # what stops IPOPT
 
     previous = {s: h for s in STOP_SIGNALS if (h := signal.getsignal(s)) is not None}
     for s in previous:
         signal.signal(s, note)
     try:
         yield
-    except KeyboardInterrupt:  # ours, from a signal outside IPOPT: delivered again below
-        if not came:
-            raise
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
