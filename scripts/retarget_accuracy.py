@@ -27,14 +27,14 @@ from pathlib import Path
 import numpy as np
 
 from dessin import atomic
-from dessin.formats import bvh, retarget
+from dessin.formats import retarget, skeleton
 from dessin.model.body import default_model
 
 GOAL_MEDIAN_DEG, GOAL_WORST_DEG = 8.0, 20.0
 
 
 def measure(path: Path, n_frames: int, model) -> dict:
-    sk = bvh.parse_skeleton(bvh.read_text(path), str(path))
+    sk = skeleton.parse_skeleton(skeleton.read_text(path), str(path))
     src = retarget.analyse(sk, model, where=str(path))
     frames = sorted(set(np.linspace(0, sk.n_frames - 1, min(n_frames, sk.n_frames)).astype(int).tolist()))
     poses = retarget.poses(sk, frames, model=model, where=str(path))
@@ -109,7 +109,7 @@ def pictures(path: Path, out: Path, n: int, model) -> list[Path]:
     from dessin.view import png
     from dessin.view.picture import picture
 
-    sk = bvh.parse_skeleton(bvh.read_text(path), str(path))
+    sk = skeleton.parse_skeleton(skeleton.read_text(path), str(path))
     src = retarget.analyse(sk, model, where=str(path))
     frames = np.linspace(0, sk.n_frames - 1, n + 2).astype(int)[1:-1].tolist()
     lms = src.landmarks(frames)

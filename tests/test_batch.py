@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from dessin.batch import runner
-from dessin.batch.throughput import write_inputs
+from dessin.benchmarks.batch import write_inputs
 from dessin.batch.worker import Options
 from dessin.cli import main
 from dessin.model.pose import load_pose

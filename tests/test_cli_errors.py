@@ -92,7 +92,7 @@ def test_an_output_that_is_a_folder(tmp_path, capsys):
 
 
 def test_render_bench_json_in_a_missing_folder(tmp_path, capsys):
-    from dessin.view import bench as render_bench
+    from dessin.benchmarks import render as render_bench
 
     assert render_bench.main(["--json", str(tmp_path / "no" / "rb.json"), "--no-window"]) == 2
     err = capsys.readouterr().err
@@ -222,11 +222,11 @@ def test_each_command_module_registers_the_commands_the_cli_maps_to_it():
     import argparse
     import importlib
 
-    from dessin.cli import COMMANDS
+    from dessin.cli import COMMANDS, module_path
 
     for module, commands in COMMANDS.items():
         sub = argparse.ArgumentParser().add_subparsers()
-        importlib.import_module(f"dessin.commands.{module}").register(sub)
+        importlib.import_module(module_path(module)).register(sub)
         assert tuple(sub.choices) == commands, module
 
 

@@ -114,7 +114,7 @@ def test_a_warm_step_cut_short_above_its_input_is_continued_warm_from_the_solver
 
 
 def test_a_warm_start_from_the_last_solution_reuses_its_multipliers(suggestions):
-    from dessin.optimize.benchmark import edited
+    from dessin.benchmarks.optimizer import edited
 
     pose = load_pose("pose6")
     first = optimize(pose)

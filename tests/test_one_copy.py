@@ -10,14 +10,15 @@
 import numpy as np
 import pytest
 
-from dessin.doll import scene
+from dessin.model import scene
 from dessin.formats import bvh
 from dessin.model.body import default_model
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose
 from dessin.model.rotation import cross
 from dessin.optimize.objective import Problem
-from dessin.physics.constraints import FLOOR_TOLERANCE_M, body_points, lowest_heights
+from dessin.model.floor import FLOOR_TOLERANCE_M, lowest_heights
+from dessin.physics.constraints import body_points
 
 MODEL = default_model()
 

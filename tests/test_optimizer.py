@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 
-from dessin.optimize.benchmark import edited, feet_distance
+from dessin.benchmarks.optimizer import edited, feet_distance
 from dessin.model.body import default_model
 from dessin.cli import main
 from dessin.optimize.methods import PaperSettings, optimize

@@ -13,7 +13,7 @@ from dessin.model.body import default_model
 from dessin.model.inverse_kinematics import _Problem, chain, reach
 from dessin.model.kinematics import forward, joint_axes
 from dessin.model.pose import Pose, load_pose
-from dessin.model.pose_edits import MIRROR_ZXY, Mirror, SetJoint, apply_edits, mirror
+from dessin.model.pose_edits import Mirror, SetJoint, apply_edits, mirror
 from dessin.model.rotation import matrix_from_euler_zxy
 
 from independent import scalar_fk
@@ -193,7 +193,7 @@ def test_mirror_right_to_left_undoes_nothing_it_should_not():
     for j, name in enumerate(MODEL.joint_names):
         if name.endswith("_r"):
             np.testing.assert_array_equal(out.joints[j], pose.joints[j])
-            np.testing.assert_array_equal(out.joints[MODEL.joint_index(name[:-2] + "_l")], pose.joints[j] * MIRROR_ZXY)
+            np.testing.assert_array_equal(out.joints[MODEL.joint_index(name[:-2] + "_l")], pose.joints[j] * np.array([-1.0, -1.0, 1.0]))  # z and x turn the other way in a mirror
         elif not name.endswith("_l"):
             np.testing.assert_array_equal(out.joints[j], pose.joints[j])
 

@@ -19,7 +19,7 @@ import warnings
 from dessin import __version__
 from dessin.errors import EXIT_USAGE, UserError
 
-# Modules under dessin.commands, one per command family, in help order, with the commands each
+# Modules under dessin.commands (or, named with their package, dessin.benchmarks), one per command family, in help order, with the commands each
 # registers: a run of one command imports only its own module (the others' imports cost a
 # tenth of a second, a tenth of a one-shot `dessin optimize`); tests/test_cli_errors.py checks
 # the names against what the modules register.
@@ -38,8 +38,8 @@ COMMANDS = {
     "bringup": ("setup", "doctor", "calibrate"),
     "sim": ("sim",),
     "demo": ("demo",),
-    "doll_bench": ("bench-doll",),
-    "bench_startup": ("bench-startup",),
+    "benchmarks.doll": ("bench-doll",),
+    "benchmarks.startup": ("bench-startup",),
 }
 _MODULE_OF = {command: module for module, commands in COMMANDS.items() for command in commands}
 
@@ -61,6 +61,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def module_path(name: str) -> str:
+    """The module a ``COMMANDS`` key names: ``batch`` is dessin.commands.batch, ``benchmarks.doll`` dessin.benchmarks.doll."""
+    return f"dessin.{name}" if "." in name else f"dessin.commands.{name}"
+
+
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The parser; when ``argv`` starts with a command, only that command's module is registered."""
     parser = _Parser(prog="dessin", description="A drawing doll that suggests natural poses.")
@@ -68,7 +73,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     first = _MODULE_OF.get(argv[0]) if argv else None
     for name in (first,) if first else COMMANDS:
-        importlib.import_module(f"dessin.commands.{name}").register(sub)
+        importlib.import_module(module_path(name)).register(sub)
     return parser
 
 

@@ -37,7 +37,7 @@ Modules (one concept each):
 - :mod:`dxlsim.bus` :class:`Bus`: dispatch, reply order, collisions, fast reads;
 - :mod:`dxlsim.faults` seeded faults; :mod:`dxlsim.pty_transport` :class:`PtyServer`;
 - :mod:`dxlsim.control` the control channel: text commands in, JSON lines out (``dessin sim``);
-- :mod:`dxlsim.bench` ``python -m dxlsim.bench``: sync-read rate and idle CPU.
+- :mod:`dessin.benchmarks.bus` ``python -m dessin.benchmarks.bus``: sync-read rate and idle CPU.
 
 Conventions: ticks are Present Position units (4096 per turn, 2048 = 0 rad,
 signed); a servo's ``angle_rad`` / ``hand_set_angle`` is its physical shaft
@@ -52,7 +52,7 @@ Raw devices (the button board): any object with ``id`` and
 
 Command line: ``python -m dxlsim --servos 26 --button 100 --rdt 0 [--link PATH]``
 (or ``--doll FILE``; ``--factory``, ``--usb-latency-ms N``) runs the bus with the control channel on stdin/stdout;
-``python -m dxlsim.bench`` measures it.  More in sim/README.md.
+``python -m dessin.benchmarks.bus`` measures it.  More in sim/README.md.
 """
 
 from dxlsim.bus import Bus, Reply, baud_code, read_doll

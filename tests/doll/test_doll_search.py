@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from dessin.doll import scene as doll_scene
+from dessin.model import scene as doll_scene
 from dessin.doll.description import load_doll
 from dessin.doll.search import DollSearchSpace, suggest
 from dessin.model.pose import load_pose

@@ -114,7 +114,7 @@ def _one_cycle_errors(faults: bool) -> tuple[dict[str, float], int]:
     import tempfile
     from pathlib import Path
 
-    from dessin.doll import scene as doll_scene
+    from dessin.model import scene as doll_scene
     from dessin.doll.history import History
     from dessin.doll.session import CycleReport, Session
     from procs import connected

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from dessin.doll import scene as doll_scene
+from dessin.model import scene as doll_scene
 from dessin.errors import UserError
 from dessin.doll.history import History, default_path
 from dessin.model.pose import Pose, load_pose

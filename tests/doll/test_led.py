@@ -4,7 +4,7 @@ the simulated board, running the firmware's C core), idle before and done after.
 import threading
 import time
 
-from dessin.doll import scene as doll_scene
+from dessin.model import scene as doll_scene
 from dessin.doll import session as session_module
 from dessin.doll.bus import item
 from dessin.doll.history import History

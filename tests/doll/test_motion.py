@@ -98,7 +98,7 @@ def test_goals_beyond_the_limits_are_clamped(rig):
 
 
 def test_a_nudged_pose_warm_starts_from_the_last_suggestion(rig, tmp_path):
-    from dessin.doll import scene as doll_scene
+    from dessin.model import scene as doll_scene
     from dessin.doll.history import History
     from dessin.doll.session import CycleReport, Session
 

@@ -5,7 +5,7 @@ import time
 import numpy as np
 
 from dessin.model.pose import load_pose
-from dessin.view.doll_link import connect_sim
+from dessin.doll.live_link import connect_sim
 
 
 def test_view_link_reads_sends_and_releases():

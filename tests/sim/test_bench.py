@@ -18,7 +18,7 @@ REPLY_BYTES = 15  # a status packet carrying 4 bytes of data
 
 def test_bench_prints_a_table_and_writes_json(tmp_path):
     out = tmp_path / "bench.json"
-    run = subprocess.run([sys.executable, "-m", "dxlsim.bench", "--servos", str(SERVOS), "--seconds", "0.3",
+    run = subprocess.run([sys.executable, "-m", "dessin.benchmarks.bus", "--servos", str(SERVOS), "--seconds", "0.3",
                           "--idle-seconds", "0.2", "--json", str(out)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     result = json.loads(out.read_text())

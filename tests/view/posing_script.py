@@ -214,7 +214,7 @@ class DollScript(Script):
     hand in the window, D sends the edited pose, the doll goes there."""
 
     def __init__(self, out: Path):
-        from dessin.view.doll_link import connect_sim
+        from dessin.doll.live_link import connect_sim
         from dessin.view.posing import doll_frozen_axes
 
         self.out, self.sent, self.result = out, [], {}

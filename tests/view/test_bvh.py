@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from dessin.formats import bvh
+from dessin.formats import bvh, skeleton
 from dessin.model.body import default_model
 from dessin.errors import UserError
 from dessin.model.pose import Pose
@@ -42,7 +42,7 @@ def test_export_then_import_gives_the_same_angles(seed, near_lock):
 
 def test_the_hierarchy_is_the_pinned_one():
     text = bvh.hierarchy(MODEL)
-    nodes, channels, _ = bvh.parse(text + "\nMOTION\nFrames: 0\nFrame Time: 0.1\n")
+    nodes, channels, _ = skeleton.parse(text + "\nMOTION\nFrames: 0\nFrame Time: 0.1\n")
     assert [n for n, _, _ in nodes][0] == "pelvis"
     assert sorted(n for n, _, _ in nodes) == sorted(MODEL.body_names)
     for name, offset, chans in nodes:

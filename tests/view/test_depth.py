@@ -15,9 +15,9 @@ from scipy.ndimage import binary_erosion
 
 from dessin.model.pose import load_pose
 from dessin.view import camera as cameras
-from dessin.view import mesh as shapes
+from dessin.model import mesh as shapes
 from dessin.view.drawables import Layer, build_drawing
-from dessin.view.mannequin import drawing_data
+from dessin.model.mannequin import drawing_data
 
 from .conftest import figure_mask, standing
 

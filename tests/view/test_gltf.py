@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from dessin.formats import gltf
 from dessin.model.body import default_model
-from dessin.view.mannequin import default_mannequin
+from dessin.model.mannequin import default_mannequin
 
 from .conftest import standing
 

@@ -156,7 +156,7 @@ def test_pose5_front_view_shows_the_lifted_foot():
 
 
 def default_mannequin_body():
-    from dessin.view.mannequin import default_mannequin
+    from dessin.model.mannequin import default_mannequin
 
     return default_mannequin().body
 

@@ -17,7 +17,7 @@ from dessin.model.kinematics import forward
 from dessin.model.pose import load_pose
 from dessin.view import camera as cameras
 from dessin.view import png
-from dessin.view.mannequin import default_mannequin
+from dessin.model.mannequin import default_mannequin
 from dessin.view.picking import cursor_ray, pick, project
 
 from .conftest import standing

@@ -9,7 +9,7 @@ from dessin.model.body import default_model
 from dessin.model.kinematics import forward
 from dessin.model.pose import load_pose
 from dessin.view.drawables import contact_planes
-from dessin.view.mannequin import default_mannequin
+from dessin.model.mannequin import default_mannequin
 from dessin.view.props import prop_data, scene_props
 
 MODEL = default_model()

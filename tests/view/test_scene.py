@@ -71,7 +71,7 @@ def test_png_round_trip(tmp_path):
 
 
 def test_the_ghost_shows_the_parts_that_moved_and_nothing_else():
-    from dessin.view.mannequin import default_mannequin
+    from dessin.model.mannequin import default_mannequin
 
     model, man = default_model(), default_mannequin()
     pose = standing()

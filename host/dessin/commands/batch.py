@@ -9,7 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from dessin.commands.optimize import _positive_int, add_method_arguments
+from dessin.arguments import positive_int
+from dessin.commands.optimize import add_method_arguments
 
 
 def register(sub) -> None:
@@ -18,8 +19,8 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", required=True, metavar="DIR",
                    help="folder of the results: DIR/<stem>.json, DIR/<stem>-<frame>.json for BVH frames, "
                         "DIR/summary.csv and summary.json (created if missing; finished results are kept)")
-    p.add_argument("--workers", type=_positive_int, metavar="N", help="worker processes (default: the cores)")
-    p.add_argument("--every", type=_positive_int, default=1, metavar="N", help="BVH files: frames 0, N, 2N, ... (default 1: all)")
+    p.add_argument("--workers", type=positive_int, metavar="N", help="worker processes (default: the cores)")
+    p.add_argument("--every", type=positive_int, default=1, metavar="N", help="BVH files: frames 0, N, 2N, ... (default 1: all)")
     p.add_argument("--ray", nargs="?", const="", metavar="ADDRESS",
                    help="run on a Ray cluster at ADDRESS, or on a local one (needs pip install 'dessin[cluster]')")
     add_method_arguments(p)
@@ -27,9 +28,9 @@ def register(sub) -> None:
 
     b = sub.add_parser("bench-batch", help="batch throughput: poses per second on one worker, all, and Ray")
     b.add_argument("--json", metavar="FILE", default="bench-batch.json", help="where to write the results (default bench-batch.json)")
-    b.add_argument("--poses", type=_positive_int, default=12, metavar="N", help="poses per run (default 12)")
-    b.add_argument("--workers", type=_positive_int, metavar="N", help="the 'all' run's workers (default: the cores)")
-    b.add_argument("--rounds", type=_positive_int, default=2, metavar="N", help="runs of each kind, best kept (default 2)")
+    b.add_argument("--poses", type=positive_int, default=12, metavar="N", help="poses per run (default 12)")
+    b.add_argument("--workers", type=positive_int, metavar="N", help="the 'all' run's workers (default: the cores)")
+    b.add_argument("--rounds", type=positive_int, default=2, metavar="N", help="runs of each kind, best kept (default 2)")
     b.add_argument("--no-ray", action="store_true", help="skip the Ray runs")
     b.set_defaults(func=bench)
 
@@ -56,7 +57,7 @@ def run(args) -> int:
 
 def bench(args) -> int:
     from dessin import atomic
-    from dessin.batch import throughput
+    from dessin.benchmarks import batch as throughput
     from dessin.batch.pool import default_workers
 
     atomic.check_writable(args.json)

@@ -7,7 +7,7 @@ import sys
 import time
 
 from dessin import atomic
-from dessin.optimize import benchmark
+from dessin.benchmarks import optimizer as benchmark
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, QUICK_PAPER_MAXITER
 from dessin.model.pose import load_pose, scenario_names

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dessin import atomic
-from dessin.doll import scene as doll_scene
+from dessin.model import scene as doll_scene
 from dessin.doll.description import load_doll
 from dessin.optimize.methods import METHODS
 from dessin.doll.history import History

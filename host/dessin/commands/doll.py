@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from dessin import atomic
 from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
-from dessin.doll.scene import resolve
+from dessin.model.scene import resolve
 from dessin.optimize.methods import METHODS
 from dessin.doll.history import History
 
@@ -131,7 +131,7 @@ def run(args) -> int:
 def read(args) -> int:
     from dessin.doll.bus import DollFault, open_doll_bus
     from dessin.doll.link import DollLink
-    from dessin.doll.scene import place
+    from dessin.model.scene import place
 
     doll = load_doll(args.doll)
     if args.output:

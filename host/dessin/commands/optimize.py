@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from dessin import atomic
+from dessin.arguments import positive_int
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, METHODS, PaperSettings, optimize
 from dessin.model.pose import load_pose
@@ -25,17 +25,7 @@ def add_method_arguments(p) -> None:
     p.add_argument("--method", choices=METHODS, default="fast", help="fast (default) or the paper's CMA-ES")
     p.add_argument("--contact-model", choices=CONTACT_MODELS, default="friction", help="friction (default) or paper")
     p.add_argument("--seed", type=int, default=0, help="random seed (results are deterministic for a seed)")
-    p.add_argument("--maxiter", type=_positive_int, default=None, help="paper method: iteration limit (default 50000)")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+    p.add_argument("--maxiter", type=positive_int, default=None, help="paper method: iteration limit (default 50000)")
 
 
 def _suggest(args, pose, warm=None):

@@ -37,8 +37,10 @@ def _source(args):
     from dessin.model.pose import Pose, load_pose
 
     if args.port or args.sim:
-        link = (pose_source.connect_sim(args.doll) if args.sim
-                else pose_source.connect(args.port, args.doll, confirm_eeprom(args.yes)))
+        from dessin.doll import live_link
+
+        link = (live_link.connect_sim(args.doll) if args.sim
+                else live_link.connect(args.port, args.doll, confirm_eeprom(args.yes)))
         return link.read_pose, link.send, link
     from pathlib import Path
 

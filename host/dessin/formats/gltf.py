@@ -24,8 +24,8 @@ from scipy.spatial.transform import Rotation
 
 from dessin import atomic
 from dessin.model.body import BodyModel, default_model
-from dessin.view.mannequin import BALL, Mannequin, default_mannequin, drawing_data
-from dessin.view.mesh import Mesh
+from dessin.model.mannequin import BALL, Mannequin, default_mannequin, drawing_data
+from dessin.model.mesh import Mesh
 from dessin.model.pose import Pose
 from dessin.model.rotation import matrix_from_euler_zxy
 

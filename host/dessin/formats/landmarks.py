@@ -18,9 +18,9 @@ import tomllib
 from importlib import resources
 
 from dessin.errors import UserError
-from dessin.formats.bvh import Skeleton, read_text
+from dessin.formats.skeleton import Skeleton, read_text
 
-SIDES = ("l", "r")
+from dessin.model.sides import SIDES
 SCHEME_WORDS = ("name", "side", "short")  # a scheme's keys that are not landmarks
 
 

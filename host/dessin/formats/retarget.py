@@ -28,7 +28,7 @@ the same motion:
    (z = 0). Floor contacts go on the feet that touch the mocap's floor (the
    lowest its ankles and toes reach in the clip) and on every body whose
    lowest contact point lies within 3 cm of the floor
-   (``physics.constraints.floor_contacts``, as for the doll).
+   (``model.floor.floor_contacts``, as for the doll).
 """
 
 from __future__ import annotations
@@ -39,12 +39,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from dessin.errors import UserError
-from dessin.formats.bvh import Skeleton, world_positions
+from dessin.formats.skeleton import Skeleton, world_positions
 from dessin.formats.landmarks import SIDES, only_child, spine_top, match, schemes, spine_chain
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose
-from dessin.physics.constraints import floor_contacts, lowest_heights
+from dessin.model.floor import floor_contacts, lowest_heights
 from dessin.model.rotation import euler_zxy_from_matrix, matrix_from_euler_zxy
 
 ANALYSIS_FRAMES = 500  # frames sampled for the up axis, the scale and the floor

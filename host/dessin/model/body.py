@@ -18,8 +18,10 @@ from importlib import resources
 
 import numpy as np
 
+from dessin.model import sides
+
 AXES = ("z", "x", "y")  # column order of every joint-angle array
-_MIRROR = np.array([1.0, -1.0, 1.0])  # reflection through the sagittal (XZ) plane
+GRASP = "grasp"  # the body point a load hangs from (not a contact point)
 
 
 @dataclass(frozen=True)
@@ -76,10 +78,6 @@ class BodyModel:
         return None if i == 0 else self.joint_names[i - 1]
 
 
-def _mirror_name(name: str) -> str:
-    return name[:-2] + "_r" if name.endswith("_l") else name
-
-
 def _mirror_range(rng: dict) -> dict:
     """Right side from left: X and Z angles negate, so [a, b] becomes [-b, -a]."""
     out = dict(rng)
@@ -95,10 +93,10 @@ def _resolve_bodies(raw: list[dict]) -> list[dict]:
     for b in raw:
         if "mirror" in b:
             src = by_name[b["mirror"]]
-            b = dict(src, name=b["name"], parent=_mirror_name(src["parent"]))
+            b = dict(src, name=b["name"], parent=sides.other(src["parent"]))
             for key in ("offset", "com", "axis"):
                 if key in b:
-                    b[key] = list(np.asarray(src[key]) * _MIRROR)
+                    b[key] = list(np.asarray(src[key]) * sides.SAGITTAL)
         out.append(b)
     return out
 
@@ -108,7 +106,7 @@ def _resolve_joints(raw: dict) -> dict[str, dict]:
     for name, j in raw.items():
         if "mirror" in j:
             src = raw[j["mirror"]]
-            j = dict(src, child=_mirror_name(src["child"]), range_deg=_mirror_range(src["range_deg"]))
+            j = dict(src, child=sides.other(src["child"]), range_deg=_mirror_range(src["range_deg"]))
         out[name] = j
     return out
 
@@ -117,8 +115,8 @@ def _resolve_points(raw: dict) -> dict[str, dict[str, np.ndarray]]:
     out = {}
     for body, pts in raw.items():
         out[body] = {k: np.asarray(v, dtype=float) for k, v in pts.items()}
-        if body.endswith("_l"):
-            out[_mirror_name(body)] = {k: np.asarray(v, dtype=float) * _MIRROR for k, v in pts.items()}
+        if sides.side(body) == "l":
+            out[sides.other(body)] = {k: np.asarray(v, dtype=float) * sides.SAGITTAL for k, v in pts.items()}
     return out
 
 

@@ -39,6 +39,7 @@ from importlib import resources
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from dessin.model import sides
 from dessin.errors import UserError
 from dessin.model.body import BodyModel, default_model
 from dessin.model.kinematics import forward, joint_axes, subtree_mask
@@ -120,7 +121,7 @@ def stiffness(model: BodyModel) -> tuple[np.ndarray, float, float]:
     data = _stiffness_data()
     by_joint = data.get("joint", {})
     per_joint = np.array(
-        [by_joint.get(n, by_joint.get(n[:-2] + "_l", data["default"])) for n in model.joint_names], dtype=float
+        [by_joint.get(n, by_joint.get(sides.left_of(n), data["default"])) for n in model.joint_names], dtype=float
     )
     return per_joint, float(data["root_position"]), float(data["root_rotation"])
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dessin.model import sides
 from dessin.model.body import AXES, BodyModel, default_model
 
 # Axes whose angle negates when a pose is mirrored through the sagittal plane.
@@ -98,9 +99,9 @@ def build_passive(model: BodyModel) -> PassiveModel:
     active = np.zeros((n, 3), dtype=bool)
     fallback = np.zeros((n, 3), dtype=bool)
     for j, name in enumerate(model.joint_names):
-        mirrored = name not in raw and name.endswith("_r") and name[:-2] + "_l" in raw
-        spec = raw.get(name[:-2] + "_l" if mirrored else name, {})
-        src_range = model.joint_range[model.joint_index(name[:-2] + "_l")] if mirrored else model.joint_range[j]
+        mirrored = name not in raw and sides.side(name) == "r" and sides.left_of(name) in raw
+        spec = raw.get(sides.left_of(name) if mirrored else name, {})
+        src_range = model.joint_range[model.joint_index(sides.left_of(name))] if mirrored else model.joint_range[j]
         for a, ax in enumerate(AXES):
             if model.locked[j, a] or ax not in spec:
                 continue

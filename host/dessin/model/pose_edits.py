@@ -25,12 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dessin.model import sides
 from dessin.model.body import BodyModel, default_model
 from dessin.model.inverse_kinematics import ReachResult, reach
 from dessin.model.pose import Pose, pose_from_dict
 
-MIRROR_ZXY = np.array([-1.0, -1.0, 1.0])  # a joint's angles seen in the sagittal mirror
-MIRRORS = {"left-to-right": ("_l", "_r"), "right-to-left": ("_r", "_l")}
+MIRRORS = {"left-to-right": ("l", "r"), "right-to-left": ("r", "l")}  # direction -> (source side, destination side)
 
 
 @dataclass(frozen=True)
@@ -70,14 +70,14 @@ def mirror(pose: Pose, direction: str, model: BodyModel | None = None) -> Pose:
     source, dest = MIRRORS[direction]
     out = pose.copy()
     for j, name in enumerate(model.joint_names):
-        if name.endswith(source):
-            out.joints[model.joint_index(name[: -len(source)] + dest)] = pose.joints[j] * MIRROR_ZXY
+        if sides.side(name) == source:
+            out.joints[model.joint_index(sides.on_side(sides.stem(name), dest))] = pose.joints[j] * sides.ANGLES_ZXY
     return out
 
 
 def side_of(body: str) -> str | None:
     """The mirror direction that copies ``body``'s side onto the other (None: the middle)."""
-    return next((d for d, (src, _) in MIRRORS.items() if body.endswith(src)), None)
+    return next((d for d, (src, _) in MIRRORS.items() if sides.side(body) == src), None)
 
 
 def reach_log(edit: Reach, result: ReachResult, pins) -> dict:

@@ -14,11 +14,12 @@ from importlib import resources
 
 import numpy as np
 
+from dessin.model import sides
 from dessin.model.body import BodyModel
 
 
 def _kind(joint: str) -> str:
-    return joint[:-2] if joint.endswith(("_l", "_r")) else joint
+    return sides.stem(joint)
 
 
 @functools.cache

@@ -28,17 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dessin.model.body import BodyModel, default_model
+from dessin.model.body import GRASP, BodyModel, default_model
 from dessin.model.kinematics import Frames, forward
-from dessin.model.pose import Contact, Pose
+from dessin.model.pose import Pose
 
 DEFAULT_FRICTION = 0.6
 DEFAULT_CONTACT_TOLERANCE = 0.02  # m: points this close to the surface in the input pose touch it
-# m: a body whose lowest contact point is this close to the lowest of all stands on the floor
-# (a doll's reading and an imported pose are a few centimetres off at the feet)
-FLOOR_TOLERANCE_M = 0.03
-FLOOR = np.array([0.0, 0.0, 1.0])
-GRASP = "grasp"
 
 
 @dataclass(frozen=True)
@@ -107,24 +102,6 @@ def body_points(model: BodyModel, body: str) -> tuple[list[str], np.ndarray]:
     if not pts:
         return ["com"], model.com[model.body_index(body)][None].copy()
     return list(pts), np.array(list(pts.values()))
-
-
-def lowest_heights(model: BodyModel, frames: Frames) -> dict[str, float]:
-    """The height (world z, first pose of ``frames``) of each body's lowest contact point, for the
-    bodies that have contact points, in body order."""
-    heights = {}
-    for body in model.body_names:
-        local = [p for name, p in model.points.get(body, {}).items() if name != GRASP]
-        if local:
-            heights[body] = float(frames.point(model.body_index(body), np.array(local))[0, :, 2].min())
-    return heights
-
-
-def floor_contacts(model: BodyModel, frames: Frames, tolerance_m: float = FLOOR_TOLERANCE_M) -> list[Contact]:
-    """A floor contact on every body whose lowest contact point is within ``tolerance_m`` of the lowest of all."""
-    heights = lowest_heights(model, frames)
-    floor = min(heights.values())
-    return [Contact(body=b, normal=FLOOR.copy()) for b, z in heights.items() if z <= floor + tolerance_m]
 
 
 def load_point(model: BodyModel, body: str) -> np.ndarray:

@@ -34,11 +34,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dessin.view import mesh as shapes
+from dessin.model import mesh as shapes
 from dessin.view.props import scene_props
 from dessin.model.body import BodyModel, default_model
 from dessin.model.kinematics import Frames, forward, whole_body_com
-from dessin.view.mannequin import BALL, Mannequin, default_mannequin, drawing_data
+from dessin.model.mannequin import BALL, Mannequin, default_mannequin, drawing_data
 from dessin.model.pose import Pose
 from dessin.optimize.objective import PoseStatics
 from dessin.physics.constraints import compile_constraints

@@ -14,7 +14,7 @@ import numpy as np
 
 from dessin.model.kinematics import Frames
 from dessin.view.camera import Camera
-from dessin.view.mannequin import Mannequin
+from dessin.model.mannequin import Mannequin
 
 
 def cursor_ray(camera: Camera, size, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:

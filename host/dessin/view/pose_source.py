@@ -6,17 +6,11 @@ few milliseconds: read the latest sample, never wait for the bus). Returning
 the same object again means "unchanged".
 
 A *view link* (:class:`ViewLink`) is a source plus a way back to the doll:
-``link.read_pose()`` (the source), ``link.send(pose)`` (the window's S key:
-move the doll to a pose, safely) and ``link.close()`` (torque off, port
-closed). The doll engineer provides it in the module ``dessin.view.doll_link``
-with two functions (e.g. wrapping ``dessin.doll.link.DollLink`` and the
-calibration; ``read_pose`` must return the latest sample without waiting,
-so a reader thread polling the bus suits it),
-
-    connect(port, doll, confirm_eeprom) -> ViewLink       # dessin view --port P --doll F [--yes]
-    connect_sim(doll: str | None) -> ViewLink             # dessin view --sim
-
-and the view picks them up when that module exists.
+``link.read_pose()`` (the source: the latest sample, never waiting for the
+bus), ``link.send(pose)`` (the window's S key: move the doll to a pose,
+safely) and ``link.close()`` (torque off, port closed). The view never makes
+one: the command that opens the window does (``dessin.doll.live_link``) and
+hands it in, so the view knows nothing of the doll.
 
 Shipped here: :class:`StaticSource` (one pose), :class:`FileSource` (a pose
 file, re-read when it changes: edit the JSON, the window follows) and
@@ -26,7 +20,6 @@ and for measuring it).
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from typing import Callable, Protocol
@@ -38,7 +31,6 @@ from dessin.errors import UserError
 from dessin.model.pose import Pose
 
 PoseSource = Callable[[], Pose]
-LINK_MODULE = "dessin.view.doll_link"
 
 
 class ViewLink(Protocol):
@@ -141,22 +133,3 @@ class DemoSource:
         free = self._hi > self._lo
         joints = np.where(free, np.clip(joints, np.minimum(self._lo, self.base.joints), np.maximum(self._hi, self.base.joints)), joints)
         return self.base.with_angles(joints=joints)
-
-
-def _link_module():
-    try:
-        return importlib.import_module(LINK_MODULE)
-    except ModuleNotFoundError as e:
-        if e.name != LINK_MODULE:
-            raise
-        raise UserError(
-            f"this build cannot read a doll yet ({LINK_MODULE} is missing); use a pose file or --demo"
-        ) from None
-
-
-def connect(port: str, doll: str | None, confirm_eeprom=None) -> ViewLink:
-    return _link_module().connect(port, doll, confirm_eeprom)
-
-
-def connect_sim(doll: str | None) -> ViewLink:
-    return _link_module().connect_sim(doll)

@@ -34,7 +34,7 @@ from dessin.model.kinematics import forward
 from dessin.model.pose import Pose
 from dessin.model.pose_edits import MIRRORS, mirror, side_of
 from dessin.view.drawables import Drawing
-from dessin.view.mannequin import BALL, Mannequin
+from dessin.model.mannequin import BALL, Mannequin
 from dessin.view.picking import cursor_ray, pick, ray_plane
 
 SELECTED_RGB = (1.0, 0.50, 0.08)  # the selected body: a saturated orange, far from the wood and the blues

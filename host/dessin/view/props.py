@@ -32,7 +32,7 @@ from dessin.model.body import BodyModel
 from dessin.model.kinematics import Frames
 from dessin.model.pose import Pose
 from dessin.physics.constraints import compile_constraints
-from dessin.view import mesh as shapes
+from dessin.model import mesh as shapes
 
 SEAT_BODIES = ("pelvis", "thigh_l", "thigh_r")
 SEAT_FRONT_BODIES = ("shank_l", "shank_r")

@@ -32,7 +32,7 @@ import numpy as np
 from dessin.view import camera as cameras
 from dessin.view import png
 from dessin.view.drawables import Drawing, build_drawing
-from dessin.view.mannequin import default_mannequin
+from dessin.model.mannequin import default_mannequin
 from dessin.view.posing import HELP, Posing
 from dessin.errors import UserError
 from dessin.model.pose import Pose

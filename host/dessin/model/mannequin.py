@@ -22,12 +22,12 @@ from importlib import resources
 
 import numpy as np
 
-from dessin.view import mesh as shapes
+from dessin.model import sides
+from dessin.model import mesh as shapes
 from dessin.model.body import BodyModel, default_model
 from dessin.model.kinematics import Frames
 
 SEGMENT, BALL, EXTRA = 0, 1, 2  # vertex kinds
-_MIRROR = np.array([1.0, -1.0, 1.0])
 
 
 @functools.cache
@@ -38,9 +38,7 @@ def drawing_data() -> dict:
 
 def _left_of(name: str) -> tuple[str, bool]:
     """The drawing file's entry name for ``name`` and whether it is mirrored."""
-    if name.endswith("_r"):
-        return name[:-2] + "_l", True
-    return name, False
+    return sides.left_of(name), sides.side(name) == "r"
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,7 +78,7 @@ def _segment(model: BodyModel, i: int, spec: dict, res: dict) -> shapes.Mesh:
     length, radius = model.length[i], model.radius[i]
     axis = model.axis[i] / np.linalg.norm(model.axis[i])
     _, mirrored = _left_of(model.body_names[i])
-    shift = np.asarray(spec["offset_r"], dtype=float) * radius * (_MIRROR if mirrored else 1.0)
+    shift = np.asarray(spec["offset_r"], dtype=float) * radius * (sides.SAGITTAL if mirrored else 1.0)
     return shapes.ovoid(
         shift + spec["from"] * length * axis,
         shift + spec["to"] * length * axis,
@@ -94,7 +92,7 @@ def _segment(model: BodyModel, i: int, spec: dict, res: dict) -> shapes.Mesh:
 
 def _extra(model: BodyModel, i: int, spec: dict, mirrored: bool, res: dict) -> shapes.Mesh:
     radius = model.radius[i]
-    m = _MIRROR if mirrored else 1.0
+    m = sides.SAGITTAL if mirrored else 1.0
     return shapes.ovoid(
         np.asarray(spec["start_r"]) * radius * m,
         np.asarray(spec["end_r"]) * radius * m,
@@ -133,12 +131,12 @@ def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "pi
             continue
         at = np.asarray(spec.get("at_r", (0.0, 0.0, 0.0)), dtype=float) * model.radius[child]
         if _left_of(jname)[1]:
-            at = at * _MIRROR
+            at = at * sides.SAGITTAL
         ball = shapes.sphere(at, r, section=spec.get("section", (1.0, 1.0, 1.0)), around=res["around"], along=res["along"] // 2 * 2)
         add(ball, child, BALL, j, f"joint:{jname}")
 
     for e in data.get("extra", []):
-        for name in {e["body"], e["body"][:-2] + "_r"} if e["body"].endswith("_l") else {e["body"]}:
+        for name in {e["body"], sides.other(e["body"])}:
             i = model.body_index(name)
             add(_extra(model, i, e, name.endswith("_r"), res), i, EXTRA, -1, f"{name}:{e['name']}")
 

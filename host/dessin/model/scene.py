@@ -27,7 +27,7 @@ from dessin.model.body import BodyModel, default_model
 from dessin.errors import UserError
 from dessin.model.kinematics import forward
 from dessin.model.pose import Contact, Pose, load_pose, pose_from_dict, scenario_names
-from dessin.physics.constraints import FLOOR_TOLERANCE_M, floor_contacts, lowest_heights
+from dessin.model.floor import FLOOR_TOLERANCE_M, floor_contacts, lowest_heights
 
 SCENE_FORMAT = "dessin.scene/1"
 

@@ -22,7 +22,7 @@ import threading
 import time
 
 from dessin import atomic
-from dessin.doll import scene as doll_scene
+from dessin.model import scene as doll_scene
 from dessin.doll.description import load_doll
 from dessin.doll.history import History
 from dessin.model.pose import load_pose, scenario_names

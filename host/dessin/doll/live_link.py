@@ -1,11 +1,11 @@
-"""The live view's link to the doll (the ViewLink of dessin.view.pose_source).
+"""The doll as a live pose source with a way back: what the window (and any live client) links to.
 
 ``connect(port, doll)`` (``dessin view --port P --doll F``) and
 ``connect_sim(doll)`` (``dessin view --sim``: the built-in simulated doll)
-return a :class:`DollViewLink`:
+return a :class:`LiveLink`:
 - ``read_pose()``: the latest pose, never waiting for the bus: a reader
   thread reads the doll about 50 times a second (one Sync Read) and places
-  it in the detected scene (doll_scene.py);
+  it in the detected scene (model.scene);
 - ``send(pose)``: moves the doll to ``pose`` with safe motion
   (motion.py) on a worker thread, nearest the present servo angles; the
   doll then holds it. A fault turns torque off and is kept in ``error``;
@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 
-from dessin.doll import scene as doll_scene
+from dessin.model import scene as doll_scene
 from dessin.doll.bus import DollFault, open_doll_bus
 from dessin.doll.description import load_doll
 from dessin.doll.link import DollLink
@@ -29,7 +29,7 @@ from dessin.model.pose import Pose
 READ_PERIOD_S = 0.02
 
 
-class DollViewLink:
+class LiveLink:
     def __init__(self, bus, doll, sim=None, confirm_eeprom=None):
         self.bus, self.doll, self.sim = bus, doll, sim
         self.link = DollLink(bus, doll)
@@ -102,24 +102,24 @@ class DollViewLink:
             self.sim.close()
 
 
-def connect(port: str, doll: str | None, confirm_eeprom=None) -> DollViewLink:
+def connect(port: str, doll: str | None, confirm_eeprom=None) -> LiveLink:
     """``confirm_eeprom``: drive_settings.configure's (None: EEPROM that differs is an error)."""
     d = load_doll(doll)
     bus = open_doll_bus(port, d)
     try:
-        return DollViewLink(bus, d, confirm_eeprom=confirm_eeprom)
+        return LiveLink(bus, d, confirm_eeprom=confirm_eeprom)
     except BaseException:
         bus.close()
         raise
 
 
-def connect_sim(doll: str | None) -> DollViewLink:
+def connect_sim(doll: str | None) -> LiveLink:
     from dessin.doll.simulated import SimDoll
 
     d = load_doll(doll)
     sim = SimDoll(d).start()
     try:
-        return DollViewLink(open_doll_bus(sim.port, d), d, sim)
+        return LiveLink(open_doll_bus(sim.port, d), d, sim)
     except BaseException:
         sim.close()
         raise

@@ -1,6 +1,6 @@
 """Benchmark: sync-read rate over the pty and the simulator's CPU use.
 
-    python -m dxlsim.bench [--servos 26] [--seconds 3] [--json build/bench/dxlsim.json]
+    python -m dessin.benchmarks.bus [--servos 26] [--seconds 3] [--json build/bench/dxlsim.json]
 
 The simulator runs in its own process (``python -m dxlsim``), as ``dessin sim``
 does; this process is the host, using the real dynamixel-sdk.  Rows:
@@ -118,7 +118,7 @@ def _measure(args, *, rdt: int | None, byte_time: bool, fast: bool, button: bool
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m dxlsim.bench", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m dessin.benchmarks.bus", description=__doc__.split("\n\n")[0])
     ap.add_argument("--servos", type=int, default=26)
     ap.add_argument("--seconds", type=float, default=3.0, help="per row")
     ap.add_argument("--idle-seconds", type=float, default=3.0)

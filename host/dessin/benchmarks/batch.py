@@ -1,7 +1,7 @@
 """The batch throughput benchmark: poses per second on one worker, on all of them, and on a local Ray.
 
 The poses: the shipped scenarios, then each again with one joint turned 5
-degrees further per round (:func:`dessin.optimize.benchmark.edited`), so no
+degrees further per round (:func:`dessin.benchmarks.optimizer.edited`), so no
 two are the same. Each run is a whole ``dessin batch`` into an empty folder
 (pool start, loading, optimizing, checks, writes, summary), timed by the wall
 clock; one-worker and all-worker runs alternate, best of ``rounds`` each, so
@@ -24,7 +24,7 @@ from pathlib import Path
 from dessin.batch import runner
 from dessin.batch.worker import Options, preload
 from dessin.model.pose import load_pose, scenario_names
-from dessin.optimize.benchmark import edited
+from dessin.benchmarks.optimizer import edited
 
 
 def write_inputs(folder: Path, count: int) -> list[str]:

@@ -1,6 +1,6 @@
 """The view's benchmark: headless render times and the window's frame rate.
 
-    python -m dessin.view.bench [--json FILE] [--repeats N] [--no-window]
+    python -m dessin.benchmarks.render [--json FILE] [--repeats N] [--no-window]
 
 Prints a table and (with ``--json``) writes the numbers atomically. Measured
 in one run, side by side:
@@ -135,7 +135,7 @@ def table(result: dict) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m dessin.view.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m dessin.benchmarks.render", description=__doc__.splitlines()[0])
     ap.add_argument("--json", metavar="FILE", help="also write the numbers as JSON")
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--frames", type=int, default=150, help="window frames per measurement")

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Micro-benchmark of Problem.evaluate (statics + objective): a table on stdout, JSON to a file.
 
-    .venv/bin/python scripts/bench_evaluate.py [POSE ...] [-o bench_evaluate.json]
+    .venv/bin/python -m dessin.benchmarks.evaluate [POSE ...] [-o bench_evaluate.json]
 
 POSE: pose files or shipped scenario names (default: every shipped
 scenario). For each pose and contact model: one candidate at a time (the

@@ -1,4 +1,4 @@
-"""How fast posing answers the mouse: ``python -m dessin.view.posing_bench [--json FILE]``.
+"""How fast posing answers the mouse: ``python -m dessin.benchmarks.posing [--json FILE]``.
 
 For each shipped scenario and each kind of drag (a hand with nothing pinned,
 a hand with both feet pinned, a foot), a scripted drag moves the body's
@@ -23,7 +23,7 @@ from dessin.model.body import default_model
 from dessin.model.inverse_kinematics import MAX_ITERATIONS, reach
 from dessin.model.kinematics import forward
 from dessin.model.pose import load_pose, scenario_names
-from dessin.view.mannequin import default_mannequin
+from dessin.model.mannequin import default_mannequin
 from dessin.view.picking import pick
 from dessin.view.posing import DRAG_ITERATIONS
 
@@ -100,7 +100,7 @@ def _table(result: dict) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m dessin.view.posing_bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m dessin.benchmarks.posing", description=__doc__.splitlines()[0])
     parser.add_argument("--json", default="posing-bench.json", metavar="FILE")
     args = parser.parse_args(argv)
     atomic.check_writable(args.json)

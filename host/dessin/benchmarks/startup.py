@@ -14,7 +14,7 @@ import sys
 import time
 
 from dessin import atomic
-from dessin.commands.optimize import _positive_int
+from dessin.arguments import positive_int
 
 TARGET_RATIO = 2.0
 CASES = {
@@ -25,7 +25,7 @@ CASES = {
 
 def register(sub) -> None:
     p = sub.add_parser("bench-startup", help="benchmark start-up: `dessin --help` against `import numpy`")
-    p.add_argument("--runs", type=_positive_int, default=15, help="runs of each (default 15)")
+    p.add_argument("--runs", type=positive_int, default=15, help="runs of each (default 15)")
     p.add_argument("--json", default="bench-startup.json", metavar="FILE", help="where to write the numbers (default bench-startup.json)")
     p.set_defaults(func=run)
 
