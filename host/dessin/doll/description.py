@@ -87,7 +87,7 @@ class Doll:
     baud_rate: int
     path: Path | None
     scale: float = 1 / 6  # the doll's lengths / the body model's
-    mass_kg: float = 0.9  # the doll's total mass (gravity on the simulated doll, doll_gravity.py)
+    mass_kg: float = 0.9  # the doll's total mass (gravity on the simulated doll, doll/gravity.py)
     model: BodyModel = field(default_factory=default_model, repr=False)
     raw: dict = field(default_factory=dict, repr=False)
 
