@@ -83,3 +83,17 @@ def test_unknown_top_level_keys_survive_a_save(tmp_path):
 def test_zero_pose_is_standing():
     z = Pose.zero()
     assert z.root_position[2] > 0.8 and not z.joints.any()
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_pose_with_a_non_finite_value_is_not_written(tmp_path, bad):
+    p = pose_from_dict(_doc())
+    p.joints[p.joints.shape[0] - 1, 1] = bad  # the last joint in the model's order
+    with pytest.raises(UserError, match=r"o\.json: cannot write: joints\.\w+ is not finite"):
+        p.save(tmp_path / "o.json")
+    assert not (tmp_path / "o.json").exists()
+    p = pose_from_dict(_doc())
+    p.root_position[2] = bad
+    with pytest.raises(UserError, match=r"root\.position is not finite"):
+        p.save(tmp_path / "o.json")
+    assert not (tmp_path / "o.json").exists()

@@ -51,17 +51,22 @@ class _Tokens:
             values = np.array([tok for tok, _ in chunk], dtype=float)
         except ValueError:
             values = None
-        if values is None or len(chunk) < n:  # name the first bad or missing value
+        if values is None or len(chunk) < n or not np.isfinite(values).all():  # name the first bad or missing value
             return np.array([self.number() for _ in range(n)])
         self.pos += n
         return values
 
     def number(self) -> float:
+        """The next finite number: float() also reads "nan" and "inf", which no pose can hold."""
         tok = self.next()
         try:
-            return float(tok)
+            value = float(tok)
         except ValueError:
-            raise UserError(f"line {self.items[self.pos - 1][1]}: expected a number, got {tok!r}", where=self.where) from None
+            value = None
+        if value is None or not np.isfinite(value):
+            kind = "a number" if value is None else "a finite number"
+            raise UserError(f"line {self.items[self.pos - 1][1]}: expected {kind}, got {tok!r}", where=self.where)
+        return value
 
 
 @dataclass

@@ -129,8 +129,19 @@ class Pose:
         return d
 
     def save(self, path, model: BodyModel | None = None) -> None:
-        """Write the pose file atomically."""
+        """Write the pose file atomically. A NaN or infinite angle or position is refused, nothing
+        written: JSON has no such number, and a reader would take the pose for a real one."""
+        model = model or default_model()
+        bad = self._non_finite(model)
+        if bad:
+            raise UserError(f"cannot write: {bad} is not finite (NaN or inf); nothing was written", where=str(path))
         atomic.write_json(path, self.to_dict(model))
+
+    def _non_finite(self, model: BodyModel) -> str | None:
+        """The first field holding a NaN or an infinity, by its pose-file name, or None."""
+        fields = [("root.position", self.root_position), ("root.rotation", self.root_rotation)]
+        fields += [(f"joints.{n}", self.joints[i]) for i, n in enumerate(model.joint_names)]
+        return next((name for name, v in fields if not np.isfinite(v).all()), None)
 
 
 def _floats(a) -> list[float]:
