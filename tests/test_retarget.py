@@ -189,6 +189,45 @@ def test_a_bad_motion_value_is_named_by_its_line():
         bvh.pose_from_bvh("\n".join(lines), where="x.bvh")
 
 
+@pytest.mark.parametrize("bad", ["nan", "inf", "-inf", "NaN"])
+@pytest.mark.parametrize("layout", ["own", "retargeted"])
+def test_a_non_finite_motion_value_is_one_error_line_and_no_file(tmp_path, capsys, bad, layout):
+    """float() reads "nan" and "inf": the own layout wrote them into the pose file, retargeting died in an SVD."""
+    from dessin.cli import main
+
+    text = bvh.dumps([Pose.zero(MODEL), REACHING]) if layout == "own" else write([Pose.zero(MODEL), REACHING], Convention())
+    lines = text.splitlines()
+    values = lines[-1].split()
+    values[len(values) // 2] = bad
+    lines[-1] = " ".join(values)
+    src = tmp_path / "x.bvh"
+    src.write_text("\n".join(lines) + "\n")
+    for frame in ("0", "1"):  # the bad value is in frame 1, yet the file is refused whichever frame is asked for
+        assert main(["import", "bvh", str(src), "--frame", frame, "-o", str(tmp_path / "out.json")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"x.bvh: line {len(lines)}: expected a finite number, got '{bad}'" in err
+        assert not (tmp_path / "out.json").exists()
+
+
+def test_one_frame_selected_by_every_and_a_json_name_is_that_file(tmp_path, capsys):
+    from dessin.cli import main
+    from dessin.model.pose import load_pose
+
+    src = tmp_path / "walk.bvh"
+    src.write_text(write([REACHING], Convention("mixamo", "ZYX", "cm", "Y", "T")))
+    assert main(["import", "bvh", str(src), "--every", "1", "-o", str(tmp_path / "single.json")]) == 0
+    assert (tmp_path / "single.json").is_file()
+    assert max(angle_errors(load_pose(tmp_path / "single.json"), REACHING).values()) < 1.0
+    # the folder rule still holds: a name without .json is a folder, even for one frame
+    assert main(["import", "bvh", str(src), "--every", "5", "-o", str(tmp_path / "frames")]) == 0
+    assert [p.name for p in (tmp_path / "frames").iterdir()] == ["walk-0.json"]
+    capsys.readouterr()
+    src.write_text(write([REACHING, REACHING], Convention("mixamo", "ZYX", "cm", "Y", "T")))
+    assert main(["import", "bvh", str(src), "--every", "1", "-o", str(tmp_path / "two.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "two.json" in err and "folder" in err and not (tmp_path / "two.json").exists()
+
+
 def test_a_file_is_parsed_again_when_it_changes(tmp_path):
     path = tmp_path / "clip.bvh"
     path.write_text(write([REACHING], Convention()))

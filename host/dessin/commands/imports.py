@@ -4,31 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dessin.errors import UserError
+
 
 def _bvh(args) -> int:
     from dessin import atomic
     from dessin.formats import bvh, landmarks
-    from dessin.errors import UserError
 
     kw = {"scale": args.scale, "floor": not args.no_floor, "up": args.up}
     if args.map:
         kw["skeleton_map"] = landmarks.load_map(args.map)
     out = Path(args.output)
-    if args.every is None:
+    frames = [args.frame] if args.every is None else _every(args.file, args.every)
+    if args.every is None or (len(frames) == 1 and _names_a_file(out)):
         atomic.check_writable(out)
-        targets = [(args.frame, out)]
+        targets = [(frames[0], out)]
     else:
-        if args.every < 1:
-            raise UserError(f"--every {args.every}: give a step of 1 or more frames")
-        if out.exists() and not out.is_dir():
-            raise UserError("with --every, -o names a folder for the pose files, and this is a file", where=str(out))
+        if _names_a_file(out):
+            raise UserError(f"--every {args.every} selects {len(frames)} frames, one pose file each: "
+                            "-o names a folder for them; give a folder name", where=str(out))
         atomic.check_writable(out / "frame.json" if out.is_dir() else out)
-        n = bvh.frame_count(args.file)
-        if n == 0:
-            raise UserError("the file has no MOTION frames", where=args.file)
-        targets = [(k, out / f"{Path(args.file).stem}-{k}.json") for k in range(0, n, args.every)]
+        targets = [(k, out / f"{Path(args.file).stem}-{k}.json") for k in frames]
     poses = bvh.load_frames(args.file, [k for k, _ in targets], **kw)
-    if args.every is not None:
+    if targets[0][1] != out:
         out.mkdir(exist_ok=True)
     for pose, (_, path) in zip(poses, targets):
         try:
@@ -37,6 +35,23 @@ def _bvh(args) -> int:
             raise UserError(f"cannot write: {e.strerror or e}", where=str(path)) from None
     print(_summary(args.file, poses, targets))
     return 0
+
+
+def _every(file: str, step: int) -> list[int]:
+    """Frames 0, step, 2 step, ... of the file."""
+    from dessin.formats import bvh
+
+    if step < 1:
+        raise UserError(f"--every {step}: give a step of 1 or more frames")
+    n = bvh.frame_count(file)
+    if n == 0:
+        raise UserError("the file has no MOTION frames", where=file)
+    return list(range(0, n, step))
+
+
+def _names_a_file(out: Path) -> bool:
+    """-o names one pose file, not a folder: it ends in .json, or it is a file already."""
+    return out.is_file() or (out.suffix.lower() == ".json" and not out.is_dir())
 
 
 def _summary(file: str, poses, targets) -> str:
@@ -59,7 +74,7 @@ def register(sub) -> None:
     q.add_argument("-o", "--output", required=True, metavar="OUT", help="a pose file; with --every, a folder of FILE-K.json")
     which = q.add_mutually_exclusive_group()
     which.add_argument("--frame", type=int, default=0, metavar="K", help="which MOTION frame, counting from 0 (default 0)")
-    which.add_argument("--every", type=int, metavar="N", help="frames 0, N, 2N, ...: one pose file each in the folder OUT")
+    which.add_argument("--every", type=int, metavar="N", help="frames 0, N, 2N, ...: one pose file each in the folder OUT (one frame and OUT ending in .json: that file)")
     q.add_argument("--map", metavar="FILE.toml", help="name the landmarks' nodes of a skeleton no built-in scheme knows")
     q.add_argument("--up", choices=("X", "Y", "Z", "-X", "-Y", "-Z"), help="the file's up axis (default: detected)")
     q.add_argument("--scale", type=float, default=1.0, help="dessin's own layout only: multiplies the root position")
