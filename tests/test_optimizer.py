@@ -9,10 +9,10 @@ import json
 import numpy as np
 import pytest
 
-from dessin.benchmarks.optimizer import edited, feet_distance
+from dessin.benchmarks.optimizer import edited, feet_distance, table as table_of
 from dessin.model.body import default_model
 from dessin.cli import main
-from dessin.optimize.methods import PaperSettings, optimize
+from dessin.optimize.methods import QUICK_PAPER_MAXITER, PaperSettings, optimize
 from dessin.model.pose import load_pose
 
 MODEL = default_model()
@@ -126,7 +126,12 @@ def test_bench_quick_writes_json(tmp_path, capsys):
     assert main(["bench", "--quick", "--scenarios", "pose3", "--seeds", "0", "1", "--json", str(out)]) == 0
     table = capsys.readouterr().out
     assert "paper/fast time ratio" in table and "pose3" in table
+    # a capped paper method cannot reach the full budget's ratio target: no verdict on it, the cap said instead
+    assert "ratio min" in table and "target >= 400" not in table
+    assert f"capped at {QUICK_PAPER_MAXITER} CMA-ES iterations by --quick" in table
     doc = json.loads(out.read_text())
+    full = table_of({**doc, "quick": False})  # the same figures from a full run are judged
+    assert "target >= 400: " in full and "capped" not in full
     rec = doc["scenarios"][0]
     assert {"paper", "fast", "warm", "ratio_paper_over_fast", "universal", "physical"} <= set(rec)
     assert [p["seed"] for p in rec["paper"]] == [0, 1] and len(rec["fast_seconds"]) == 2

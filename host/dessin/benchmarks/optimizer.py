@@ -271,6 +271,14 @@ def _verdict(value: float, target: float, *, at_least: bool = False) -> str:
     return "met" if ok else "NOT met"
 
 
+def _ratio_verdict(results: dict) -> str:
+    """The ratio target is the full budget's: --quick caps the paper method, so its ratio cannot reach it."""
+    if results["quick"]:
+        return (f"paper capped at {results['paper_maxiter']} CMA-ES iterations by --quick: the >= "
+                f"{TARGETS['ratio_min']:.0f}x target is for the full budget, not judged here")
+    return f"target >= {TARGETS['ratio_min']:.0f}: {_verdict(results['summary']['ratio_min'], TARGETS['ratio_min'], at_least=True)}"
+
+
 def table(results: dict) -> str:
     """The whole benchmark as text. Columns: wall seconds; IPOPT iterations (fast) or
     CMA-ES generations (paper); the terms after; joint-torque reduction; contact drift and
@@ -284,8 +292,7 @@ def table(results: dict) -> str:
         f"{_verdict(s['fast_median_s'], TARGETS['fast_median_s'])}), worst {s['fast_worst_s'] * 1000:.0f} ms "
         f"(target <= {TARGETS['fast_worst_s'] * 1000:.0f}: {_verdict(s['fast_worst_s'], TARGETS['fast_worst_s'])}); "
         f"build once per layout, median {s['build_median_s']:.2f} s",
-        f"paper/fast ratio min {s['ratio_min']:.0f}x (target >= {TARGETS['ratio_min']:.0f}: "
-        f"{_verdict(s['ratio_min'], TARGETS['ratio_min'], at_least=True)}), median {s['ratio_median']:.0f}x",
+        f"paper/fast ratio min {s['ratio_min']:.0f}x ({_ratio_verdict(results)}), median {s['ratio_median']:.0f}x",
         f"warm re-solve after {EDIT_DEG:.0f} degrees: median {s['warm_median_s'] * 1000:.1f} ms (target <= "
         f"{TARGETS['warm_median_s'] * 1000:.0f}: {_verdict(s['warm_median_s'], TARGETS['warm_median_s'])}), max {s['warm_max_s'] * 1000:.1f} ms",
         f"fast objective at or below the lowest paper seed everywhere: {s['fast_at_or_below_lowest_everywhere']}; "
