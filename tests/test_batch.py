@@ -248,3 +248,38 @@ def test_workers_end_when_the_batch_is_killed(twelve, tmp_path):
         os.kill(w, signal.SIGKILL)
     assert not left
     assert all("report" in doc for doc in _outputs(out).values())
+
+
+def test_ray_at_an_address_with_nothing_listening_is_one_line_and_no_folder(tmp_path):
+    pytest.importorskip("ray")
+    import socket
+
+    with socket.socket() as s:  # a port nothing listens on: bound, then closed
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "out"
+    proc = subprocess.run([*DESSIN, "batch", "pose1", "-o", str(out), "--ray", f"127.0.0.1:{port}"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"dessin: error: --ray 127.0.0.1:{port}: nothing answers at 127.0.0.1:{port} (Connection refused); "
+        "start Ray there (`ray start --head`) or give the address of its head node"]
+    assert not out.exists()
+
+
+def test_ray_that_cannot_start_leaves_no_empty_folder(tmp_path):
+    """Something listens, but it is no Ray: Ray's own error, one line, and the folder this run made is gone."""
+    pytest.importorskip("ray")
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        address = f"127.0.0.1:{s.getsockname()[1]}"
+        out = tmp_path / "out"
+        proc = subprocess.run([*DESSIN, "batch", "pose1", "-o", str(out), "--ray", address],
+                              capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"dessin: error: --ray {address}: cannot start Ray: ")
+    assert not out.exists()

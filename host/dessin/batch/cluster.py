@@ -13,6 +13,7 @@ import logging
 import os
 import secrets
 import shutil
+import socket
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -31,6 +32,24 @@ def import_ray():
     except ImportError:
         raise UserError(f"Ray is not installed; {INSTALL_HINT}", where="--ray") from None
     return ray
+
+
+CONNECT_TIMEOUT_S = 5.0  # a head node answers at once; only a firewall that drops packets makes us wait
+
+
+def check_address(address: str) -> None:
+    """A :class:`UserError` now, before any folder is made, when nothing listens at a
+    ``HOST:PORT`` (or ``ray://HOST:PORT``) address: Ray itself answers that with its
+    token-authentication text, or retries for a minute. Other forms (``auto``) are Ray's to resolve."""
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as e:
+        raise UserError(f"nothing answers at {hostport} ({e.strerror or 'no answer'}); start Ray there "
+                        "(`ray start --head`) or give the address of its head node", where=f"--ray {address}") from None
 
 
 @contextmanager

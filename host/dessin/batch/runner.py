@@ -56,10 +56,22 @@ def run(inputs: list[str], folder: Path, options: Options, *, workers: int, ever
     """
     folder = Path(folder)
     if ray:
-        from dessin.batch.cluster import import_ray
+        from dessin.batch.cluster import check_address, import_ray
 
-        import_ray()  # before any work: without Ray, say so at once
+        import_ray()  # before any work: without Ray, or with no Ray at the address, say so at once
+        if ray_address:
+            check_address(ray_address)
+    made = not folder.exists()
     prepare_folder(folder)
+    try:
+        return _run(inputs, folder, options, workers, every, ray, ray_address, progress, say)
+    except UserError:  # Ray could not start: leave no empty folder behind
+        if made and not any(folder.iterdir()):
+            folder.rmdir()
+        raise
+
+
+def _run(inputs, folder, options, workers, every, ray, ray_address, progress, say) -> Result:
     tasks, unreadable = expand(inputs, every)
     rows, pending = _earlier(tasks, folder, asdict(options))
     for bad in unreadable:
