@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from dessin.doll.description import doll_from_dict, load_doll
 from dessin.model.rotation import matrix_from_euler_zxy
@@ -39,15 +40,22 @@ def test_ticks_round_trip_random_poses(doll):
     assert np.array_equal(back, raw)
 
 
-def test_joint_rotation_is_the_product_in_mechanical_order(doll):
+@pytest.mark.parametrize("joint", ["shoulder_l", "hip_r", "ankle_l", "abdomen", "elbow_r"])
+def test_joint_rotation_is_the_product_in_mechanical_order(doll, joint):
+    """Each joint's rotation is its servos' rotations multiplied from the body outwards, in the
+    order the doll file gives (scipy's intrinsic sequence, not dessin's own chain_rotation)."""
     smap = ServoMap(doll)
     q = np.zeros(len(doll.servos))
-    idx = doll.chains["shoulder_l"]
-    q[idx] = [0.3, 0.5, -0.7]  # Y, X, Z
+    chain = sorted(doll.chains[joint], key=lambda i: doll.raw["servo"][i].get("order", 1))
+    angles = [0.3, 0.5, -0.7][: len(chain)]
+    q[chain] = angles
     theta = smap.joints_from_servos(q)
-    j = doll.model.joint_index("shoulder_l")
-    expected = chain_rotation("yxz", [0.3, 0.5, -0.7])
+    j = doll.model.joint_index(joint)
+    sequence = "".join(doll.servos[i].axis for i in chain).upper()  # upper case: intrinsic, first turn leftmost
+    expected = Rotation.from_euler(sequence, angles).as_matrix()
     assert np.allclose(matrix_from_euler_zxy(theta[j]), expected, atol=1e-12)
+    if len(chain) > 1:  # the order matters: the reversed product is another rotation
+        assert not np.allclose(expected, Rotation.from_euler(sequence[::-1], angles[::-1]).as_matrix(), atol=1e-3)
     # The joints without servos stay at zero.
     assert np.all(theta[doll.model.joint_index("wrist_l")] == 0)
 

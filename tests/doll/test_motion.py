@@ -75,8 +75,14 @@ def test_every_joint_arrives_together(rig):
     with Recorder(sim) as rec:
         result = move(link, target)
     assert result.ok and max(result.joint_error_deg.values()) < 2.0
+    # The duration by what it must mean, not by plan_duration's formula again: every servo holds one
+    # time-based profile of that length (read back from the simulated servos), no joint's planned mean
+    # speed exceeds the cap, and the profile is no longer than needed: at the cap or at the minimum.
+    assert {sim.servo(s.id).mem.get("Profile Velocity") for s in DOLL.servos} == {round(1000 * result.duration_s)}
     largest = np.rad2deg(np.abs(result.goal_angles - start.angles).max())
-    assert result.duration_s == pytest.approx(max(DOLL.motion["min_duration_s"], largest / DOLL.motion["speed_cap_deg_s"]))
+    cap, shortest = DOLL.motion["speed_cap_deg_s"], DOLL.motion["min_duration_s"]
+    assert result.duration_s >= shortest and largest / result.duration_s <= cap * (1 + 1e-9)
+    assert largest / result.duration_s == pytest.approx(cap) or result.duration_s == pytest.approx(shortest)
     goal_ticks = np.array([sim.servo(s.id).mem.get("Goal Position") for s in DOLL.servos])
     moved = np.abs(goal_ticks - rec.samples[0][1]) > 50
     arrival = []
