@@ -23,10 +23,22 @@ def test_matrix_is_product_of_elementary_rotations():
 
 
 def test_batch_shapes_are_preserved():
+    """Any leading shape, each element its own rotation (against scipy one by one, not against dessin
+    itself): a batch that mixed up its elements' order would fail here, whatever its shape."""
     theta = rng.uniform(-1, 1, size=(4, 5, 3))
     r = matrix_from_euler_zxy(theta)
     assert r.shape == (4, 5, 3, 3)
-    np.testing.assert_allclose(r[2, 3], matrix_from_euler_zxy(theta[2, 3]))
+    for i, j in np.ndindex(4, 5):
+        np.testing.assert_allclose(r[i, j], Rotation.from_euler("ZXY", theta[i, j]).as_matrix(), atol=1e-12)
+    back = euler_zxy_from_matrix(r)
+    assert back.shape == (4, 5, 3)
+    np.testing.assert_allclose(back, theta, atol=1e-9)
+    a = rng.uniform(-3, 3, size=(2, 3))
+    for rot, axis in ((rot_x, "x"), (rot_y, "y"), (rot_z, "z")):
+        m = rot(a)
+        assert m.shape == (2, 3, 3, 3)
+        for i, j in np.ndindex(2, 3):
+            np.testing.assert_allclose(m[i, j], Rotation.from_euler(axis, a[i, j]).as_matrix(), atol=1e-12)
 
 
 def test_principal_inverse_round_trips():

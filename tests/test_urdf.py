@@ -99,8 +99,15 @@ def test_cli_writes_the_file(tmp_path):
     out = tmp_path / "doll.urdf"
     r = subprocess.run([sys.executable, "-m", "dessin", "export", "urdf", "-o", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert ET.parse(out).getroot().get("name") == "dessin"
+    robot = ET.parse(out).getroot()
+    assert robot.get("name") == "dessin"
     assert not list(tmp_path.glob(".*.tmp"))  # written through a temporary file and a rename
+    # The whole model, not just a valid file: three revolute joints per joint, the paper's 52.7 kg
+    # (its Table 1) over the links, and the joint names DESIGN.md pins.
+    joints = [j for j in robot.findall("joint") if j.get("type") == "revolute"]
+    assert sorted(j.get("name") for j in joints) == sorted(f"{n}_{a}" for n in M.joint_names for a in "zxy")
+    total = sum(float(m.get("value")) for m in robot.iter("mass"))
+    assert total == pytest.approx(52.7, abs=0.05)
 
 
 def test_cli_unwritable_output_is_one_line_exit_2(tmp_path):

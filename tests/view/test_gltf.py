@@ -10,6 +10,8 @@ from dessin.formats import gltf
 from dessin.model.body import default_model
 from dessin.model.mannequin import default_mannequin
 
+from independent import scalar_fk
+
 from .conftest import standing
 
 MODEL = default_model()
@@ -80,8 +82,17 @@ def test_the_glb_follows_the_pose(tmp_path):
 
 
 def test_the_export_command(tmp_path):
+    """The command writes the pose it is given: every body's node where scipy's forward kinematics
+    puts that pose's body, in glTF's axes (the project's x, y, z as glTF's z, x, y)."""
     from dessin.cli import main
+    from dessin.model.pose import load_pose
 
     assert main(["export", "glb", "pose1", "-o", str(tmp_path / "p.glb")]) == 0
     data = (tmp_path / "p.glb").read_bytes()
     assert data[:4] == b"glTF" and int.from_bytes(data[8:12], "little") == len(data)
+    world = world_nodes(pygltflib.GLTF2().load(str(tmp_path / "p.glb")))
+    pose = load_pose("pose1")
+    _, origins = scalar_fk(pose.root_position, pose.root_rotation, pose.joints)
+    to_gltf = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]])
+    for i, name in enumerate(MODEL.body_names):
+        np.testing.assert_allclose(world[name][:3, 3], to_gltf @ origins[i], atol=1e-5, err_msg=name)
