@@ -298,8 +298,9 @@ def test_sim_link_to_a_folder_or_into_a_missing_folder_is_one_error_line(tmp_pat
     assert "does not exist" in _sim_refuses(tmp_path, tmp_path / "missing" / "doll")
 
 
-def test_sim_help_and_readmes_name_every_control_command(tmp_path):
-    """The control channel takes plain-text commands: the help and both READMEs list every one."""
+def test_sim_help_and_guides_name_every_control_command(tmp_path):
+    """The control channel takes plain-text commands: the help, sim/README.md and the doll's guide
+    (docs/doll.md, the simulated doll) list every one."""
     from dxlsim import Bus
     from dxlsim.control import ControlChannel
 
@@ -309,7 +310,7 @@ def test_sim_help_and_readmes_name_every_control_command(tmp_path):
     help_text = " ".join(out.rest().split())
     assert "JSON-lines" not in help_text and "plain-text commands on stdin" in help_text
     root = Path(__file__).resolve().parents[2]
-    sim_readme, readme = (root / "sim" / "README.md").read_text(), (root / "README.md").read_text()
+    sim_readme, readme = (root / "sim" / "README.md").read_text(), (root / "docs" / "doll.md").read_text()
     for name in commands:
         assert f"{name}" in help_text.split("sim/README.md")[0], name
         assert f"| `{name}" in sim_readme, name
