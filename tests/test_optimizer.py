@@ -132,6 +132,10 @@ def test_bench_quick_writes_json(tmp_path, capsys):
     doc = json.loads(out.read_text())
     full = table_of({**doc, "quick": False})  # the same figures from a full run are judged
     assert "target >= 400: " in full and "capped" not in full
+    shot = {"scenario": "pose3", "fast_median_s": 0.3, "paper_s": 1.5, "ratio": 5.0}  # --one-shot's line, likewise
+    assert "target >= 50: NOT met" in table_of({**doc, "one_shot": {**shot, "paper_maxiter": None}})
+    capped = table_of({**doc, "one_shot": {**shot, "paper_maxiter": QUICK_PAPER_MAXITER}}).splitlines()[-1]
+    assert "target >= 50" not in capped and "capped at" in capped
     rec = doc["scenarios"][0]
     assert {"paper", "fast", "warm", "ratio_paper_over_fast", "universal", "physical"} <= set(rec)
     assert [p["seed"] for p in rec["paper"]] == [0, 1] and len(rec["fast_seconds"]) == 2

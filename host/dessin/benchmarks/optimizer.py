@@ -271,12 +271,12 @@ def _verdict(value: float, target: float, *, at_least: bool = False) -> str:
     return "met" if ok else "NOT met"
 
 
-def _ratio_verdict(results: dict) -> str:
-    """The ratio target is the full budget's: --quick caps the paper method, so its ratio cannot reach it."""
-    if results["quick"]:
-        return (f"paper capped at {results['paper_maxiter']} CMA-ES iterations by --quick: the >= "
-                f"{TARGETS['ratio_min']:.0f}x target is for the full budget, not judged here")
-    return f"target >= {TARGETS['ratio_min']:.0f}: {_verdict(results['summary']['ratio_min'], TARGETS['ratio_min'], at_least=True)}"
+def _ratio_verdict(value: float, target: float, paper_maxiter: int | None) -> str:
+    """A paper/fast ratio target is the full budget's: --quick caps the paper method, so its ratio cannot reach it."""
+    if paper_maxiter is not None:
+        return (f"paper capped at {paper_maxiter} CMA-ES iterations by --quick: the >= {target:.0f}x "
+                "target is for the full budget, not judged here")
+    return f"target >= {target:.0f}: {_verdict(value, target, at_least=True)}"
 
 
 def table(results: dict) -> str:
@@ -292,7 +292,9 @@ def table(results: dict) -> str:
         f"{_verdict(s['fast_median_s'], TARGETS['fast_median_s'])}), worst {s['fast_worst_s'] * 1000:.0f} ms "
         f"(target <= {TARGETS['fast_worst_s'] * 1000:.0f}: {_verdict(s['fast_worst_s'], TARGETS['fast_worst_s'])}); "
         f"build once per layout, median {s['build_median_s']:.2f} s",
-        f"paper/fast ratio min {s['ratio_min']:.0f}x ({_ratio_verdict(results)}), median {s['ratio_median']:.0f}x",
+        f"paper/fast ratio min {s['ratio_min']:.0f}x ("
+        f"{_ratio_verdict(s['ratio_min'], TARGETS['ratio_min'], results['paper_maxiter'] if results['quick'] else None)}), "
+        f"median {s['ratio_median']:.0f}x",
         f"warm re-solve after {EDIT_DEG:.0f} degrees: median {s['warm_median_s'] * 1000:.1f} ms (target <= "
         f"{TARGETS['warm_median_s'] * 1000:.0f}: {_verdict(s['warm_median_s'], TARGETS['warm_median_s'])}), max {s['warm_max_s'] * 1000:.1f} ms",
         f"fast objective at or below the lowest paper seed everywhere: {s['fast_at_or_below_lowest_everywhere']}; "
@@ -307,8 +309,8 @@ def table(results: dict) -> str:
     if "one_shot" in results:
         o = results["one_shot"]
         lines.append(f"one-shot `dessin optimize {o['scenario']} -o out.json` as a process: fast {o['fast_median_s']:.2f} s, "
-                     f"paper {o['paper_s']:.1f} s: {o['ratio']:.0f}x (target >= {TARGETS['one_shot_ratio']:.0f}: "
-                     f"{_verdict(o['ratio'], TARGETS['one_shot_ratio'], at_least=True)})")
+                     f"paper {o['paper_s']:.1f} s: {o['ratio']:.0f}x "
+                     f"({_ratio_verdict(o['ratio'], TARGETS['one_shot_ratio'], o.get('paper_maxiter'))})")
     if "live" in results:
         v = results["live"]
         lines.append(f"live view: {v['solves_per_s']:.1f} re-optimizations per second while the pose changes "
