@@ -68,6 +68,7 @@ def _cpu_seconds() -> float:
         ["demo", "--out", "{missing}/demo"],
         ["view", "pose4", "--frames", "1", "--screenshot", "{missing}/shot.png"],
         ["import", "bvh", "{bvh}", "-o", "{missing}/pose.json"],
+        ["import", "bvh", "{bvh}", "--every", "1", "-o", "{missing}/single.json"],
         ["bench-startup", "--json", "{missing}/startup.json"],
         ["render", "--gallery", "{missing}/pictures"],
     ],

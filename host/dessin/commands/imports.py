@@ -15,15 +15,15 @@ def _bvh(args) -> int:
     if args.map:
         kw["skeleton_map"] = landmarks.load_map(args.map)
     out = Path(args.output)
+    # before the file is read: a file, or (--every) a file or a folder, can be made there
+    atomic.check_writable(out / "frame.json" if args.every is not None and out.is_dir() else out)
     frames = [args.frame] if args.every is None else _every(args.file, args.every)
     if args.every is None or (len(frames) == 1 and _names_a_file(out)):
-        atomic.check_writable(out)
         targets = [(frames[0], out)]
+    elif _names_a_file(out):
+        raise UserError(f"--every {args.every} selects {len(frames)} frames, one pose file each: "
+                        "-o names a folder for them; give a folder name", where=str(out))
     else:
-        if _names_a_file(out):
-            raise UserError(f"--every {args.every} selects {len(frames)} frames, one pose file each: "
-                            "-o names a folder for them; give a folder name", where=str(out))
-        atomic.check_writable(out / "frame.json" if out.is_dir() else out)
         targets = [(k, out / f"{Path(args.file).stem}-{k}.json") for k in frames]
     poses = bvh.load_frames(args.file, [k for k, _ in targets], **kw)
     if targets[0][1] != out:
