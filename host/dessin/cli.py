@@ -3,7 +3,7 @@
 Each subcommand lives in its own module under :mod:`dessin.commands` and
 exposes ``register(subparsers)``, which adds its parser and sets ``func``.
 A :class:`~dessin.errors.UserError` anywhere becomes one line on stderr and
-exit code 2; Ctrl-C exits 130, SIGTERM/SIGHUP 143/129 (the modules that drive hardware make the doll
+exit code 2 (3 for :class:`~dessin.errors.NoValidSuggestion`); Ctrl-C exits 130, SIGTERM/SIGHUP 143/129 (the modules that drive hardware make the doll
 safe in their own ``finally`` blocks first).
 """
 
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except UserError as e:
         print(f"dessin: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
+        return getattr(e, "exit_code", EXIT_USAGE)
     except Stopped as e:
         print(f"dessin: stopped by {signal.Signals(e.signum).name}", file=sys.stderr)
         return 128 + e.signum

@@ -2,10 +2,13 @@
 
 Anything the user can fix (a bad file, a wrong field, a missing device) is a
 :class:`UserError`: the CLI prints its message as one line and exits with
-code 2, without a traceback. Everything else is a bug and keeps its traceback.
+code 2, without a traceback (a :class:`NoValidSuggestion` with code 3: the input
+was read, but no pose near it is physically valid). Everything else is a bug and
+keeps its traceback.
 """
 
 EXIT_USAGE = 2
+EXIT_NO_SUGGESTION = 3
 
 
 class UserError(Exception):
@@ -23,3 +26,12 @@ def cannot_read(e: OSError | UnicodeDecodeError) -> str:
     if isinstance(e, IsADirectoryError):
         return "cannot read: it is a folder; give a file"
     return f"cannot read: {e.strerror or e}"
+
+
+class NoValidSuggestion(UserError):
+    """The optimizer found no valid suggestion (docs/DESIGN.md, "Exit codes"): one line, exit 3."""
+
+    exit_code = EXIT_NO_SUGGESTION
+
+    def __init__(self, reason: str, *, where: str | None = None):
+        super().__init__(f"no valid suggestion: {reason}", where=where)

@@ -45,9 +45,8 @@ def _load(task: Task):
 
 
 def _suggest(task: Task, options: Options):
-    from dessin.optimize.feasibility import checks
+    from dessin.optimize.feasibility import judged, require_valid
     from dessin.optimize.methods import PaperSettings, optimize
-    from dessin.optimize.objective import Problem
 
     pose = _load(task)
     if not pose.contacts:
@@ -55,7 +54,8 @@ def _suggest(task: Task, options: Options):
     settings = PaperSettings(maxiter=options.maxiter) if options.maxiter else None
     out = optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
                    paper_settings=settings)
-    out.report["feasibility"] = checks(Problem(pose, contact_model=options.contact_model), out)
+    out.report["feasibility"] = judged(out.report["physical_after"])
+    require_valid(out.report, task.label)  # an invalid suggestion fails its row, with the reason
     return out
 
 

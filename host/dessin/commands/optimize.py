@@ -55,7 +55,10 @@ def run(args) -> int:
             where=args.pose,
         )
     warm = load_pose(args.warm_start) if args.warm_start else None
+    from dessin.optimize.feasibility import require_valid  # statics and the objective: not for --help
+
     out = _suggest(args, pose, warm)
+    require_valid(out.report, args.pose)
     try:
         out.save(args.output)
     except OSError as e:

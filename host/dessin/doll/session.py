@@ -7,7 +7,9 @@ One cycle of :meth:`Session.cycle`:
     Present, torque on) -> record "suggested" -> move (safe motion) ->
     verify -> LED done.
 Then the doll holds the suggestion until the next press, which releases
-torque so the user can pose again; ``once`` ends there.
+torque so the user can pose again; ``once`` ends there. A suggestion that is
+not valid (:mod:`dessin.optimize.feasibility`) is not taken: the doll holds the
+captured pose, the loop says why, and the next press releases it.
 
 Any fault (hardware error, lost servo, blocked joint) or Ctrl-C: torque off,
 LED error, the stage report so far, and :class:`~dessin.doll.bus.DollFault` (or
@@ -45,6 +47,7 @@ class CycleReport:
     suggested: Pose | None = None
     move: MoveResult | None = None
     scene: str = ""
+    refused: str | None = None  # why the suggestion was not valid: the doll held the captured pose
 
     def lines(self) -> list[str]:
         out = [f"scene: {self.scene}"]
@@ -169,10 +172,16 @@ class Session:
         warm = self.warm_start(captured)
         suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, warm_start=warm)
         held = holding.result()
-        self.last_suggested = suggested
         suggested.name = "suggested for the doll"
         report.suggested = suggested
         report.stages_s["optimize"] = time.perf_counter() - t
+        if not suggested.report["valid"]:
+            # no move and no "suggested" record (a record is written only for a step that happened):
+            # the doll goes on holding what was captured, and the loop says why
+            report.refused = suggested.report["invalid_reason"]
+            link.led(LED_DONE)
+            return report
+        self.last_suggested = suggested
         self.history.append("suggested", suggested)
 
         t = time.perf_counter()
@@ -207,7 +216,10 @@ class Session:
                 finally:
                     if on_report:
                         on_report(report)
-                self.log("holding the suggested pose; press again to release")
+                if report.refused:
+                    self.log(f"no valid suggestion: {report.refused}; holding the captured pose, press again to release")
+                else:
+                    self.log("holding the suggested pose; press again to release")
                 self.wait_press()
                 link.torque(False)
                 link.led(LED_IDLE)

@@ -280,8 +280,11 @@ def optimize(
     objective_before/after, terms_before/after {"T","D","Q"}, the measures of
     :func:`dessin.optimize.suggestion.measures`, the solver's outcome
     (``nlp_status`` and ``iterations`` for the NLP) and the search space's
-    ``describe``. The suggestion is never worse than the input: if the solver
-    ends above it, the input comes back (``kept_input``).
+    ``describe``. The fast method's suggestion is never worse than the input:
+    if the solver ends above it, the input comes back (``kept_input``).
+    ``valid``: whether the suggestion passes the four physical checks and is no
+    worse than the input; ``invalid_reason``, when it is not, why, in words
+    (:func:`dessin.optimize.feasibility.why_invalid`).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -329,6 +332,7 @@ def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space 
 
 def _optimize(pose, start, space, method, contact_model, seed, warm, model, settings) -> Pose:
     from dessin.optimize import nlp
+    from dessin.optimize.feasibility import why_invalid
     from dessin.optimize.suggestion import measures
 
     t0 = time.perf_counter()
@@ -375,4 +379,6 @@ def _optimize(pose, start, space, method, contact_model, seed, warm, model, sett
     }
     if iterate is not None:
         out.report["iterate"] = iterate
+    out.report["invalid_reason"] = why_invalid(pose, out.report)
+    out.report["valid"] = out.report["invalid_reason"] is None
     return out

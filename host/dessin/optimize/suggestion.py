@@ -13,8 +13,11 @@ All lengths in metres, in the world frame.
 - ``contact_slide_m``: the largest movement of a contact body's point within its plane.
 - ``target_error_m``: the largest displacement of a target body's centre of
   mass along its held axes.
-- ``feasible_before`` / ``feasible_after``: whether the contacts can hold the
-  pose still (from the statics).
+- ``physical_after``: :func:`physical_figures` of the suggestion, the figures
+  the four physical checks hold to ``PHYSICAL_LIMITS``.
+- ``feasible_before`` / ``feasible_after``: whether the pose passes all four
+  physical checks (:mod:`dessin.optimize.feasibility`): its contacts held, none
+  pulling, all inside their friction cones, at most 1 N and 1 N m unbalanced.
 """
 
 from __future__ import annotations
@@ -51,15 +54,15 @@ def headline(report: dict) -> str:
 
 
 def _pair(problem, before: Pose, after: Pose):
-    """``(evaluation of both, frames of before, frames of after)``: ``before`` and ``after`` in
-    one evaluation, or only ``after`` beside the problem's own evaluation of its input when
-    ``before`` is that input. Frames come as ``(Frames, index in its batch)``."""
+    """``(evaluation of both, before, after)``: ``before`` and ``after`` in one evaluation, or
+    only ``after`` beside the problem's own evaluation of its input when ``before`` is that
+    input. ``before`` and ``after`` come as ``(Evaluation, index in its batch)``."""
     initial = getattr(problem, "initial", None)
     if initial is not None and before is problem.pose:
         ev = problem.evaluate(after.root_position[None], after.joints[None])
-        return _Stacked(initial, ev), (initial.frames, 0), (ev.frames, 0)
+        return _Stacked(initial, ev), (initial, 0), (ev, 0)
     ev = problem.evaluate(np.stack([before.root_position, after.root_position]), np.stack([before.joints, after.joints]))
-    return ev, (ev.frames, 0), (ev.frames, 1)
+    return ev, (ev, 0), (ev, 1)
 
 
 class _Stacked:
@@ -77,14 +80,15 @@ class _Stacked:
 
 class _StackedStatics:
     def __init__(self, a, b):
-        for k in ("residual_force", "residual_moment", "feasible"):
+        for k in ("residual_force", "residual_moment"):
             setattr(self, k, np.concatenate([getattr(a, k), getattr(b, k)]))
 
 
 def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
     """The report's numbers for ``after`` as a suggestion for ``before`` (``problem`` built on
     ``before``; ``after`` keeps its root rotation, as every suggestion does)."""
-    ev, frames_before, frames_after = _pair(problem, before, after)
+    ev, (eb, ib), (ea, ia) = _pair(problem, before, after)
+    physical_before, physical_after = physical_figures(problem, eb, ib), physical_figures(problem, ea, ia)
     tb, ta = ev.terms(0), ev.terms(1)
     drift, err = np.asarray(ev.contact_drift), np.asarray(ev.target_error)
     statics = ev.statics
@@ -96,33 +100,47 @@ def measures(problem, before: Pose, after: Pose, model: BodyModel) -> dict:
         "torque_reduction_pct": 100.0 * (1.0 - ta["T"] / tb["T"]) if tb["T"] > 0 else 0.0,
         # the objective's own measures, on the points it constrains (the contact points touching in the input)
         "contact_drift_m": float(drift[1].max()) if drift.shape[1] else 0.0,
-        "contact_slide_m": contact_slide(model, before, frames_before, frames_after),
+        "contact_slide_m": contact_slide(model, before, (eb.frames, ib), (ea.frames, ia)),
         "target_error_m": float(err[1].max()) if err.shape[1] else 0.0,
         "residual_after": {"force": [float(v) for v in statics.residual_force[1]],
                            "moment": [float(v) for v in statics.residual_moment[1]]},
-        "feasible_before": bool(np.asarray(statics.feasible)[0]),
-        "feasible_after": bool(np.asarray(statics.feasible)[1]),
+        # all four physical checks (docs/DESIGN.md), not only the force balance
+        "physical_after": physical_after,
+        "feasible_before": physically_ok(physical_before),
+        "feasible_after": physically_ok(physical_after),
     }
 
 
 def physical_checks(problem, pose: Pose) -> dict:
-    """The suggestion's statics under ``problem``'s contacts, as numbers to hold to a limit:
-    ``drift_m`` (largest contact point distance from its plane), ``pull_n`` (most negative
+    """The suggestion's statics under ``problem``'s contacts, as numbers to hold to a limit
+    (:func:`physical_figures` of one evaluation of ``pose``)."""
+    return physical_figures(problem, problem.evaluate(pose.root_position, pose.joints), 0)
+
+
+def physical_figures(problem, ev, i: int) -> dict:
+    """Candidate ``i`` of evaluation ``ev`` under ``problem``'s contacts, as numbers to hold to a
+    limit: ``drift_m`` (largest contact point distance from its plane), ``pull_n`` (most negative
     normal force), ``cone_excess_n`` (largest tangential force beyond mu times the normal
-    force), ``residual_force_n`` and ``residual_moment_nm`` (what the contacts leave unbalanced)."""
-    ev = problem.evaluate(pose.root_position, pose.joints)
+    force), ``residual_force_n`` and ``residual_moment_nm`` (what the contacts leave unbalanced);
+    and ``worst``: the contact (its index in the pose file) behind each of the first three, so
+    that a failed check can name it."""
     st, sc = ev.statics, problem.constraints
-    f = st.forces[0]
+    f = np.asarray(st.forces[i])
     normal = sc.contact_normal[st.point_contact] if len(f) else np.zeros((0, 3))
     mu = sc.contact_friction[st.point_contact] if len(f) else np.zeros(0)
     fn = np.einsum("ki,ki->k", f, normal)
     ft = np.linalg.norm(f - fn[:, None] * normal, axis=1)
+    drift = np.asarray(ev.contact_drift[i])
+    excess = ft - mu * fn
     return {
-        "drift_m": float(ev.contact_drift[0].max()) if ev.contact_drift.shape[1] else 0.0,
+        "drift_m": float(drift.max()) if drift.size else 0.0,
         "pull_n": float(max(0.0, -fn.min())) if len(fn) else 0.0,
-        "cone_excess_n": float(max(0.0, (ft - mu * fn).max())) if len(fn) else 0.0,
-        "residual_force_n": float(np.linalg.norm(st.residual_force[0])),
-        "residual_moment_nm": float(np.linalg.norm(st.residual_moment[0])),
+        "cone_excess_n": float(max(0.0, excess.max())) if len(fn) else 0.0,
+        "residual_force_n": float(np.linalg.norm(st.residual_force[i])),
+        "residual_moment_nm": float(np.linalg.norm(st.residual_moment[i])),
+        "worst": {"drift_m": int(drift.argmax()) if drift.size else None,
+                  "pull_n": int(st.point_contact[fn.argmin()]) if len(fn) else None,
+                  "cone_excess_n": int(st.point_contact[excess.argmax()]) if len(fn) else None},
     }
 
 
