@@ -25,6 +25,7 @@ class Options:
     contact_model: str = "friction"
     seed: int = 0
     maxiter: int | None = None  # paper method's iteration limit; None: its default
+    no_slide: bool = False  # every contact held in place (--no-slide)
 
 
 @dataclass
@@ -47,8 +48,11 @@ def _load(task: Task):
 def _suggest(task: Task, options: Options):
     from dessin.optimize.feasibility import judged, require_valid
     from dessin.optimize.methods import PaperSettings, optimize
+    from dessin.model.pose import hold_contacts
 
     pose = _load(task)
+    if options.no_slide:
+        hold_contacts(pose)
     if not pose.contacts:
         raise UserError("no contacts, so nothing holds the body up; add one (see dessin optimize)", where=task.label)
     settings = PaperSettings(maxiter=options.maxiter) if options.maxiter else None

@@ -8,7 +8,7 @@ from dessin import atomic
 from dessin.arguments import positive_int
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, METHODS, PaperSettings, optimize
-from dessin.model.pose import load_pose
+from dessin.model.pose import hold_contacts, load_pose
 from dessin.optimize.suggestion import headline
 
 
@@ -26,7 +26,8 @@ def add_method_arguments(p) -> None:
     p.add_argument("--contact-model", choices=CONTACT_MODELS, default="friction", help="friction (default) or paper")
     p.add_argument("--seed", type=int, default=0, help="random seed (results are deterministic for a seed)")
     p.add_argument("--maxiter", type=positive_int, default=None, help="paper method: iteration limit (default 50000)")
-
+    p.add_argument("--no-slide", action="store_true",
+                   help='every contact body stays where it is (as "slide": false on each contact)')
 
 def _suggest(args, pose, warm=None):
     settings = PaperSettings(maxiter=args.maxiter) if args.maxiter else None
@@ -48,6 +49,8 @@ def summary(name: str, report: dict) -> str:
 def run(args) -> int:
     atomic.check_writable(args.output)
     pose = load_pose(args.pose)
+    if args.no_slide:
+        hold_contacts(pose)
     if not pose.contacts:
         raise UserError(
             "field 'contacts': none, so nothing holds the body up; add one, "

@@ -44,6 +44,7 @@ class Contact:
     weight: float = DEFAULT_CONTACT_WEIGHT
     friction: float | None = None  # coefficient; None: the contact model's default
     weight_given: bool = True  # False: the file gave none (the objective's option default applies)
+    slide: bool = True  # False: the body may not slide within the contact plane ("slide": false)
 
 
 @dataclass
@@ -154,6 +155,8 @@ def _contact_dict(c: Contact) -> dict:
         d["weight"] = c.weight
     if c.friction is not None:
         d["friction"] = c.friction
+    if not c.slide:
+        d["slide"] = False
     return d
 
 
@@ -257,7 +260,11 @@ class _Reader(FieldReader):
             friction = self.number(friction, f"{f}.friction")
             if friction < 0:
                 raise self.fail(f"{f}.friction", f"must be 0 or more, got {friction}")
-        return Contact(body=body, normal=normal / norm, weight=weight, friction=friction, weight_given="weight" in c)
+        slide = c.get("slide", True)
+        if not isinstance(slide, bool):
+            raise self.fail(f"{f}.slide", f"must be true or false, got {json.dumps(slide)}")
+        return Contact(body=body, normal=normal / norm, weight=weight, friction=friction, weight_given="weight" in c,
+                       slide=slide)
 
     def target(self, t: dict, f: str) -> Target:
         body = self.body(t.get("body"), f"{f}.body")
@@ -282,6 +289,13 @@ def scenario_names() -> list[str]:
     if not folder.is_dir():
         return []
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json"))
+
+
+def hold_contacts(pose: Pose) -> Pose:
+    """Every contact of ``pose`` held in place (``--no-slide``: as ``"slide": false`` on each); returns it."""
+    for c in pose.contacts:
+        c.slide = False
+    return pose
 
 
 def load_pose(source: str | Path, model: BodyModel | None = None) -> Pose:

@@ -71,7 +71,7 @@ def place(joints, scene: Scene, model: BodyModel | None = None, *, name: str = "
     lowest = min(lowest_heights(model, frames).values())
     pose = Pose(root_position=np.array([0.0, 0.0, -lowest]), root_rotation=root_rotation, joints=joints, name=name)
     if t is not None:
-        pose.contacts = [Contact(c.body, c.normal.copy(), c.weight, c.friction) for c in t.contacts]
+        pose.contacts = [Contact(c.body, c.normal.copy(), c.weight, c.friction, slide=c.slide) for c in t.contacts]
         pose.targets = list(t.targets)
         pose.loads = list(t.loads)
         pose.options = dict(t.options)

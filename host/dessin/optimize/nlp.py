@@ -296,11 +296,10 @@ def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch
     put("k_equilibrium", w["k_equilibrium"])
     put("ridge", w["ridge"])
     put("inv_scale", 1.0 / w["displacement_scale"])
-    put("w_slide", w["w_slide"])
     k, s = len(lay.slots), lay.sides
     slot = at.point
     gens = np.zeros((k, s, 3))
-    normal, plane, x_in, cw = np.zeros((k, 3)), np.zeros(k), np.zeros((k, 3)), np.zeros(k)
+    normal, plane, x_in, cw, sw = np.zeros((k, 3)), np.zeros(k), np.zeros((k, 3)), np.zeros(k), np.zeros(k)
     if sc.n_points:
         gens[slot] = problem.plan.generators
         normal[slot] = sc.contact_normal[sc.point_contact]
@@ -308,11 +307,13 @@ def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch
         x_in[slot] = sc.point_input
         count = np.bincount(sc.point_contact, minlength=sc.n_contacts)
         cw[slot] = problem._contact_a[sc.point_contact] / count[sc.point_contact]
+        sw[slot] = problem.slide_a[sc.point_contact] / count[sc.point_contact]
     put("generators", gens)
     put("normal", normal)
     put("plane", plane)
     put("point_input", x_in)
     put("contact_weight", cw)
+    put("slide_weight", sw)
     tpos, tw = np.zeros((len(lay.targets), 3)), np.zeros((len(lay.targets), 3))
     for t, i in enumerate(at.target):
         tpos[i] = sc.target_position[t]

@@ -37,6 +37,9 @@ root's rotation is the input's):
         the root stays within 6 cm unless the input cannot stand (pose5),
         and pose1 keeps 46 % torque reduction of the 58 % that free sliding
         reached by wandering 0.7 m. "w_slide": 0 restores the paper's Eq. 11.
+        A contact that says "slide": false (or every contact, --no-slide)
+        pays w_held instead (default 100: 1 mm costs as much as 1 cm of
+        normal displacement), so its body stays where the user put it.
     Q = w_pose sum_i |theta_0i - theta_i|^2 (rad^2)                    (Eq. 12)
 
 Every weight is documented in :data:`OPTIONS` and can be overridden in the
@@ -62,7 +65,12 @@ from dessin.model.pose import DEFAULT_CONTACT_WEIGHT, DEFAULT_TARGET_WEIGHT, Pos
 from dessin.physics.constraints import DEFAULT_CONTACT_TOLERANCE, DEFAULT_FRICTION, Constraints, compile_constraints
 from dessin.physics.statics import CONTACT_MODELS, DEFAULT_CONTACT_MODEL, Statics, StaticsSettings, make_plan, solve_statics
 
+# The slide weight of a contact that may not slide, as a fraction of a_j: 100 holds it within a
+# millimetre or two where sliding would pay (docs/optimizer.md, "Contacts that stay put").
+W_HELD = 100.0
+
 # name -> (default, what it is). None: depends on the contact model (see doc).
+
 OPTIONS: dict[str, tuple[object, str]] = {
     "w_pose": (1000.0, "Eq. 12 weight of the squared joint-angle change (N^2 m^2 per rad^2)"),
     "k_penalty": (1e4, "Eq. 9 adhesion penalty per newton of pulling contact force (paper model)"),
@@ -71,6 +79,7 @@ OPTIONS: dict[str, tuple[object, str]] = {
     "target_weight": (DEFAULT_TARGET_WEIGHT, "a_j of targets whose entry gives no weight"),
     "displacement_scale": (0.01, "m: the length unit of the squared displacements of Eq. 11"),
     "w_slide": (1e-4, "in-plane slide of a contact point, as a fraction of a_j (0: slide freely, as the paper)"),
+    "w_held": (W_HELD, "in-plane slide of a contact point whose contact says \"slide\": false, as a fraction of a_j"),
     "joint_weights": ({}, "per-joint w_i overriding the paper's Table 2, e.g. {\"hip_l\": 2.0}"),
     "friction": (DEFAULT_FRICTION, "friction coefficient of contacts that give none"),
     "contact_tolerance": (DEFAULT_CONTACT_TOLERANCE, "m: a body's points this close to the surface in the input pose touch it"),
@@ -210,6 +219,10 @@ class Problem:
         self._contact_a = np.array(
             [c.weight if getattr(c, "weight_given", True) else w["contact_weight"] for c in pose.contacts], dtype=float
         )
+        # the slide's weight of each contact: w_slide of a_j, or w_held of it where the contact
+        # may not slide ("slide": false, --no-slide)
+        self.slide_a = self._contact_a * np.array([w["w_slide"] if getattr(c, "slide", True) else w["w_held"]
+                                                   for c in pose.contacts], dtype=float)
         self._target_a = np.array(
             [t.weight if getattr(t, "weight_given", True) else w["target_weight"] for t in pose.targets], dtype=float
         )
@@ -286,7 +299,7 @@ class Problem:
             tangential = move - (np.einsum("bki,ki->bk", move, sc.contact_normal[sc.point_contact]))[..., None] * sc.contact_normal[sc.point_contact]
             per_slide = np.zeros((b, sc.n_contacts))
             np.add.at(per_slide.T, sc.point_contact, (np.sum(tangential**2, axis=2) / s**2).T)
-            d_slide = self.weights["w_slide"] * (per_slide / count) @ self._contact_a
+            d_slide = (per_slide / count) @ self.slide_a
             drift = np.zeros((b, sc.n_contacts))
             np.maximum.at(drift.T, sc.point_contact, np.abs(h).T)
         else:

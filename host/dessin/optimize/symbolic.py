@@ -89,7 +89,7 @@ def parameter_layout(model: BodyModel, layout: Layout) -> Params:
     p = Params()
     nj = model.n_joints
     for name, n in (("root_rotation", 9), ("base_joints", 3 * nj), ("theta0", 3 * nj), ("joint_weight", nj),
-                    ("w_pose", 1), ("k_equilibrium", 1), ("ridge", 1), ("inv_scale", 1), ("w_slide", 1)):
+                    ("w_pose", 1), ("k_equilibrium", 1), ("ridge", 1), ("inv_scale", 1)):
         p.take(name, n)
     k = len(layout.slots)
     p.take("generators", k * layout.sides * 3)
@@ -97,6 +97,7 @@ def parameter_layout(model: BodyModel, layout: Layout) -> Params:
     p.take("plane", k)  # each point's own plane offset n . x in the input
     p.take("point_input", 3 * k)
     p.take("contact_weight", k)  # a_j / (points of contact j); 0: slot unused
+    p.take("slide_weight", k)  # the slide's: contact_weight times w_slide, or w_held where the contact may not slide
     p.take("target_position", 3 * len(layout.targets))
     p.take("target_weight", 3 * len(layout.targets))  # a_j per held axis; 0: not held
     p.take("load_mass", len(layout.loads))
@@ -270,6 +271,7 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
     plane = par[P.index["plane"]]
     x_in = par[P.index["point_input"]]
     cw = par[P.index["contact_weight"]]
+    sw = par[P.index["slide_weight"]]
     d_contact = d_slide = 0
     for kk, x in enumerate(x_pts):
         nk = normal[3 * kk:3 * kk + 3]
@@ -277,7 +279,7 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
         move = x - x_in[3 * kk:3 * kk + 3]
         t = move - ca.dot(move, nk) * nk
         d_contact += cw[kk] * (h * inv_s) ** 2
-        d_slide += cw[kk] * ca.sumsqr(t) * inv_s**2
+        d_slide += sw[kk] * ca.sumsqr(t) * inv_s**2
     tp, tw = par[P.index["target_position"]], par[P.index["target_weight"]]
     d_target = 0
     for ti, b in enumerate(layout.targets):
@@ -289,7 +291,7 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
     terms = {
         "torque": torque_cost,
         "contact": d_contact,
-        "slide": par[P.index["w_slide"]] * d_slide,
+        "slide": d_slide,
         "target": d_target,
         "pose": par[P.index["w_pose"]] * q_cost,
         "ridge": par[P.index["ridge"]] * ca.sumsqr(lam),
