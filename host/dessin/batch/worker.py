@@ -26,6 +26,7 @@ class Options:
     seed: int = 0
     maxiter: int | None = None  # paper method's iteration limit; None: its default
     no_slide: bool = False  # every contact held in place (--no-slide)
+    objective: str = "volume"  # or "paper" (--objective)
 
 
 @dataclass
@@ -57,7 +58,7 @@ def _suggest(task: Task, options: Options):
         raise UserError("no contacts, so nothing holds the body up; add one (see dessin optimize)", where=task.label)
     settings = PaperSettings(maxiter=options.maxiter) if options.maxiter else None
     out = optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
-                   paper_settings=settings)
+                   paper_settings=settings, objective=options.objective)
     out.report["feasibility"] = judged(out.report["physical_after"])
     require_valid(out.report, task.label)  # an invalid suggestion fails its row, with the reason
     return out

@@ -41,7 +41,7 @@ def run(args) -> int:
     from dessin.batch.worker import Options
 
     options = Options(method=args.method, contact_model=args.contact_model, seed=args.seed, maxiter=args.maxiter,
-                      no_slide=args.no_slide)
+                      no_slide=args.no_slide, objective=args.objective)
     folder = Path(args.output)
     result = runner.run(
         args.inputs, folder, options, workers=args.workers or default_workers(), every=args.every,

@@ -74,20 +74,34 @@ class Mannequin:
         return shapes.Mesh(self.local.positions[keep], self.local.normals[keep], new_index[faces])
 
 
-def _segment(model: BodyModel, i: int, spec: dict, res: dict) -> shapes.Mesh:
+@dataclass(frozen=True)
+class Segment:
+    """One body's rounded segment (:func:`dessin.model.mesh.ovoid`'s arguments), in its body's frame:
+    what the mesh is made of and what the body's volume (:mod:`dessin.model.volume`) is fitted to."""
+
+    start: np.ndarray
+    end: np.ndarray
+    radius: float
+    roundness: float
+    taper: float
+    section: tuple[float, float, float]
+
+
+def segment(model: BodyModel, i: int, data: dict | None = None) -> Segment:
+    """Body ``i``'s segment from the drawing file (defaults, then its own entry, mirrored for the right)."""
+    data = data or drawing_data()
+    spec = dict(data["defaults"], **data.get("body", {}).get(_left_of(model.body_names[i])[0], {}))
     length, radius = model.length[i], model.radius[i]
     axis = model.axis[i] / np.linalg.norm(model.axis[i])
     _, mirrored = _left_of(model.body_names[i])
     shift = np.asarray(spec["offset_r"], dtype=float) * radius * (sides.SAGITTAL if mirrored else 1.0)
-    return shapes.ovoid(
-        shift + spec["from"] * length * axis,
-        shift + spec["to"] * length * axis,
-        spec["radius_scale"] * radius,
-        roundness=spec["roundness"],
-        taper=spec["taper"],
-        section=spec["section"],
-        **res,
-    )
+    return Segment(shift + spec["from"] * length * axis, shift + spec["to"] * length * axis,
+                   spec["radius_scale"] * radius, spec["roundness"], spec["taper"], tuple(spec["section"]))
+
+
+def _segment(model: BodyModel, i: int, data: dict, res: dict) -> shapes.Mesh:
+    s = segment(model, i, data)
+    return shapes.ovoid(s.start, s.end, s.radius, roundness=s.roundness, taper=s.taper, section=s.section, **res)
 
 
 def _extra(model: BodyModel, i: int, spec: dict, mirrored: bool, res: dict) -> shapes.Mesh:
@@ -118,9 +132,7 @@ def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "pi
         names.append(name)
 
     for i, name in enumerate(model.body_names):
-        left, _ = _left_of(name)
-        spec = dict(defaults, **data.get("body", {}).get(left, {}))
-        add(_segment(model, i, spec, res), i, SEGMENT, -1, name)
+        add(_segment(model, i, data, res), i, SEGMENT, -1, name)
 
     for j, jname in enumerate(model.joint_names):
         child = j + 1

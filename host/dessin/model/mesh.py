@@ -121,9 +121,13 @@ def ovoid(
     """A rounded segment spanning exactly ``start`` to ``end`` (see the module docstring)."""
     k = np.arange(along + 1)
     t = 0.5 - 0.5 * np.cos(np.pi * k / along)  # rings crowd at the rounded ends
-    s = np.abs(2.0 * t - 1.0)
-    r = radius * np.clip(1.0 - s**roundness, 0.0, None) ** (1.0 / roundness) * (1.0 + (taper - 1.0) * t)
-    return lathe(start, end, r, t, around=around, section=section)
+    return lathe(start, end, ovoid_radius(t, radius, roundness, taper), t, around=around, section=section)
+
+
+def ovoid_radius(t, radius: float, roundness: float, taper: float) -> np.ndarray:
+    """The ovoid's radius at fractions ``t`` of its length: a superellipse, tapering towards the end."""
+    s = np.abs(2.0 * np.asarray(t, dtype=float) - 1.0)
+    return radius * np.clip(1.0 - s**roundness, 0.0, None) ** (1.0 / roundness) * (1.0 + (taper - 1.0) * t)
 
 
 @functools.cache

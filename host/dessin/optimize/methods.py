@@ -216,10 +216,10 @@ def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool, max_iter: int 
 # ---------------------------------------------------------------- the API
 
 
-def make_problem(pose: Pose, model: BodyModel, contact_model: str, support=None):
+def make_problem(pose: Pose, model: BodyModel, contact_model: str, support=None, objective: str = "volume"):
     from dessin.optimize.objective import Problem  # the statics engineer's module
 
-    return Problem(pose, model=model, contact_model=contact_model, support=support)
+    return Problem(pose, model=model, contact_model=contact_model, support=support, objective=objective)
 
 
 # The loaded pyramid edges of the last warm-started input: the next one's force solve starts
@@ -252,6 +252,7 @@ def optimize(
     model: BodyModel | None = None,
     paper_settings: PaperSettings | None = None,
     fast_settings: FastSettings | None = None,
+    objective: str = "volume",
 ) -> Pose:
     """Suggest a pose near ``pose`` that is cheaper to hold (lower T + D + Q).
 
@@ -269,6 +270,9 @@ def optimize(
     of :class:`~dessin.optimize.search_space.Space` (e.g. the doll's servo angles,
     :class:`dessin.doll.search.DollSearchSpace`); build it around the start
     pose; ``free_axes`` and ``free_root`` do not apply to it.
+
+    ``objective``: "volume" (default: T + D + Q and the body's volume V, see
+    :mod:`dessin.optimize.objective`) or "paper" (the paper's T + D + Q exactly).
 
     ``budget``: the paper method's, "full" or "quick" (CMA-ES capped at
     QUICK_PAPER_MAXITER iterations); the fast method has one budget and
@@ -297,8 +301,10 @@ def optimize(
     start = warm_start if warm_start is not None else pose
     space = search_space or SearchSpace(start, model, free_axes=free_axes, free_root=free_root)
     with _blas_controller().limit(limits=1, user_api="blas"):  # small matrices: threads only add overhead
-        out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings)
+        out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings,
+                        objective)
     out.report["budget"] = budget
+    out.report["objective"] = objective
     return out
 
 
@@ -318,26 +324,26 @@ def _blas_controller():
 
 
 def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space | None = None,
-            model: BodyModel | None = None) -> None:
+            model: BodyModel | None = None, objective: str = "volume") -> None:
     """Build the fast method's solvers for poses like ``pose`` (its contact, target and load
     bodies) ahead of time, e.g. while the doll loop waits for the button: the first
     :func:`optimize` then only solves."""
     from dessin.optimize import nlp
 
     model = model or default_model()
-    problem = make_problem(pose, model, contact_model)
+    problem = make_problem(pose, model, contact_model, objective=objective)
     if nlp.applicable(problem):
         nlp.prepare(problem, search_space or SearchSpace(pose, model))
 
 
-def _optimize(pose, start, space, method, contact_model, seed, warm, model, settings) -> Pose:
+def _optimize(pose, start, space, method, contact_model, seed, warm, model, settings, objective) -> Pose:
     from dessin.optimize import nlp
     from dessin.optimize.feasibility import why_invalid
     from dessin.optimize.suggestion import measures
 
     t0 = time.perf_counter()
     c0 = time.process_time()
-    problem = make_problem(pose, model, contact_model, _LAST_INPUT_SUPPORT[0] if warm else None)
+    problem = make_problem(pose, model, contact_model, _LAST_INPUT_SUPPORT[0] if warm else None, objective)
     if problem.initial.statics.support is not None:
         _LAST_INPUT_SUPPORT[0] = problem.initial.statics.support[0]
     objective = Objective(problem, space)

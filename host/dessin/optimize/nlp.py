@@ -33,7 +33,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -137,11 +137,11 @@ def layout_for(problem, space) -> tuple[Layout, Slots]:
     """``problem``'s layout (universal when UNIVERSAL_LAYOUT is set at the call) and its slots."""
     chains, n_servos = _chains(space)
     sides = int(problem.weights["pyramid_sides"])
-    if UNIVERSAL_LAYOUT:
-        out = universal_layout(problem, sides, chains, n_servos)
-        if out is not None:
-            return out
-    return body_layout(problem, sides, chains, n_servos)
+    out = universal_layout(problem, sides, chains, n_servos) if UNIVERSAL_LAYOUT else None
+    layout, slots = out if out is not None else body_layout(problem, sides, chains, n_servos)
+    if problem.volume is not None:
+        layout = replace(layout, volume=True, planes=tuple(int(b) for b in problem.constraints.contact_body))
+    return layout, slots
 
 
 # ---------------------------------------------------------------- the solver, once per layout
@@ -199,6 +199,7 @@ def _build(model: BodyModel, layout: Layout, lifted: bool) -> Built:
     y = lift.stacked(lift.symbols)
     w = ca.vertcat(z, r, y)
     f = terms["torque"] + terms["contact"] + terms["slide"] + terms["target"] + terms["pose"] + terms["ridge"]
+    f += terms.get("volume", 0)
     f += par[P.index["k_equilibrium"]] * ca.sumsqr(r)
     nlp = {"x": w, "p": par, "f": f, "g": ca.vertcat(r - residual, lift.stacked(lift.constraints))}
     base = {"print_time": False, "ipopt": dict(IPOPT_OPTIONS)}
@@ -324,6 +325,12 @@ def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch
     for li, i in enumerate(at.load):
         masses[i] += sc.load_mass[li]
     put("load_mass", masses)
+    if lay.volume:
+        put("w_volume", w["w_volume"])
+        put("plane_normal", sc.contact_normal)
+        put("plane_offset", sc.contact_offset)
+        # where the objective has no limit (-inf), one no body reaches: 1 km through the plane
+        put("plane_required", np.maximum(problem.plane_required, -1e3))
     if lay.chains is not None:
         put("branch", branch)
         put("turns", turns)

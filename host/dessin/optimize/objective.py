@@ -41,6 +41,13 @@ root's rotation is the input's):
         pays w_held instead (default 100: 1 mm costs as much as 1 cm of
         normal displacement), so its body stays where the user put it.
     Q = w_pose sum_i |theta_0i - theta_i|^2 (rad^2)                    (Eq. 12)
+    V = w_volume (sum_pairs (overlap / s)^2 + sum_planes (through / s)^2)     (ours)
+        The body's volume (:mod:`dessin.model.volume`, spheres fitted to the
+        mannequin): ``overlap``, how far two spheres of parts that are not
+        parent and child come inside each other beyond their zero-pose
+        overlap; ``through``, how far a sphere of a body goes through a
+        contact plane of another body, beyond where it was in the input. The
+        paper's objective (``objective="paper"``) is T + D + Q alone: V = 0.
 
 Every weight is documented in :data:`OPTIONS` and can be overridden in the
 pose file's ``"options"`` object; an unknown key is a UserError naming it.
@@ -71,6 +78,11 @@ W_HELD = 100.0
 
 # name -> (default, what it is). None: depends on the contact model (see doc).
 
+# Which objective: the paper's T + D + Q, or ("volume", the default) with the body's volume V.
+OBJECTIVES = ("volume", "paper")
+DEFAULT_W_VOLUME = 1e5  # 1 mm of overlap costs 1000, as 1 cm of contact drift at a = 1000
+PLANE_SLACK_M = 0.02  # a sphere this far through a contact plane in the input still keeps out of it
+
 OPTIONS: dict[str, tuple[object, str]] = {
     "w_pose": (1000.0, "Eq. 12 weight of the squared joint-angle change (N^2 m^2 per rad^2)"),
     "k_penalty": (1e4, "Eq. 9 adhesion penalty per newton of pulling contact force (paper model)"),
@@ -79,6 +91,7 @@ OPTIONS: dict[str, tuple[object, str]] = {
     "target_weight": (DEFAULT_TARGET_WEIGHT, "a_j of targets whose entry gives no weight"),
     "displacement_scale": (0.01, "m: the length unit of the squared displacements of Eq. 11"),
     "w_slide": (1e-4, "in-plane slide of a contact point, as a fraction of a_j (0: slide freely, as the paper)"),
+    "w_volume": (DEFAULT_W_VOLUME, "V: cost of 1 displacement_scale of overlap between body parts or through a contact plane (0: none)"),
     "w_held": (W_HELD, "in-plane slide of a contact point whose contact says \"slide\": false, as a fraction of a_j"),
     "joint_weights": ({}, "per-joint w_i overriding the paper's Table 2, e.g. {\"hip_l\": 2.0}"),
     "friction": (DEFAULT_FRICTION, "friction coefficient of contacts that give none"),
@@ -166,14 +179,15 @@ class Evaluation:
     D_target: np.ndarray
     contact_drift: np.ndarray  # (B, C) m: largest displacement of a contact's points along its normal
     target_error: np.ndarray  # (B, P) m: norm of the held coordinates' displacement
+    V: np.ndarray | None = None  # the body's volume (zeros with the paper's objective)
 
     @property
     def batch(self) -> int:
         return self.total.shape[0]
 
     def terms(self, i: int = 0) -> dict:
-        """``{"T": .., "D": .., "Q": ..}`` of candidate ``i`` (for reports)."""
-        return {"T": float(self.T[i]), "D": float(self.D[i]), "Q": float(self.Q[i])}
+        """``{"T": .., "D": .., "Q": .., "V": ..}`` of candidate ``i`` (for reports)."""
+        return {"T": float(self.T[i]), "D": float(self.D[i]), "Q": float(self.Q[i]), "V": float(self.V[i])}
 
 
 class Problem:
@@ -192,16 +206,23 @@ class Problem:
         *,
         where: str | None = None,
         support=None,
+        objective: str = "volume",
     ):
         """``support``: a guess of the pyramid edges the input's forces load (a nearby input's
-        ``statics.support``), used if its length fits: speed only."""
+        ``statics.support``), used if its length fits: speed only. ``objective``: "volume"
+        (T + D + Q + V) or "paper" (T + D + Q, ``w_volume`` 0)."""
         self.model = model or default_model()
         self.pose = pose
         self.where = where or (f"pose {pose.name!r}" if pose.name else "pose")
         if contact_model not in CONTACT_MODELS:
             raise UserError(f"unknown contact model {contact_model!r}; use one of {', '.join(CONTACT_MODELS)}")
         self.contact_model = contact_model
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        self.objective = objective
         self.weights = resolve_options(pose.options, self.model, contact_model, self.where)
+        if objective == "paper":
+            self.weights["w_volume"] = 0.0
         w = self.weights
         self.settings = StaticsSettings(
             k_equilibrium=w["k_equilibrium"],
@@ -228,6 +249,7 @@ class Problem:
         )
         self.theta0 = np.asarray(pose.joints, dtype=float)
         self.root_rotation = np.asarray(pose.root_rotation, dtype=float)
+        self.volume, self.plane_required = self._volume_setup() if w["w_volume"] > 0 else (None, None)
         # The friction solver starts from the set of loaded pyramid edges of the
         # best candidate of the previous call (first: the input pose); nearby
         # candidates mostly share it. Speed only: the optimum is unique.
@@ -277,13 +299,41 @@ class Problem:
         d_contact, d_slide, d_target, drift, err = self._displacements(frames)
         d = d_contact + d_slide + d_target
         q = w["w_pose"] * np.sum((joints - self.theta0) ** 2, axis=(1, 2))
+        v = self._volume_cost(frames)
         if st.support is not None:
-            self._warm = st.support[int(np.argmin(t + d + q))]
+            self._warm = st.support[int(np.argmin(t + d + q + v))]
         return Evaluation(
-            total=t + d + q, T=t, D=d, Q=q, statics=st, frames=frames,
+            total=t + d + q + v, T=t, D=d, Q=q, V=v, statics=st, frames=frames,
             T_torque=t_torque, E_contact=e_contact, E_residual=e_resid,
             D_contact=d_contact, D_slide=d_slide, D_target=d_target, contact_drift=drift, target_error=err,
         )
+
+    def _volume_setup(self):
+        """The body's volume, and how far each sphere may be through each contact plane (C, S)
+        (m, as a clearance): as far as it is in the input, at most touching. No limit (-inf) for
+        the contact's own body, which touches by definition, nor for a sphere already more than
+        PLANE_SLACK_M through the plane in the input: it lies beyond the surface's edge (legs
+        under a desk, thighs behind a chair's front), since a contact plane is not a wall."""
+        from dessin.model.volume import body_volume  # the reach sampling: only when V is on
+
+        vol = body_volume(self.model)
+        sc = self.constraints
+        frames = forward(self.model, self.pose.root_position, self.root_rotation, self.theta0)
+        clear = vol.plane_clearance(vol.spheres.world(frames), sc.contact_normal, sc.contact_offset)[0]
+        required = np.where(clear >= -PLANE_SLACK_M, np.minimum(0.0, clear), -np.inf)
+        required[sc.contact_body[:, None] == vol.spheres.body[None, :]] = -np.inf
+        return vol, required
+
+    def _volume_cost(self, frames: Frames) -> np.ndarray:
+        """V of each candidate (zeros when the objective has no volume)."""
+        if self.volume is None:
+            return np.zeros(frames.batch)
+        s = self.weights["displacement_scale"]
+        centres = self.volume.spheres.world(frames)
+        through = np.maximum(0.0, self.plane_required - self.volume.plane_clearance(
+            centres, self.constraints.contact_normal, self.constraints.contact_offset))
+        overlap = self.volume.overlaps(centres)
+        return self.weights["w_volume"] * (np.sum((overlap / s) ** 2, axis=1) + np.sum((through / s) ** 2, axis=(1, 2)))
 
     def _displacements(self, frames: Frames):
         sc, s = self.constraints, self.weights["displacement_scale"]

@@ -70,7 +70,7 @@ class _Stacked:
 
     def __init__(self, a, b):
         self.total = np.concatenate([a.total, b.total])
-        self.T, self.D, self.Q = (np.concatenate([getattr(a, k), getattr(b, k)]) for k in "TDQ")
+        self.T, self.D, self.Q, self.V = (np.concatenate([getattr(a, k), getattr(b, k)]) for k in "TDQV")
         self.contact_drift = np.concatenate([a.contact_drift, b.contact_drift])
         self.target_error = np.concatenate([a.target_error, b.target_error])
         self.statics = _StackedStatics(a.statics, b.statics)

@@ -45,7 +45,9 @@ class Layout:
     ``loads``: (body index, hanging point) of the load slots; ``sides``:
     pyramid edges per point; ``chains``: None for the model's joint angles as
     variables, else the doll's servo chains ((joint index, axes, servo
-    indices), ...) with ``n_servos`` servo angles as variables.
+    indices), ...) with ``n_servos`` servo angles as variables; ``volume``:
+    whether the objective has the body's volume V, with ``planes`` the body
+    of each contact (whose plane the other bodies stay out of).
     """
 
     slots: tuple[tuple[int, tuple[float, float, float]], ...]
@@ -54,6 +56,8 @@ class Layout:
     sides: int
     chains: tuple[tuple[int, str, tuple[int, ...]], ...] | None = None
     n_servos: int = 0
+    volume: bool = False
+    planes: tuple[int, ...] = ()
 
 
 def _rot(ca, axis: str, a):
@@ -101,6 +105,11 @@ def parameter_layout(model: BodyModel, layout: Layout) -> Params:
     p.take("target_position", 3 * len(layout.targets))
     p.take("target_weight", 3 * len(layout.targets))  # a_j per held axis; 0: not held
     p.take("load_mass", len(layout.loads))
+    if layout.volume:
+        p.take("w_volume", 1)
+        p.take("plane_normal", 3 * len(layout.planes))
+        p.take("plane_offset", len(layout.planes))
+        p.take("plane_required", len(layout.planes) * volume_of(model).spheres.body.size)  # (planes, spheres)
     if layout.chains is not None:
         # per chain joint: branch (+1: |x| <= 90 deg, -1: the other ZXY solution) and whole turns (3)
         p.take("branch", len(layout.chains))
@@ -296,4 +305,35 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
         "pose": par[P.index["w_pose"]] * q_cost,
         "ridge": par[P.index["ridge"]] * ca.sumsqr(lam),
     }
+    if layout.volume:
+        terms["volume"] = volume_term(ca, model, layout, rot, org, par, P)
     return z, par, terms, residual, P, lift
+
+
+def volume_of(model: BodyModel):
+    from dessin.model.volume import body_volume  # the reach sampling: only for graphs with V
+
+    return body_volume(model)
+
+
+def volume_term(ca, model: BodyModel, layout: Layout, rot, org, par, P):
+    """V (:mod:`dessin.optimize.objective`) of the body frames ``rot``, ``org``: the sphere pairs'
+    overlaps and the spheres through the other bodies' contact planes, squared, smooth
+    (``fmax(0, .)^2`` has a continuous first derivative; IPOPT meets only its kinks' Hessian)."""
+    vol = volume_of(model)
+    sp, pairs = vol.spheres, vol.pairs
+    inv_s = par[P.index["inv_scale"]]
+    centres = [org[b] + ca.mtimes(rot[b], ca.DM(c)) for b, c in zip(sp.body, sp.centre)]
+    cost = 0
+    for a, b, gap in zip(pairs.a, pairs.b, pairs.gap):
+        d = ca.sqrt(ca.sumsqr(centres[a] - centres[b]) + 1e-12)
+        cost += ca.fmax(0, gap - d) ** 2
+    normal, offset = par[P.index["plane_normal"]], par[P.index["plane_offset"]]
+    required = par[P.index["plane_required"]]
+    n = sp.body.size
+    for c, body in enumerate(layout.planes):
+        nc = normal[3 * c:3 * c + 3]
+        for s in np.flatnonzero(sp.body != body):
+            clear = ca.dot(nc, centres[s]) - offset[c] - float(sp.radius[s])
+            cost += ca.fmax(0, required[c * n + s] - clear) ** 2
+    return par[P.index["w_volume"]] * cost * inv_s**2
