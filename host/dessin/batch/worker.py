@@ -26,7 +26,7 @@ class Options:
     seed: int = 0
     maxiter: int | None = None  # paper method's iteration limit; None: its default
     no_slide: bool = False  # every contact held in place (--no-slide)
-    objective: str = "volume"  # or "paper" (--objective)
+    objective: str | None = None  # "paper" or "volume" (--objective); None: the default
 
 
 @dataclass

@@ -8,7 +8,7 @@ from dessin import atomic
 from dessin.arguments import positive_int
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, METHODS, PaperSettings, optimize
-from dessin.optimize.objective import OBJECTIVES
+from dessin.optimize.objective import DEFAULT_OBJECTIVE, OBJECTIVES
 from dessin.model.pose import hold_contacts, load_pose
 from dessin.optimize.suggestion import headline
 
@@ -27,9 +27,9 @@ def add_method_arguments(p) -> None:
     p.add_argument("--contact-model", choices=CONTACT_MODELS, default="friction", help="friction (default) or paper")
     p.add_argument("--seed", type=int, default=0, help="random seed (results are deterministic for a seed)")
     p.add_argument("--maxiter", type=positive_int, default=None, help="paper method: iteration limit (default 50000)")
-    p.add_argument("--objective", choices=OBJECTIVES, default="volume",
-                   help="volume (default: the paper's T+D+Q and the body's volume, limbs keep out of the body) "
-                        "or paper (the paper's T+D+Q exactly)")
+    p.add_argument("--objective", choices=OBJECTIVES, default=DEFAULT_OBJECTIVE,
+                   help=f"paper (the paper's T+D+Q exactly) or volume (with the body's volume: limbs keep out of "
+                        f"the body; slower); default {DEFAULT_OBJECTIVE}")
     p.add_argument("--no-slide", action="store_true",
                    help='every contact body stays where it is (as "slide": false on each contact)')
 

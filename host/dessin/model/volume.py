@@ -3,8 +3,8 @@
 Each body's segment (:func:`dessin.model.mannequin.segment`, the shape the
 pictures and the glTF export draw) is filled by a row of spheres along its
 axis, each as large as fits inside the ovoid at its place; a segment broader
-one way than the other (the pelvis, the chest, a flat hand) gets two rows side
-by side. Spheres are what keeps the optimizer's distances smooth: two spheres
+one way than the other (the pelvis, the chest, a flat hand) gets two more rows
+beside the middle one. Spheres are what keeps the optimizer's distances smooth: two spheres
 keep apart when their centres are at least the sum of their radii apart.
 
 :func:`sphere_pairs` chooses the pairs that matter: spheres of two bodies that
@@ -27,10 +27,10 @@ from dessin.model.kinematics import Frames, forward
 from dessin.model.mannequin import drawing_data, segment
 from dessin.model.mesh import frame_of, ovoid_radius
 
-ROWS_AT = 1.15  # a section this much broader one way than the other gets two rows of spheres
+ROWS_AT = 1.15  # a section this much broader one way than the other gets two more rows of spheres
 ROW_OFFSET = 0.8  # of (broad - narrow) semi-axis: the rows' centres, inside the ellipse's ends
-SPACING = 1.6  # sphere centres about this many radii apart along a segment (fewer pairs: a faster NLP)
-MAX_ALONG = 4
+SPACING = 1.0  # sphere centres about this many (narrow) radii apart along a segment
+MAX_ALONG = 6
 REACH_SAMPLES = 400  # random poses within the ranges of motion that decide which pairs can meet
 REACH_SEED = 0
 
@@ -59,12 +59,15 @@ class Pairs:
     gap: np.ndarray
 
 
-def _inscribed(seg, t: float, length: float, narrow: float) -> float:
-    """The radius of the largest sphere centred on the axis at fraction ``t`` inside the
-    ovoid of revolution with the segment's narrow section."""
-    tt = np.linspace(0.0, 1.0, 401)
-    r = ovoid_radius(tt, seg.radius, seg.roundness, seg.taper) * narrow
-    return float(np.sqrt((length * (tt - t)) ** 2 + r**2).min())
+def _inscribed(seg, t: float, off: float, length: float, narrow: float, broad: float) -> float:
+    """The radius of the largest sphere inside the segment's ovoid centred at fraction ``t`` of
+    its axis, ``off`` from the axis along the broad direction: the least distance from there to
+    the surface's rings, each an ellipse (semi-axes the ring's radius times broad and narrow)."""
+    tt = np.linspace(0.0, 1.0, 201)[:, None]
+    phi = np.linspace(0.0, 2.0 * np.pi, 91)[None, :]
+    ring = ovoid_radius(tt, seg.radius, seg.roundness, seg.taper)
+    across = np.hypot(ring * broad * np.cos(phi) - off, ring * narrow * np.sin(phi))
+    return float(np.sqrt((length * (tt - t)) ** 2 + across**2).min())
 
 
 def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
@@ -80,14 +83,14 @@ def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
     centres, radii = [], []
     for tk in t:
         c = seg.start + tk * axis
-        r = _inscribed(seg, tk, length, narrow)
-        if broad > ROWS_AT * narrow:
-            off = ROW_OFFSET * (broad - narrow) * float(ovoid_radius(tk, seg.radius, seg.roundness, seg.taper))
+        rows = broad > ROWS_AT * narrow
+        off = ROW_OFFSET * (broad - narrow) * float(ovoid_radius(tk, seg.radius, seg.roundness, seg.taper)) if rows else 0.0
+        r = _inscribed(seg, tk, off, length, narrow, broad)
+        centres.append(c)
+        radii.append(_inscribed(seg, tk, 0.0, length, narrow, broad))
+        if rows:
             centres += [c + off * broad_dir, c - off * broad_dir]
             radii += [r, r]
-        else:
-            centres.append(c)
-            radii.append(r)
     return centres, radii
 
 

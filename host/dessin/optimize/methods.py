@@ -216,9 +216,10 @@ def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool, max_iter: int 
 # ---------------------------------------------------------------- the API
 
 
-def make_problem(pose: Pose, model: BodyModel, contact_model: str, support=None, objective: str = "volume"):
-    from dessin.optimize.objective import Problem  # the statics engineer's module
+def make_problem(pose: Pose, model: BodyModel, contact_model: str, support=None, objective: str | None = None):
+    from dessin.optimize.objective import DEFAULT_OBJECTIVE, Problem  # the statics engineer's module
 
+    objective = objective or DEFAULT_OBJECTIVE
     return Problem(pose, model=model, contact_model=contact_model, support=support, objective=objective)
 
 
@@ -252,7 +253,7 @@ def optimize(
     model: BodyModel | None = None,
     paper_settings: PaperSettings | None = None,
     fast_settings: FastSettings | None = None,
-    objective: str = "volume",
+    objective: str | None = None,
 ) -> Pose:
     """Suggest a pose near ``pose`` that is cheaper to hold (lower T + D + Q).
 
@@ -271,8 +272,9 @@ def optimize(
     :class:`dessin.doll.search.DollSearchSpace`); build it around the start
     pose; ``free_axes`` and ``free_root`` do not apply to it.
 
-    ``objective``: "volume" (default: T + D + Q and the body's volume V, see
-    :mod:`dessin.optimize.objective`) or "paper" (the paper's T + D + Q exactly).
+    ``objective``: "paper" (the paper's T + D + Q exactly) or "volume" (T + D +
+    Q and the body's volume V, see :mod:`dessin.optimize.objective`); None: the
+    default, ``objective.DEFAULT_OBJECTIVE``.
 
     ``budget``: the paper method's, "full" or "quick" (CMA-ES capped at
     QUICK_PAPER_MAXITER iterations); the fast method has one budget and
@@ -304,7 +306,6 @@ def optimize(
         out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings,
                         objective)
     out.report["budget"] = budget
-    out.report["objective"] = objective
     return out
 
 
@@ -324,7 +325,7 @@ def _blas_controller():
 
 
 def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space | None = None,
-            model: BodyModel | None = None, objective: str = "volume") -> None:
+            model: BodyModel | None = None, objective: str | None = None) -> None:
     """Build the fast method's solvers for poses like ``pose`` (its contact, target and load
     bodies) ahead of time, e.g. while the doll loop waits for the button: the first
     :func:`optimize` then only solves."""
@@ -372,6 +373,7 @@ def _optimize(pose, start, space, method, contact_model, seed, warm, model, sett
     out.report = {
         "method": method,
         "contact_model": contact_model,
+        "objective": problem.objective,
         "seed": seed,
         "seconds": time.perf_counter() - t0,
         "cpu_seconds": time.process_time() - c0,

@@ -41,13 +41,16 @@ root's rotation is the input's):
         pays w_held instead (default 100: 1 mm costs as much as 1 cm of
         normal displacement), so its body stays where the user put it.
     Q = w_pose sum_i |theta_0i - theta_i|^2 (rad^2)                    (Eq. 12)
-    V = w_volume (sum_pairs (overlap / s)^2 + sum_planes (through / s)^2)     (ours)
+    V = w_volume (sum_pairs (overlap / s)^3 + sum_planes (through / s)^3)     (ours)
         The body's volume (:mod:`dessin.model.volume`, spheres fitted to the
         mannequin): ``overlap``, how far two spheres of parts that are not
         parent and child come inside each other beyond their zero-pose
         overlap; ``through``, how far a sphere of a body goes through a
         contact plane of another body, beyond where it was in the input. The
         paper's objective (``objective="paper"``) is T + D + Q alone: V = 0.
+        Cubed, not squared: its second derivative is continuous where an
+        overlap begins, which IPOPT's Newton steps need (squared, it hit its
+        500 iterations on a pose whose feet cross).
 
 Every weight is documented in :data:`OPTIONS` and can be overridden in the
 pose file's ``"options"`` object; an unknown key is a UserError naming it.
@@ -78,9 +81,12 @@ W_HELD = 100.0
 
 # name -> (default, what it is). None: depends on the contact model (see doc).
 
-# Which objective: the paper's T + D + Q, or ("volume", the default) with the body's volume V.
+# Which objective: the paper's T + D + Q, or "volume", with the body's volume V. The default
+# stays the paper's until the volume's NLP is fast enough for the live view and the doll
+# (measured: solves of 0.2-27 s where an overlap is active, against 0.03-0.06 s; docs/optimizer.md).
 OBJECTIVES = ("volume", "paper")
-DEFAULT_W_VOLUME = 1e5  # 1 mm of overlap costs 1000, as 1 cm of contact drift at a = 1000
+DEFAULT_OBJECTIVE = "paper"
+DEFAULT_W_VOLUME = 1e5  # cubed: 1 cm of overlap costs 1e5, 1 mm 100, 5 mm 12500
 PLANE_SLACK_M = 0.02  # a sphere this far through a contact plane in the input still keeps out of it
 
 OPTIONS: dict[str, tuple[object, str]] = {
@@ -206,11 +212,11 @@ class Problem:
         *,
         where: str | None = None,
         support=None,
-        objective: str = "volume",
+        objective: str = DEFAULT_OBJECTIVE,
     ):
         """``support``: a guess of the pyramid edges the input's forces load (a nearby input's
         ``statics.support``), used if its length fits: speed only. ``objective``: "volume"
-        (T + D + Q + V) or "paper" (T + D + Q, ``w_volume`` 0)."""
+        (T + D + Q + V) or "paper" (the default: T + D + Q, ``w_volume`` 0)."""
         self.model = model or default_model()
         self.pose = pose
         self.where = where or (f"pose {pose.name!r}" if pose.name else "pose")
@@ -333,7 +339,7 @@ class Problem:
         through = np.maximum(0.0, self.plane_required - self.volume.plane_clearance(
             centres, self.constraints.contact_normal, self.constraints.contact_offset))
         overlap = self.volume.overlaps(centres)
-        return self.weights["w_volume"] * (np.sum((overlap / s) ** 2, axis=1) + np.sum((through / s) ** 2, axis=(1, 2)))
+        return self.weights["w_volume"] * (np.sum((overlap / s) ** 3, axis=1) + np.sum((through / s) ** 3, axis=(1, 2)))
 
     def _displacements(self, frames: Frames):
         sc, s = self.constraints, self.weights["displacement_scale"]

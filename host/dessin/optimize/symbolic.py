@@ -318,8 +318,8 @@ def volume_of(model: BodyModel):
 
 def volume_term(ca, model: BodyModel, layout: Layout, rot, org, par, P):
     """V (:mod:`dessin.optimize.objective`) of the body frames ``rot``, ``org``: the sphere pairs'
-    overlaps and the spheres through the other bodies' contact planes, squared, smooth
-    (``fmax(0, .)^2`` has a continuous first derivative; IPOPT meets only its kinks' Hessian)."""
+    overlaps and the spheres through the other bodies' contact planes, cubed: ``fmax(0, .)^3``
+    has continuous first and second derivatives (IPOPT's Hessian)."""
     vol = volume_of(model)
     sp, pairs = vol.spheres, vol.pairs
     inv_s = par[P.index["inv_scale"]]
@@ -327,7 +327,7 @@ def volume_term(ca, model: BodyModel, layout: Layout, rot, org, par, P):
     cost = 0
     for a, b, gap in zip(pairs.a, pairs.b, pairs.gap):
         d = ca.sqrt(ca.sumsqr(centres[a] - centres[b]) + 1e-12)
-        cost += ca.fmax(0, gap - d) ** 2
+        cost += ca.fmax(0, gap - d) ** 3
     normal, offset = par[P.index["plane_normal"]], par[P.index["plane_offset"]]
     required = par[P.index["plane_required"]]
     n = sp.body.size
@@ -335,5 +335,5 @@ def volume_term(ca, model: BodyModel, layout: Layout, rot, org, par, P):
         nc = normal[3 * c:3 * c + 3]
         for s in np.flatnonzero(sp.body != body):
             clear = ca.dot(nc, centres[s]) - offset[c] - float(sp.radius[s])
-            cost += ca.fmax(0, required[c * n + s] - clear) ** 2
-    return par[P.index["w_volume"]] * cost * inv_s**2
+            cost += ca.fmax(0, required[c * n + s] - clear) ** 3
+    return par[P.index["w_volume"]] * cost * inv_s**3

@@ -1,0 +1,83 @@
+"""The body's volume (dessin.model.volume): spheres inside the mannequin the GLB export writes, and
+the objective with the volume keeping limbs apart where the paper's lets them pass (measured on
+the exported GLB's convex parts, tests/glb_overlap)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import glb_overlap
+from dessin.formats import gltf
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward
+from dessin.model.pose import load_pose
+from dessin.model.volume import body_volume
+from dessin.optimize.methods import optimize
+from dessin.optimize.objective import Problem
+
+VOLUME = Path(__file__).parent / "data" / "volume"
+OVERLAP_M = 0.01  # the issue's bound: no part pair more than 1 cm beyond its zero-pose overlap
+
+
+@pytest.fixture(scope="module")
+def zero_pose():
+    pose = load_pose("pose3")
+    pose = pose.with_angles(joints=np.zeros_like(pose.joints))
+    pose.root_rotation = np.zeros(3)
+    return pose
+
+
+@pytest.fixture(scope="module")
+def zero_overlaps(zero_pose):
+    return glb_overlap.overlaps(zero_pose)
+
+
+def test_every_sphere_lies_inside_its_body_in_the_glb(zero_pose):
+    model, vol = default_model(), body_volume(default_model())
+    frames = forward(model, zero_pose.root_position, zero_pose.root_rotation, zero_pose.joints)
+    centres = vol.spheres.world(frames)[0] @ gltf.TO_GLTF.T  # the GLB's axes
+    hulls = {}
+    for body, hull in glb_overlap.parts(zero_pose):
+        hulls.setdefault(body, []).append(hull)
+    for s, (b, c, r) in enumerate(zip(vol.spheres.body, centres, vol.spheres.radius)):
+        # the centre is at least the radius inside one of its body's parts, less 2 mm: the mesh is facets
+        # (22 around a ring, 14 rings) inscribed in the smooth shape the spheres are fitted to
+        depth = max(glb_overlap.depth(c[None], h) for h in hulls[model.body_names[b]])
+        assert depth >= r - 0.002, (model.body_names[b], s, depth, r)
+
+
+def test_pairs_are_never_parent_and_child_and_mirror_each_other():
+    model, vol = default_model(), body_volume(default_model())
+    ba, bb = vol.spheres.body[vol.pairs.a], vol.spheres.body[vol.pairs.b]
+    assert not np.any(ba == bb)
+    assert not np.any((model.parent[bb] == ba) | (model.parent[ba] == bb))
+    names = {tuple(sorted((model.body_names[x], model.body_names[y]))) for x, y in zip(ba, bb)}
+    assert ("hand_l", "thorax") in names and ("foot_l", "foot_r") in names  # they can meet
+    assert ("head", "shank_l") not in names  # they cannot
+
+
+def test_the_volume_keeps_crossing_feet_apart_where_the_paper_does_not(zero_overlaps):
+    pose = load_pose(str(VOLUME / "feet_crossing.json"))
+    paper = optimize(pose, objective="paper")
+    volume = optimize(pose, objective="volume")
+    assert volume.report["valid"] and volume.report["objective"] == "volume"
+    gain_paper, _ = glb_overlap.worst_gain(paper, zero_overlaps)
+    gain_volume, _ = glb_overlap.worst_gain(volume, zero_overlaps)
+    assert gain_paper > OVERLAP_M >= gain_volume, (gain_paper, gain_volume)
+
+
+def test_the_nlp_reports_the_objective_with_the_volume_term_for_term():
+    pose = load_pose(str(VOLUME / "feet_crossing.json"))
+    out = optimize(pose, objective="volume")
+    again = Problem(pose, objective="volume").evaluate(out.root_position, out.joints)
+    assert out.report["terms_after"]["V"] == pytest.approx(float(again.V[0]), rel=1e-9, abs=1e-9)
+    assert out.report["nlp_objective"] == pytest.approx(out.report["objective_after"], rel=1e-4)
+
+
+def test_the_paper_objective_has_no_volume():
+    pose = load_pose(str(VOLUME / "feet_crossing.json"))
+    out = optimize(pose, objective="paper")
+    assert out.report["objective"] == "paper" and out.report["terms_after"]["V"] == 0.0
+    overlapping = Problem(pose, objective="volume").evaluate(out.root_position, out.joints)
+    assert overlapping.V[0] > 0  # the paper's suggestion overlaps, which only the volume's objective counts
