@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from dessin import atomic
 from dessin.arguments import positive_int
@@ -19,7 +20,16 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="where to write the suggested pose")
     add_method_arguments(p)
     p.add_argument("--warm-start", metavar="POSE", help="start from this pose (e.g. the previous suggestion)")
+    p.add_argument("--alternatives", type=positive_int, default=1, metavar="K",
+                   help="K distinct valid suggestions, best first: OUT, then OUT-2.json ... OUT-K.json beside it "
+                        "(fast method)")
     p.set_defaults(func=run)
+
+
+def alternative_path(path: str, rank: int) -> Path:
+    """Where suggestion ``rank`` (1 = the best) is written: OUT itself, then OUT's stem with -2, -3 ..."""
+    p = Path(path)
+    return p if rank == 1 else p.with_name(f"{p.stem}-{rank}{p.suffix}")
 
 
 def add_method_arguments(p) -> None:
@@ -64,11 +74,36 @@ def run(args) -> int:
     warm = load_pose(args.warm_start) if args.warm_start else None
     from dessin.optimize.feasibility import require_valid  # statics and the objective: not for --help
 
+    if args.alternatives > 1:
+        return _alternatives(args, pose)
     out = _suggest(args, pose, warm)
     require_valid(out.report, args.pose)
-    try:
-        out.save(args.output)
-    except OSError as e:
-        raise UserError(f"cannot write: {e.strerror or e}", where=args.output) from None
+    _save(out, args.output)
     print(summary(args.pose, out.report), file=sys.stderr)
+    return 0
+
+
+def _save(out, path) -> None:
+    try:
+        out.save(path)
+    except OSError as e:
+        raise UserError(f"cannot write: {e.strerror or e}", where=str(path)) from None
+
+
+def _alternatives(args, pose) -> int:
+    from dessin.errors import NoValidSuggestion
+    from dessin.optimize.alternatives import alternatives
+
+    if args.method != "fast" or args.warm_start:
+        raise UserError("--alternatives searches with the fast method from its own starts; "
+                        "leave out --method paper and --warm-start", where=args.pose)
+    found = alternatives(pose, args.alternatives, seed=args.seed, contact_model=args.contact_model,
+                         objective=args.objective)
+    if not found:
+        raise NoValidSuggestion("no search found a valid pose near this one", where=args.pose)
+    for rank, out in enumerate(found, 1):
+        _save(out, alternative_path(args.output, rank))
+        print(summary(f"{args.pose} #{rank} (from {out.report['start']})", out.report), file=sys.stderr)
+    if len(found) < args.alternatives:
+        print(f"dessin: {len(found)} distinct valid suggestions of the {args.alternatives} asked for", file=sys.stderr)
     return 0

@@ -1,0 +1,49 @@
+"""dessin optimize --alternatives K: K distinct valid suggestions, best objective first, written as
+OUT and OUT-2.json ... OUT-K.json; pose2's include the arms-hanging minimum beside the box lifted
+above the head."""
+
+import json
+
+import numpy as np
+
+from dessin.cli import main
+from dessin.model.body import default_model
+from dessin.model.kinematics import forward
+from dessin.model.pose import load_pose
+from dessin.optimize.feasibility import judged
+
+
+def _arms_hang(pose) -> bool:
+    """Both wrists below the waist (the abdomen joint)."""
+    model = default_model()
+    f = forward(model, pose.root_position, pose.root_rotation, pose.joints)
+    z = {b: f.origin[0, model.body_index(b), 2] for b in ("hand_l", "hand_r", "abdomen")}
+    return z["hand_l"] < z["abdomen"] and z["hand_r"] < z["abdomen"]
+
+
+def test_pose2_has_three_distinct_valid_suggestions_one_with_the_arms_hanging(tmp_path, capsys):
+    out = tmp_path / "pose2.json"
+    assert main(["optimize", "pose2", "-o", str(out), "--alternatives", "3"]) == 0
+    paths = [out, tmp_path / "pose2-2.json", tmp_path / "pose2-3.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths)
+    poses = [load_pose(str(p)) for p in paths]
+    reports = [json.loads(p.read_text())["report"] for p in paths]
+    objectives = [r["objective_after"] for r in reports]
+    assert objectives == sorted(objectives)
+    assert [r["alternative"] for r in reports] == [1, 2, 3]
+    for r in reports:
+        assert r["valid"] and judged(r["physical_after"])["feasible"] and r["objective_after"] <= r["objective_before"]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert np.rad2deg(np.abs(poses[i].joints - poses[j].joints)).max() >= 15.0
+    assert not _arms_hang(poses[0])  # the best: the box lifted above the head (objective 1399.6)
+    assert _arms_hang(poses[1]) and objectives[1] < 1.01 * objectives[0]  # the arms hanging, 0.12 % above
+    err = capsys.readouterr().err
+    assert "#2 (from arms hanging)" in err
+
+
+def test_one_alternative_is_the_plain_suggestion(tmp_path):
+    assert main(["optimize", "pose2", "-o", str(tmp_path / "a.json"), "--alternatives", "1"]) == 0
+    assert main(["optimize", "pose2", "-o", str(tmp_path / "b.json")]) == 0
+    a, b = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "b.json"))
+    assert a["joints"] == b["joints"] and sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "b.json"]
