@@ -47,3 +47,12 @@ def test_one_alternative_is_the_plain_suggestion(tmp_path):
     assert main(["optimize", "pose2", "-o", str(tmp_path / "b.json")]) == 0
     a, b = (json.loads((tmp_path / n).read_text()) for n in ("a.json", "b.json"))
     assert a["joints"] == b["joints"] and sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "b.json"]
+
+
+def test_batch_writes_the_alternatives_beside_each_output(tmp_path):
+    assert main(["batch", "pose2", "-o", str(tmp_path / "out"), "--alternatives", "3", "--workers", "1"]) == 0
+    names = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert names == ["pose2-2.json", "pose2-3.json", "pose2.json", "summary.csv", "summary.json"]
+    reports = [json.loads((tmp_path / "out" / n).read_text())["report"] for n in ("pose2.json", "pose2-2.json", "pose2-3.json")]
+    assert [r["alternative"] for r in reports] == [1, 2, 3] and all(r["feasibility"]["feasible"] for r in reports)
+    assert _arms_hang(load_pose(str(tmp_path / "out" / "pose2-2.json")))

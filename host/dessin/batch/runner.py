@@ -17,6 +17,7 @@ from dessin.batch import summary
 from dessin.batch.tasks import Task, expand, finished
 from dessin.batch.worker import Options, Outcome
 from dessin.errors import UserError
+from dessin.optimize.alternatives import alternative_path
 
 
 @dataclass
@@ -118,11 +119,12 @@ def _record(folder: Path, outcome: Outcome, say) -> dict:
     if outcome.pose is None:
         say(f"dessin: failed: {outcome.error}")
         return summary.row(task, None, error=outcome.error)
-    path = folder / task.output
-    try:
-        atomic.write_json(path, outcome.pose)
-    except OSError as e:
-        raise UserError(f"cannot write: {e.strerror or e}", where=str(path)) from None
+    for rank, pose in enumerate([outcome.pose, *outcome.more], 1):  # --alternatives: stem-2.json ...
+        path = alternative_path(folder / task.output, rank)
+        try:
+            atomic.write_json(path, pose)
+        except OSError as e:
+            raise UserError(f"cannot write: {e.strerror or e}", where=str(path)) from None
     return summary.row(task, outcome.pose["report"])
 
 

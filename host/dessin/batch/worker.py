@@ -9,7 +9,7 @@ that cannot be read or optimized must not stop the others.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 from threadpoolctl import threadpool_info, threadpool_limits
 
@@ -27,6 +27,7 @@ class Options:
     maxiter: int | None = None  # paper method's iteration limit; None: its default
     no_slide: bool = False  # every contact held in place (--no-slide)
     objective: str | None = None  # "paper" or "volume" (--objective); None: the default
+    alternatives: int = 1  # distinct valid suggestions per task (--alternatives)
 
 
 @dataclass
@@ -34,6 +35,7 @@ class Outcome:
     task: Task
     pose: dict | None  # the suggestion as a pose document, its report included
     error: str | None  # why the task failed, naming its input
+    more: list[dict] = field(default_factory=list)  # with --alternatives: the 2nd, 3rd ... suggestions
 
 
 def _load(task: Task):
@@ -57,11 +59,21 @@ def _suggest(task: Task, options: Options):
     if not pose.contacts:
         raise UserError("no contacts, so nothing holds the body up; add one (see dessin optimize)", where=task.label)
     settings = PaperSettings(maxiter=options.maxiter) if options.maxiter else None
-    out = optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
-                   paper_settings=settings, objective=options.objective)
-    out.report["feasibility"] = judged(out.report["physical_after"])
-    require_valid(out.report, task.label)  # an invalid suggestion fails its row, with the reason
-    return out
+    if options.alternatives > 1:
+        from dessin.errors import NoValidSuggestion
+        from dessin.optimize.alternatives import alternatives
+
+        found = alternatives(pose, options.alternatives, seed=options.seed, contact_model=options.contact_model,
+                             objective=options.objective)
+        if not found:
+            raise NoValidSuggestion("no search found a valid pose near this one", where=task.label)
+    else:
+        found = [optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
+                          paper_settings=settings, objective=options.objective)]
+    for out in found:
+        out.report["feasibility"] = judged(out.report["physical_after"])
+    require_valid(found[0].report, task.label)  # an invalid suggestion fails its row, with the reason
+    return found
 
 
 def preload() -> None:
@@ -82,13 +94,13 @@ def solve(task: Task, options: Options) -> Outcome:
     try:
         # Each worker gets one core; BLAS threads would only fight over it (the matrices are small).
         with threadpool_limits(limits=1, user_api="blas"):
-            out = _suggest(task, options)
+            found = _suggest(task, options)
             blas_threads = _blas_threads()
     except UserError as e:
         return Outcome(task, None, _naming(task, str(e)))
     except Exception as e:  # a bug, but still only this input's: report it and go on
         return Outcome(task, None, f"{task.label}: {type(e).__name__}: {e}")
-    out.report["batch"] = {
+    batch = {
         "input": task.input,
         "frame": task.frame,
         "seconds": time.perf_counter() - t0,
@@ -96,7 +108,9 @@ def solve(task: Task, options: Options) -> Outcome:
         "blas_threads": blas_threads,
         "options": asdict(options),  # a re-run with other options does the task again
     }
-    return Outcome(task, out.to_dict(), None)
+    for out in found:
+        out.report["batch"] = batch
+    return Outcome(task, found[0].to_dict(), None, [out.to_dict() for out in found[1:]])
 
 
 def _naming(task: Task, message: str) -> str:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from dessin.arguments import positive_int
 from dessin.commands.optimize import add_method_arguments
+from dessin.errors import UserError
 
 
 def register(sub) -> None:
@@ -40,8 +41,10 @@ def run(args) -> int:
     from dessin.batch.pool import default_workers
     from dessin.batch.worker import Options
 
+    if args.alternatives > 1 and args.method != "fast":
+        raise UserError("--alternatives searches with the fast method from its own starts; leave out --method paper")
     options = Options(method=args.method, contact_model=args.contact_model, seed=args.seed, maxiter=args.maxiter,
-                      no_slide=args.no_slide, objective=args.objective)
+                      no_slide=args.no_slide, objective=args.objective, alternatives=args.alternatives)
     folder = Path(args.output)
     result = runner.run(
         args.inputs, folder, options, workers=args.workers or default_workers(), every=args.every,

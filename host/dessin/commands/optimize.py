@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 from dessin import atomic
 from dessin.arguments import positive_int
@@ -20,16 +19,7 @@ def register(sub) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT.json", help="where to write the suggested pose")
     add_method_arguments(p)
     p.add_argument("--warm-start", metavar="POSE", help="start from this pose (e.g. the previous suggestion)")
-    p.add_argument("--alternatives", type=positive_int, default=1, metavar="K",
-                   help="K distinct valid suggestions, best first: OUT, then OUT-2.json ... OUT-K.json beside it "
-                        "(fast method)")
     p.set_defaults(func=run)
-
-
-def alternative_path(path: str, rank: int) -> Path:
-    """Where suggestion ``rank`` (1 = the best) is written: OUT itself, then OUT's stem with -2, -3 ..."""
-    p = Path(path)
-    return p if rank == 1 else p.with_name(f"{p.stem}-{rank}{p.suffix}")
 
 
 def add_method_arguments(p) -> None:
@@ -40,6 +30,9 @@ def add_method_arguments(p) -> None:
     p.add_argument("--objective", choices=OBJECTIVES, default=DEFAULT_OBJECTIVE,
                    help=f"paper (the paper's T+D+Q exactly) or volume (with the body's volume: limbs keep out of "
                         f"the body; slower); default {DEFAULT_OBJECTIVE}")
+    p.add_argument("--alternatives", type=positive_int, default=1, metavar="K",
+                   help="K distinct valid suggestions, best first: OUT, then OUT-2.json ... OUT-K.json beside it "
+                        "(fast method)")
     p.add_argument("--no-slide", action="store_true",
                    help='every contact body stays where it is (as "slide": false on each contact)')
 
@@ -92,7 +85,7 @@ def _save(out, path) -> None:
 
 def _alternatives(args, pose) -> int:
     from dessin.errors import NoValidSuggestion
-    from dessin.optimize.alternatives import alternatives
+    from dessin.optimize.alternatives import alternative_path, alternatives
 
     if args.method != "fast" or args.warm_start:
         raise UserError("--alternatives searches with the fast method from its own starts; "

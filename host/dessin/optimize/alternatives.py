@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import tomllib
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -43,6 +44,12 @@ def starts(pose: Pose, model: BodyModel, seed: int) -> list[tuple[str, Pose]]:
         moved = pose.joints + rng.normal(scale=np.deg2rad(s["sigma_deg"]), size=pose.joints.shape) * free
         out.append((f"perturbed {k + 1}", pose.with_angles(joints=np.clip(moved, lo, hi))))
     return out
+
+
+def alternative_path(path, rank: int) -> Path:
+    """Where suggestion ``rank`` (1 = the best) is written: ``path`` itself, then its stem with -2, -3 ..."""
+    p = Path(path)
+    return p if rank == 1 else p.with_name(f"{p.stem}-{rank}{p.suffix}")
 
 
 def distinct(a: Pose, b: Pose) -> bool:
