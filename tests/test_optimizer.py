@@ -38,7 +38,7 @@ def test_fast_lowers_objective_and_joint_torque(fast2):
     assert r["terms_after"]["T"] < r["terms_before"]["T"]
     assert r["torque_reduction_pct"] > 0
     assert _within_rom(fast2)
-    assert set(r["terms_after"]) == {"T", "D", "Q"}
+    assert set(r["terms_after"]) == {"T", "D", "Q", "V"} and r["terms_after"]["V"] == 0.0  # the paper's objective
     assert r["objective_after"] == pytest.approx(sum(r["terms_after"].values()))
 
 
@@ -98,10 +98,13 @@ def test_cli_round_trip(tmp_path, capsys):
     doc = json.loads(out1.read_text())
     assert REPORT_KEYS <= set(doc["report"])
     out2 = tmp_path / "b.json"
+    # three CMA-ES iterations end above the input (1789 -> 223231): not a valid suggestion, exit 3, no file
     assert main(["optimize", str(out1), "-o", str(out2), "--method", "paper", "--maxiter", "3",
-                 "--contact-model", "paper"]) == 0
+                 "--contact-model", "paper"]) == 3
+    assert not out2.exists()
+    assert main(["optimize", str(out1), "-o", str(out2)]) == 0  # an output read back as an input
     back = load_pose(out2)
-    assert back.report["method"] == "paper" and back.report["contact_model"] == "paper"
+    assert back.report["method"] == "fast"
     assert len(back.contacts) == len(load_pose("pose5").contacts)
 
 
