@@ -27,7 +27,7 @@ def add_method_arguments(p) -> None:
     p.add_argument("--contact-model", choices=CONTACT_MODELS, default="friction", help="friction (default) or paper")
     p.add_argument("--seed", type=int, default=0, help="random seed (results are deterministic for a seed)")
     p.add_argument("--maxiter", type=positive_int, default=None, help="paper method: iteration limit (default 50000)")
-    p.add_argument("--objective", choices=OBJECTIVES, default=DEFAULT_OBJECTIVE,
+    p.add_argument("--objective", choices=OBJECTIVES, default=None,  # None: the default, as Options' (batch resume)
                    help=f"paper (the paper's T+D+Q exactly) or volume (with the body's volume: limbs keep out of "
                         f"the body; slower); default {DEFAULT_OBJECTIVE}")
     p.add_argument("--alternatives", type=positive_int, default=1, metavar="K",
