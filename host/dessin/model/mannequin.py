@@ -98,6 +98,8 @@ def _extra(model: BodyModel, i: int, spec: dict, mirrored: bool, res: dict) -> s
         np.asarray(spec["end_r"]) * radius * m,
         spec.get("radius_scale", 0.2) * radius,
         roundness=spec.get("roundness", 2.0),
+        taper=spec.get("taper", 1.0),
+        section=spec.get("section", (1.0, 1.0, 1.0)),
         **res,
     )
 

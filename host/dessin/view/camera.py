@@ -69,20 +69,28 @@ def _corners(bounds: np.ndarray) -> np.ndarray:
     return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
 
 
-def fit(bounds, view: str = "front", aspect: float = 1.0, *, margin: float = 0.1, fov_deg: float = 28.0, direction=None) -> Camera:
+def fit(bounds, view: str = "front", aspect: float = 1.0, *, margin: float = 0.1, fov_deg: float = 28.0, direction=None, points=None) -> Camera:
     """A camera of the named ``view`` framing the box ``bounds`` ((2, 3) min, max);
-    ``direction`` (target to eye) replaces the view's own where a scene needs another."""
+    ``direction`` (target to eye) replaces the view's own where a scene needs another.
+    With ``points`` ((N, 3)) the camera frames those points, centred in the picture, instead of the
+    box's corners: a box's corners seen from above reach far beyond the figure, which then fills
+    only part of the frame."""
     if view not in VIEWS:
         raise ValueError(f"unknown view {view!r}")
     own, up = (np.asarray(v, dtype=float) for v in VIEWS[view])
     direction = own if direction is None else np.array(direction, dtype=float)
     direction /= np.linalg.norm(direction)
     bounds = np.asarray(bounds, dtype=float)
+    framed = _corners(bounds) if points is None else np.asarray(points, dtype=float)
     centre = bounds.mean(axis=0)
     cam = Camera(eye=centre + direction, target=centre, up=up, fov_deg=fov_deg)
-    # Extents of the box in the camera's picture plane, then the distance at which they fit.
     rot = cam.view()[:3, :3]
-    local = (_corners(bounds) - centre) @ rot.T
+    # Centre the framed points' extent across the picture plane (the box's middle is not their picture's middle).
+    local = (framed - centre) @ rot.T
+    centre = centre + rot[:2].T @ ((local[:, :2].min(0) + local[:, :2].max(0)) / 2)
+    cam.target = centre
+    # Extents in the camera's picture plane, then the distance at which they fit.
+    local = (framed - centre) @ rot.T
     half_h = np.tan(np.deg2rad(fov_deg) / 2.0)
     need = np.maximum(np.abs(local[:, 0]) / (half_h * aspect), np.abs(local[:, 1]) / half_h)
     distance = float(np.max(need / (1.0 - margin) + local[:, 2]))

@@ -15,7 +15,10 @@ statics) into drawable layers, independent of OpenGL:
   the centre of mass's floor mark (statics);
 - ``marks``: drawn through everything: force arrows, the centre of mass;
 - ``lines``: the support polygon's outline; ``grid``: the floor grid (the
-  renderer draws it or not: a view option, like the style).
+  renderer draws it or not: a view option, like the style);
+- ``target_lines``: the pose's targets, drawn through everything in both
+  styles: a small diamond at each held position (the target body's centre of
+  mass in the input pose) with a line along each held world axis.
 
 ``show_statics=False`` leaves out the statics and nothing else (forces,
 contact points, centre of mass, its drop line and floor mark, the support
@@ -50,6 +53,10 @@ ARROW_M_PER_N = 0.45 / 517.0  # body weight (52.7 kg) draws as a 0.45 m arrow
 GRID_STEP = 0.1  # m
 GHOST_MOVED_M = 0.02  # a part of the ghost shows when some point of it is this far from the suggestion's
 ARROW_RGBA = (0.05, 0.60, 0.66, 1.0)
+COM_RADIUS = 0.028  # m: the centre-of-mass sign
+TARGET_RGBA = (0.80, 0.16, 0.55, 1.0)  # a held target's mark: a colour no other mark uses
+TARGET_REACH_M = 0.10  # a target's lines run this far either side of the held position, along each held axis
+TARGET_MARK_M = 0.022  # the half size of the diamond at the held position
 
 
 @dataclass
@@ -110,18 +117,22 @@ class Drawing:
     grid: np.ndarray  # (G, 2, 3) the floor grid's segments
     grid_colors: np.ndarray  # (G, 4)
     bounds: np.ndarray  # (2, 3) the figures' bounding box (min, max)
-    scene_bounds: np.ndarray  # (2, 3) the figures, props and floor marks: what a camera frames
+    scene_bounds: np.ndarray  # (2, 3) the box around frame_points, down to the floor
     floor_z: float
     com: np.ndarray  # (3,)
     support: np.ndarray  # (S, 3) support polygon on the floor, counter-clockwise (may be empty)
     com_inside: bool | None
     planes: list[ContactPlane] = field(default_factory=list)
     furniture: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (F, 2, 3) each piece's box
+    frame_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # what a camera frames: figures, props, floor marks
     # For choosing a view: the solid figure's vertices, and which belong to a target's body or its parent.
     figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    figure_body: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # body index of each figure point
     focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     has_effort: bool = False  # joint balls coloured by effort (statics known)
+    com_radius: float = 0.0  # the centre-of-mass sign's radius (0: not shown); line art draws it as a drafting mark
+    target_lines: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))  # (T, 2, 3)
 
 
 def contact_planes(model: BodyModel, pose: Pose, frames: Frames) -> list[ContactPlane]:
@@ -272,10 +283,12 @@ def build_drawing(
     support, com_inside = np.zeros((0, 3)), None
     if show_statics:
         arrows, extra_id = _contacts(statics, planes, solid, extra_id)
-        marks = Layer.join(arrows + [_com_marker(com, 0.028, extra_id)])
+        marks = Layer.join(arrows + [_com_marker(com, COM_RADIUS, extra_id)])
         support, com_inside = _balance(com, floor_z, planes, floors, solid, overlay, lines, line_colors, extra_id)
 
     held = [model.body_index(t.body) for t in pose.targets]
+    targets = target_marks(model, pose, gframes if suggested is not None else frames)
+    framed = _framed(np.concatenate([pos, targets.reshape(-1, 3)]), [furniture, *solid[1:]], support)
     return Drawing(
         solid=Layer.join(solid),
         ghost=ghost_layer,
@@ -288,26 +301,45 @@ def build_drawing(
         grid=grid,
         grid_colors=grid_colors,
         bounds=bounds,
-        scene_bounds=_scene_box(bounds, floor_z, [furniture, *solid[1:]], support),
+        scene_bounds=_scene_box(framed, floor_z),
+        frame_points=framed,
         floor_z=floor_z,
         com=com,
         support=support,
         com_inside=com_inside,
         planes=planes,
         has_effort=statics is not None and statics.torque is not None,
+        com_radius=COM_RADIUS if show_statics else 0.0,
+        target_lines=targets,
         figure_points=figure.positions,
+        figure_body=man.body,
         furniture=boxes,
         focus=np.isin(man.body, held),
         focus_limb=np.isin(man.body, [*held, *model.parent[held]]),
     )
 
 
-def _scene_box(bounds, floor_z: float, layers: list[Layer], support: np.ndarray) -> np.ndarray:
-    """The box a camera frames: the figures down to the floor, the props and loads, the support polygon."""
-    pts = [bounds, [[bounds[0, 0], bounds[0, 1], min(floor_z, bounds[0, 2])]], support.reshape(-1, 3)]
-    pts += [la.positions for la in layers]
-    pts = np.concatenate(pts)
-    return np.stack([pts.min(0), pts.max(0)])
+def _framed(figures: np.ndarray, layers: list[Layer], support: np.ndarray) -> np.ndarray:
+    """What a camera frames: the figures' vertices, the props and loads, the support polygon."""
+    return np.concatenate([figures, support.reshape(-1, 3), *[la.positions for la in layers]])
+
+
+def target_marks(model: BodyModel, pose: Pose, frames: Frames) -> np.ndarray:
+    """Segments ``(T, 2, 3)`` marking the pose's targets where ``frames`` (the input pose) holds them."""
+    segs = []
+    diamond = np.concatenate([np.eye(3), -np.eye(3)]) * TARGET_MARK_M
+    ring = [(0, 1), (1, 3), (3, 4), (4, 0), (0, 2), (1, 2), (3, 2), (4, 2), (0, 5), (1, 5), (3, 5), (4, 5)]
+    for t in pose.targets:
+        at = frames.com[0, model.body_index(t.body)]
+        segs += [[at + diamond[a], at + diamond[b]] for a, b in ring]
+        segs += [[at - TARGET_REACH_M * axis, at + TARGET_REACH_M * axis] for axis, held in zip(np.eye(3), t.axes) if held]
+    return np.array(segs, dtype=float).reshape(-1, 2, 3)
+
+
+def _scene_box(points: np.ndarray, floor_z: float) -> np.ndarray:
+    """The box around ``points``, down to the floor."""
+    lo = points.min(0)
+    return np.stack([[lo[0], lo[1], min(lo[2], floor_z)], points.max(0)])
 
 
 def _props(model, pose, frames, planes, floor_z, figure, figure_body, solid, extra_id) -> tuple[Layer, np.ndarray, np.ndarray, int]:

@@ -9,13 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from dessin.model.body import default_model
+from dessin.model.sides import SIDES
 from dessin.view import camera as cameras
 from dessin.view.drawables import Drawing
 
 
+MARGIN = 0.06  # of the picture's half height (or width) left free around the framed points
+
+
 def camera_for(scene: Drawing, view: str, size) -> cameras.Camera:
     """A named view framing the whole scene: the figures, the props and the floor marks."""
-    return cameras.fit(scene.scene_bounds, view, size[0] / size[1], direction=view_direction(scene, view))
+    points = scene.frame_points if len(scene.frame_points) else None
+    return cameras.fit(scene.scene_bounds, view, size[0] / size[1], margin=MARGIN, direction=view_direction(scene, view), points=points)
 
 
 TURNS_DEG = (0.0, 20.0, -20.0, 35.0, -35.0, 50.0, -50.0)  # a front, back or side view turns this far about Z ...
@@ -24,13 +30,14 @@ COVER_M = 0.03  # a vertex nearer the camera within this distance across the vie
 
 
 def view_direction(scene: Drawing, view: str) -> np.ndarray:
-    """The named view's direction, turned where the scene needs it: the three-quarter view looks
-    from behind when a desk or wall in front of the figure would stand between it and the camera; the
-    front, back and side views turn a little when the bodies the pose holds in place (its
-    targets: pose5's lifted foot) would hide behind the rest of the figure."""
+    """The named view's direction, turned where the scene needs it: the three-quarter view goes
+    round the figure to where the fewest of its limbs hide behind the rest of it (and no desk or
+    wall stands between it and the camera); the front, back and side views turn a little when the
+    bodies the pose holds in place (its targets: pose5's lifted foot) would hide behind the rest of
+    the figure."""
     direction = np.asarray(cameras.VIEWS[view][0], dtype=float)
-    if view == "three-quarter" and _in_the_way(scene, direction):
-        direction = direction * [-1.0, 1.0, 1.0]
+    if view == "three-quarter" and len(scene.figure_body):
+        return _least_hidden(scene, direction)
     if view in ("front", "back", "side") and scene.focus.any():
         tried = []
         for turn in TURNS_DEG:
@@ -42,26 +49,66 @@ def view_direction(scene: Drawing, view: str) -> np.ndarray:
     return direction
 
 
+ROUND_STEP_DEG = 15.0  # the three-quarter view tries the directions round the figure this far apart ...
+OFF_DIAGONAL = 0.75  # ... each costing this per 45 degrees away from the named view or its mirror images (front-left, back-right, back-left)
+LIMBS = ("upper_arm", "forearm", "hand", "thigh", "shank", "foot")
+
+
+def limb_hidden(scene: Drawing, direction) -> float:
+    """The sum over the limbs (both sides) of the fraction of each that the rest of the figure hides seen from ``direction``."""
+    model = default_model()
+    seen = _projected(scene.figure_points, direction)
+    total = 0.0
+    for name in (f"{limb}_{side}" for limb in LIMBS for side in SIDES):
+        b = model.body_index(name)
+        mine = scene.figure_body == b
+        total += _hidden_fraction(scene.figure_points, mine, np.isin(scene.figure_body, [b, model.parent[b]]), direction, seen)
+    return total
+
+
+def _least_hidden(scene: Drawing, named) -> np.ndarray:
+    """The direction at the named one's height round the figure that hides the least of its limbs,
+    near the named one or a mirror image of it, with no furniture in the way (the named one if every
+    direction has some)."""
+    a0 = np.rad2deg(np.arctan2(named[1], named[0]))
+    mirrors = np.array([a0, -a0, 180.0 - a0, a0 - 180.0])
+    best, best_cost = named, np.inf
+    for turn in np.arange(0.0, 360.0, ROUND_STEP_DEG):
+        d = _turned(named, turn)
+        if _in_the_way(scene, d):
+            continue
+        off = np.abs((a0 + turn - mirrors + 180.0) % 360.0 - 180.0).min()  # degrees from the nearest mirror image
+        cost = limb_hidden(scene, d) + OFF_DIAGONAL * off / 45.0
+        if cost < best_cost - 1e-9:
+            best, best_cost = d, cost
+    return best
+
+
 def _turned(direction, degrees: float) -> np.ndarray:
     a = np.deg2rad(degrees)
     c, s = np.cos(a), np.sin(a)
     return np.array([c * direction[0] - s * direction[1], s * direction[0] + c * direction[1], direction[2]])
 
 
-def _hidden_fraction(points: np.ndarray, focus: np.ndarray, limb: np.ndarray, direction) -> float:
-    """The fraction of the focus vertices that the vertices of bodies off its limb (``limb``: the
-    focus bodies and their parents, which meet them at the joint) cover seen from ``direction``."""
+def _projected(points: np.ndarray, direction) -> tuple[np.ndarray, np.ndarray]:
+    """Points seen from ``direction``: their picture-plane coordinates ``(N, 2)`` and depth (larger: nearer)."""
     d = np.asarray(direction, float) / np.linalg.norm(direction)
     u = np.cross(d, [0.0, 0.0, 1.0])
     u = u / np.linalg.norm(u) if np.linalg.norm(u) > 1e-9 else np.array([0.0, 1.0, 0.0])
     v = np.cross(u, d)
-    plane = points @ np.stack([u, v]).T
-    depth = points @ d  # larger: nearer the camera
+    return points @ np.stack([u, v]).T, points @ d
+
+
+def _hidden_fraction(points: np.ndarray, focus: np.ndarray, limb: np.ndarray, direction, seen=None) -> float:
+    """The fraction of the focus vertices that the vertices of bodies off its limb (``limb``: the
+    focus bodies and their parents, which meet them at the joint) cover seen from ``direction``
+    (``seen``: :func:`_projected` of the points, when already known)."""
+    plane, depth = seen if seen is not None else _projected(points, direction)
     mine, rest = np.nonzero(focus)[0][::6], np.nonzero(~limb)[0][::3]
     lo, hi = plane[mine].min(0) - COVER_M, plane[mine].max(0) + COVER_M
     rest = rest[np.all((plane[rest] > lo) & (plane[rest] < hi), axis=1)]  # only what can cover the focus
-    gap = np.linalg.norm(plane[mine, None, :] - plane[None, rest, :], axis=2)
-    covered = (gap < COVER_M) & (depth[None, rest] > depth[mine, None] + COVER_M)
+    gap2 = ((plane[mine, None, :] - plane[None, rest, :]) ** 2).sum(axis=2)
+    covered = (gap2 < COVER_M**2) & (depth[None, rest] > depth[mine, None] + COVER_M)
     return float(covered.any(axis=1).mean())
 
 

@@ -1,9 +1,12 @@
-"""The effort legend of a picture: a colour bar from relaxed to full strength.
+"""The legend of a picture: the effort colour bar, and the target mark.
 
 Drawn into the finished pixels (after OpenGL), in the lower left corner:
 the word "effort", the ramp of :func:`dessin.model.strength.effort_color` and the
-ticks 0, 50 % and 100 % of each joint's strength. The glyphs are a 5x7
-bitmap font in ``data/font5x7.txt``, scaled by whole pixels.
+ticks 0, 50 % and 100 % of each joint's strength; above it, when the pose
+holds targets, the target's mark (a diamond on a cross, as the picture draws
+it) and the word "target". The glyphs are a 5x7 bitmap font in
+``data/font5x7.txt``, scaled by whole pixels. The ink is grey, so line art
+stays colourless.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 
 from dessin.model.strength import effort_color
 
-INK = np.array([40, 40, 46], dtype=np.uint8)
+INK = np.array([40, 40, 40], dtype=np.uint8)
 
 
 @functools.cache
@@ -42,15 +45,25 @@ def draw_text(img: np.ndarray, text: str, x: int, y: int, scale: int) -> None:
         x += 6 * scale
 
 
-def draw_legend(image: np.ndarray) -> np.ndarray:
-    """A copy of ``image`` ((H, W, 3) uint8) with the effort legend in its lower left corner."""
+def draw_legend(image: np.ndarray, *, effort: bool = True, target_rgb=None) -> np.ndarray:
+    """A copy of ``image`` ((H, W, 3) uint8) with the legend in its lower left corner: the effort
+    bar when ``effort``, the target entry in ``target_rgb`` (0-1) when given."""
     img = image.copy()
     h, w = img.shape[:2]
     s = max(1, round(h / 360))  # glyph pixel size
     bar_w, bar_h = 60 * s, 6 * s
     x0, y0 = 10 * s, h - 30 * s
-    if x0 + bar_w + 20 * s > w or y0 < 12 * s:
+    if x0 + bar_w + 20 * s > w or y0 < 40 * s:
         return img  # too small a picture for a legend
+    if effort:
+        _effort_bar(img, x0, y0, bar_w, bar_h, s)
+    if target_rgb is not None:
+        _target_entry(img, x0, y0 - 24 * s if effort else y0, s, np.asarray(np.asarray(target_rgb)[:3] * 255, dtype=np.uint8))
+    return img
+
+
+def _effort_bar(img, x0: int, y0: int, bar_w: int, bar_h: int, s: int) -> None:
+    w = img.shape[1]
     draw_text(img, "effort", x0, y0 - 10 * s, s)
     ramp = (effort_color(np.linspace(0.0, 1.0, bar_w)) * 255).astype(np.uint8)
     img[y0 : y0 + bar_h, x0 : x0 + bar_w] = ramp[None]
@@ -63,4 +76,14 @@ def draw_legend(image: np.ndarray) -> np.ndarray:
         img[y0 + bar_h : y0 + bar_h + 2 * s, tx] = INK
         width = len(label) * 6 * s - s
         draw_text(img, label, min(max(tx - width // 2, 0), w - width), y0 + bar_h + 3 * s, s)
-    return img
+
+
+def _target_entry(img, x0: int, y0: int, s: int, rgb: np.ndarray) -> None:
+    """The target's mark (a diamond on a vertical line, 9 glyph pixels tall) and the word "target"."""
+    r = 3 * s  # the diamond's half size
+    cx, cy = x0 + 2 * r, y0 + r
+    for k in range(-r, r + 1):
+        dx = r - abs(k)
+        img[cy + k, [cx - dx, cx + dx]] = rgb
+    img[cy - 2 * r : cy + 2 * r + 1, cx] = rgb
+    draw_text(img, "target", cx + 2 * r + 2 * s, cy - 3 * s, s)

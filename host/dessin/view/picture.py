@@ -15,7 +15,7 @@ import numpy as np
 from dessin.model.pose import Pose
 from dessin.view.render import Renderer, headless
 from dessin.optimize.objective import pose_statics
-from dessin.view.drawables import Drawing, build_drawing
+from dessin.view.drawables import TARGET_RGBA, Drawing, build_drawing
 from dessin.view.framing import camera_for
 
 SHEET_VIEWS = ("front", "side", "back", "three-quarter", "top")
@@ -46,20 +46,26 @@ def picture(
     """``(H, W, 3)`` uint8 picture of ``pose`` (ghosted under ``suggested`` if given).
 
     ``grid``: the floor grid; by default in the shaded style only (line art has none unless
-    asked). With statics (the pose has contacts) the shaded style gets the effort legend."""
+    asked). With statics (the pose has contacts) the shaded style gets the effort legend; a pose
+    with targets gets the target's legend entry in both styles."""
     scene = scene_for(pose, suggested, ghost=ghost, statics=statics)
     image = shared_renderer().image(scene, camera_for(scene, camera, size), size, style, grid)
-    if legend and style == "shaded" and scene.has_effort:
-        from dessin.view.legend import draw_legend
+    return _with_legend(image, scene, style) if legend else image
 
-        image = draw_legend(image)
-    return image
+
+def _with_legend(image: np.ndarray, scene: Drawing, style: str) -> np.ndarray:
+    """``image`` with the legend its scene needs: the effort bar (shaded, statics known), the target entry."""
+    from dessin.view.legend import INK, draw_legend
+
+    effort = style == "shaded" and scene.has_effort
+    target = (TARGET_RGBA if style == "shaded" else INK / 255.0) if len(scene.target_lines) else None
+    return draw_legend(image, effort=effort, target_rgb=target) if effort or target is not None else image
 
 
 def sheet(pose: Pose, suggested: Pose | None = None, *, size=(1280, 720), style: str = "shaded", ghost: bool = True, statics: bool = True, grid: bool | None = None, legend: bool = True) -> np.ndarray:
     """The five named views of one scene in one ``(H, W, 3)`` picture: front, side and back
     above, three-quarter (twice as wide) and top below, each labelled."""
-    from dessin.view.legend import draw_legend, draw_text
+    from dessin.view.legend import draw_text
 
     width, height = int(size[0]), int(size[1])
     w, h = width // 3, height // 2  # the last column and row take what the division leaves
@@ -76,6 +82,6 @@ def sheet(pose: Pose, suggested: Pose | None = None, *, size=(1280, 720), style:
     for x in (w, 2 * w):
         out[:h, x - 1 : x + 1] = 160
     out[h:, 2 * w - 1 : 2 * w + 1] = 160
-    if legend and style == "shaded" and scene.has_effort:
-        out[h:, : 2 * w] = draw_legend(out[h:, : 2 * w])
+    if legend:
+        out[h:, : 2 * w] = _with_legend(out[h:, : 2 * w], scene, style)
     return out

@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from dessin.view.camera import Camera
-from dessin.view.drawables import Layer, Drawing
+from dessin.view.drawables import TARGET_RGBA, Drawing, Layer
 
 STYLES = ("shaded", "outline")
 # Antialiasing: llvmpipe's multisampling costs ~10x the whole frame, so the
@@ -42,7 +42,13 @@ STYLES = ("shaded", "outline")
 # found by luma contrast, blended along them); SAMPLES > 0 uses MSAA instead.
 SAMPLES = 0
 SHADOW_RGBA = (0.70, 0.72, 0.76, 1.0)  # the floor shadow's colour (MIN-blended)
-PROP_LINE_BIAS = 2e-4  # NDC depth: a furniture edge drawn on its own faces stays in front of them
+# The furniture's faces are pushed back in depth by a slope-scaled offset (glPolygonOffset: factor,
+# units), so that its edges, drawn on those faces, win over them at every angle: a constant bias
+# lost to faces seen at a grazing angle, and a wall's edge broke into dashes and kinks.
+PROP_FACE_OFFSET = (1.0, 2.0)
+FLAT_ELEVATION = 0.5  # sin of the camera's elevation from which the floor patches show at full strength
+MARK_LINE_PX = 2.0  # the targets' lines: as heavy as the traced outlines
+MARK_INK = (0.25, 0.25, 0.25)  # line art: the force arrows' and the centre of mass's outlines
 
 _MESH_VS = """
 #version 330
@@ -51,7 +57,6 @@ uniform mat4 view;
 uniform vec3 shadow_dir;   // light direction (towards the light), world
 uniform float shadow_z;    // floor height; shadow_dir.z > 0 projects onto it
 uniform int shadow;
-uniform float depth_bias;  // towards the viewer (NDC): edges drawn on their own faces
 in vec3 in_pos;
 in vec3 in_nrm;
 in vec4 in_col;
@@ -68,7 +73,6 @@ void main() {
         p.z = shadow_z + 0.001;
     }
     gl_Position = mvp * vec4(p, 1.0);
-    gl_Position.z -= depth_bias * gl_Position.w;
     v_view = (view * vec4(p, 1.0)).xyz;
     v_nrm = mat3(view) * in_nrm;
     v_wnrm = in_nrm;
@@ -83,6 +87,7 @@ uniform vec3 key;     // view space, towards the light
 uniform vec3 fill;
 uniform int flat_color;   // 0 lit, 1 vertex colour, 2 flat_rgba, 3 vertex colour as grey ink
 uniform vec4 flat_rgba;
+uniform float alpha_scale;  // flat_color 1 and 3: the vertex colour's opacity times this (the floor marks' fade)
 const float INK_GREY = 0.6;  // flat_color 3: grey = this * the colour's luma
 in vec3 v_nrm;
 in vec3 v_wnrm;
@@ -91,9 +96,9 @@ in vec4 v_col;
 flat in float v_id;
 out vec4 f_color;
 void main() {
-    if (flat_color == 1) { f_color = v_col; return; }
+    if (flat_color == 1) { f_color = vec4(v_col.rgb, v_col.a * alpha_scale); return; }
     if (flat_color == 2) { f_color = flat_rgba; return; }
-    if (flat_color == 3) { f_color = vec4(vec3(INK_GREY * dot(v_col.rgb, vec3(0.299, 0.587, 0.114))), v_col.a); return; }
+    if (flat_color == 3) { f_color = vec4(vec3(INK_GREY * dot(v_col.rgb, vec3(0.299, 0.587, 0.114))), v_col.a * alpha_scale); return; }
     vec3 n = normalize(v_nrm);
     vec3 wn = normalize(v_wnrm);
     if (!gl_FrontFacing) { n = -n; wn = -wn; }
@@ -295,7 +300,7 @@ class Renderer:
         self.far = ctx.program(vertex_shader=_FAR_VS, fragment_shader=_FAR_FS)
         self.far_vao = ctx.vertex_array(self.far, [(quad, "2f", "in_xy")])
         programs = {"shaded": self.shaded, "gbuffer": self.gbuffer}
-        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "prop_lines", "overlay", "lines", "grid", "marks")}
+        self.meshes = {k: _GpuMesh(ctx, programs) for k in ("solid", "ghost", "props", "prop_lines", "overlay", "lines", "grid", "marks", "targets", "cross")}
         self._targets = {}
 
     # ------------------------------------------------------------ buffers
@@ -310,6 +315,7 @@ class Renderer:
         self.meshes["grid"].upload(_segments(scene.grid, scene.grid_colors), mode="lines")
         self.meshes["lines"].upload(lines, mode="lines")
         self.meshes["prop_lines"].upload(_segments(scene.prop_lines, np.ones((len(scene.prop_lines), 4))), mode="lines")
+        self.meshes["targets"].upload(_segments(scene.target_lines, np.tile(TARGET_RGBA, (len(scene.target_lines), 1))), mode="lines")
 
     def _gbuffer_target(self, size, key):
         t = self._targets.get((key, size))
@@ -340,6 +346,7 @@ class Renderer:
                 prog["shadow"].value = 0
         self.shaded["key"].value = tuple(key)
         self.shaded["fill"].value = tuple(fill)
+        self.shaded["alpha_scale"].value = 1.0
 
     def draw(self, scene: Drawing, camera: Camera, fbo, size, style: str = "shaded", grid: bool | None = None) -> None:
         """Draw ``scene`` into framebuffer ``fbo`` of ``size`` (w, h) pixels; the floor grid when
@@ -351,12 +358,12 @@ class Renderer:
         grid = style == "shaded" if grid is None else grid
         self._uniforms(camera, size, scene)
         if style == "shaded":
-            self._draw_shaded(fbo, scene, grid)
+            self._draw_shaded(fbo, scene, grid, camera)
         else:
-            self._draw_outline(fbo, size, scene, camera.matrix(size[0] / size[1]), grid)
+            self._draw_outline(fbo, size, scene, camera, grid)
         ctx.disable(mgl.BLEND | mgl.DEPTH_TEST)
 
-    def _draw_shaded(self, fbo, scene: Drawing, grid: bool) -> None:
+    def _draw_shaded(self, fbo, scene: Drawing, grid: bool, camera: Camera) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
@@ -379,8 +386,7 @@ class Renderer:
         ctx.depth_mask = False
         if grid:
             m["grid"].draw("shaded", mgl.LINES)
-        m["lines"].draw("shaded", mgl.LINES)
-        m["overlay"].draw("shaded", mgl.TRIANGLES)
+        self._floor_marks(camera, ("lines", "overlay"))
         ctx.depth_mask = True
         self.shaded["flat_color"].value = 0
         ctx.enable(mgl.CULL_FACE)
@@ -393,22 +399,23 @@ class Renderer:
         if m["props"].count:
             # Furniture after the solid figure, against its depth: in front of the figure it
             # tints it, behind the figure it is hidden; its edges make it readable.
+            ctx.polygon_offset = PROP_FACE_OFFSET
             self._front_surface("props")
+            ctx.polygon_offset = (0.0, 0.0)
             ctx.disable(mgl.CULL_FACE)
             self._prop_lines((0.22, 0.24, 0.28, 0.75))
         ctx.disable(mgl.CULL_FACE)
         self._draw_marks()
+        self._draw_through("targets", flat_color=1)
 
     def _prop_lines(self, rgba) -> None:
         """The furniture's edges, against the depth drawn so far (the furniture's own front faces
-        among it: so its hidden edges stay hidden), nudged towards the viewer to win over those faces."""
+        among it, pushed back by PROP_FACE_OFFSET: so its hidden edges stay hidden)."""
         self.shaded["flat_color"].value = 2
         self.shaded["flat_rgba"].value = rgba
-        self.shaded["depth_bias"].value = PROP_LINE_BIAS
         self.ctx.depth_func = "<="
         self.meshes["prop_lines"].draw("shaded", self.mgl.LINES)
         self.ctx.depth_func = "<"
-        self.shaded["depth_bias"].value = 0.0
         self.shaded["flat_color"].value = 0
 
     def _front_surface(self, name: str) -> None:
@@ -442,6 +449,24 @@ class Renderer:
         ctx.disable(mgl.CULL_FACE)
         ctx.enable(mgl.DEPTH_TEST)
 
+    def _floor_marks(self, camera: Camera, names) -> None:
+        """The support polygon (its outline, its patch) and the centre of mass's floor mark, fading
+        as the camera comes down to the floor: seen edge on, the polygon's near and far edges and
+        its fill under the feet read as a slab (a drum), not as a region of the floor."""
+        self.shaded["alpha_scale"].value = float(np.clip(_unit(camera.eye - camera.target)[2] / FLAT_ELEVATION, 0.0, 1.0))
+        for name in names:
+            self.meshes[name].draw("shaded", self.mgl.LINES if name == "lines" else self.mgl.TRIANGLES)
+        self.shaded["alpha_scale"].value = 1.0
+
+    def _draw_through(self, name: str, flat_color: int) -> None:
+        """Line meshes drawn over everything (the targets, the centre of mass's cross)."""
+        self.ctx.disable(self.mgl.DEPTH_TEST)
+        self.shaded["flat_color"].value = flat_color
+        self.ctx.line_width = MARK_LINE_PX
+        self.meshes[name].draw("shaded", self.mgl.LINES)
+        self.ctx.line_width = 1.0
+        self.ctx.enable(self.mgl.DEPTH_TEST)
+
     def _gbuffers(self, size, names) -> dict:
         """Normal/depth/part-number buffers of the named meshes, each on its own (its own depth)."""
         ctx, mgl = self.ctx, self.mgl
@@ -473,9 +498,10 @@ class Renderer:
         self.edge_vao.render(mgl.TRIANGLE_STRIP)
         fbo.scissor = None
 
-    def _draw_outline(self, fbo, size, scene: Drawing, camera_matrix, grid: bool) -> None:
+    def _draw_outline(self, fbo, size, scene: Drawing, camera: Camera, grid: bool) -> None:
         ctx, mgl, m = self.ctx, self.mgl, self.meshes
-        g = self._gbuffers(size, [n for n in ("ghost",) if m[n].count] + ["solid"])
+        camera_matrix = camera.matrix(size[0] / size[1])
+        g = self._gbuffers(size, [n for n in ("ghost",) if m[n].count] + ["solid"] + [n for n in ("marks",) if m[n].count])
         fbo.use()
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
         ctx.enable(mgl.DEPTH_TEST)
@@ -489,14 +515,16 @@ class Renderer:
         ctx.depth_mask = False
         if grid:
             m["grid"].draw("shaded", mgl.LINES)
-        m["lines"].draw("shaded", mgl.LINES)  # (no fills: the overlay's patches are left out)
+        self._floor_marks(camera, ("lines",))  # (no fills: the overlay's patches are left out)
         ctx.depth_mask = True
         if m["props"].count:
             # The furniture's edges in thin grey: hidden behind the figure and behind the
             # furniture's own faces (their depth, no colour), seen through in front of the figure.
             ctx.enable(mgl.CULL_FACE)
             ctx.blend_func = mgl.ZERO, mgl.ONE
+            ctx.polygon_offset = PROP_FACE_OFFSET
             m["props"].draw("shaded", mgl.TRIANGLES)
+            ctx.polygon_offset = (0.0, 0.0)
             ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
             ctx.disable(mgl.CULL_FACE)
             self._prop_lines((0.35, 0.35, 0.35, 1.0))
@@ -504,7 +532,16 @@ class Renderer:
         if "ghost" in g:  # dashed grey, only outside the solid figure: what is traced inside it is the suggestion
             self._edge_pass(fbo, g["ghost"], g["solid"], scene, camera_matrix, size, ink=(0.5, 0.5, 0.5), crease=0.5, cover_mode=1, dashed=True)
         self._edge_pass(fbo, g["solid"], g["solid"], scene, camera_matrix, size, ink=(0.0, 0.0, 0.0))
-        self._draw_marks(flat_color=3)
+        # Line art draws no fills: the force arrows and the centre of mass are traced like the
+        # figure (shafts and heads outlined, the centre of mass an open circle), through it, and the
+        # centre of mass gets the drafting mark's cross, across the picture plane.
+        if "marks" in g:
+            self._edge_pass(fbo, g["marks"], g["marks"], scene, camera_matrix, size, ink=MARK_INK)
+        if scene.com_radius > 0:
+            self.meshes["cross"].upload(_segments(_cross(scene.com, scene.com_radius, camera), np.tile([*MARK_INK, 1.0], (2, 1))), mode="lines")
+            self.shaded["flat_color"].value = 1
+            self.meshes["cross"].draw("shaded", mgl.LINES)
+        self._draw_through("targets", flat_color=3)
 
     # ------------------------------------------------------------ offscreen
 
@@ -587,6 +624,12 @@ def _screen_box(bounds: np.ndarray, matrix: np.ndarray, size, margin: int = 4):
     x0, y0 = np.clip(np.floor(px.min(0)) - margin, 0, None).astype(int)
     x1, y1 = np.minimum(np.ceil(px.max(0)) + margin, size).astype(int)
     return (int(x0), int(y0), max(1, int(x1 - x0)), max(1, int(y1 - y0)))
+
+
+def _cross(centre, radius: float, camera: Camera) -> np.ndarray:
+    """The two strokes ``(2, 2, 3)`` of a cross at ``centre`` in the picture plane of ``camera``."""
+    right, up = camera.view()[:2, :3] * radius
+    return np.array([[centre - right, centre + right], [centre - up, centre + up]])
 
 
 def _unit(v) -> np.ndarray:
