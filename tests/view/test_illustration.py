@@ -178,23 +178,29 @@ def test_pose1_three_quarter_view_shows_both_forearms():
     assert min(seen["chosen"]) > 0.75 * max(seen["chosen"]), "both shown alike"
 
 
-def test_the_walls_edges_are_unbroken():
-    """Every furniture edge in view is drawn along its whole length where nothing stands in front."""
+@pytest.mark.parametrize("view", ["three-quarter", "front", "side", "back"])
+def test_the_walls_edges_are_unbroken(view):
+    """Each edge of the wall is drawn along its whole length where nothing stands in front of it,
+    or not at all (hidden behind the wall's own faces): never in dashes or pieces."""
     scene = scene_for(load_pose("pose4"), statics=False)
-    cam = camera_for(scene, "three-quarter", SIZE)
-    ink = _ink_of(scene, dataclasses.replace(scene, prop_lines=np.zeros((0, 2, 3))), cam)
-    clear_of_figure = binary_erosion(~figure_mask(picture(load_pose("pose4"), statics=False, size=SIZE)), iterations=3)
-    near = np.zeros_like(ink)
+    cam = camera_for(scene, view, SIZE)
+    bare = dataclasses.replace(scene, prop_lines=np.zeros((0, 2, 3)))
+    ink = _ink_of(scene, bare, cam)
+    near = np.zeros_like(ink)  # within a pixel of the edge's ink
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             near |= np.roll(ink, (dy, dx), axis=(0, 1))
-    edges = scene.prop_lines
-    on_top = np.isclose(edges[:, :, 2].min(axis=1), edges[:, :, 2].max())
-    top = edges[on_top][np.argmax(np.linalg.norm(edges[on_top, 1] - edges[on_top, 0], axis=1))]  # the wall's long top edge
-    px = _project(cam, top[0] + np.linspace(0.05, 0.95, 200)[:, None] * (top[1] - top[0]))
-    x, y = np.round(px).astype(int).T
-    clear = clear_of_figure[y, x]
-    assert clear.sum() > 50 and near[y, x][clear].mean() > 0.97
+    clear = binary_erosion(~figure_mask(scene_pixels(bare, view)), iterations=3)  # not behind the figure
+    drawn = []
+    for edge in scene.prop_lines:
+        x, y = np.round(_project(cam, edge[0] + np.linspace(0.05, 0.95, 200)[:, None] * (edge[1] - edge[0]))).astype(int).T
+        inside = (x >= 0) & (x < SIZE[0]) & (y >= 0) & (y < SIZE[1])
+        x, y = x[inside], y[inside]
+        if len(x) and np.ptp(x) + np.ptp(y) > 30 and clear[y, x].sum() > 50:  # an edge long enough to judge
+            drawn.append(near[y, x][clear[y, x]].mean())
+    assert len(drawn) >= 4
+    broken = [round(float(c), 2) for c in drawn if 0.3 < c < 0.97]
+    assert not broken, broken
 
 
 @pytest.mark.parametrize("name", scenario_names())
