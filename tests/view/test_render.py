@@ -40,9 +40,10 @@ def test_front_view_puts_the_figure_where_the_camera_projects_it():
     # The top of the head and the soles land on the rows the camera projects them to.
     scene = scene_for(pose)
     cam = camera_for(scene, "front", SIZE)
-    (hx, hy), (fx, fy) = project(cam, np.array([[0.0, 0.0, scene.bounds[1, 2]], [0.0, 0.0, scene.bounds[0, 2] + 0.06]]), SIZE)
+    hx, hy = project(cam, np.array([[0.0, 0.0, scene.bounds[1, 2]]]), SIZE)[0]
+    fy = project(cam, scene.figure_points, SIZE)[:, 1].max()  # the lowest the figure reaches: the toe boxes' front, nearest the camera
     assert abs(y0 - hy) < 0.03 * SIZE[1]
-    assert abs(y1 - fy) < 0.05 * SIZE[1]
+    assert abs(y1 - fy) < 0.02 * SIZE[1]
     # The head is the figure's top: the topmost figure pixels sit on the centre line.
     top_xs = np.nonzero(mask[y0 + 3])[0]
     assert abs(top_xs.mean() - hx) < 0.03 * SIZE[0]

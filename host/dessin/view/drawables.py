@@ -128,6 +128,7 @@ class Drawing:
     # For choosing a view: the solid figure's vertices, and which belong to a target's body or its parent.
     figure_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     figure_body: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # body index of each figure point
+    facing: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))  # the way the figure faces: its pelvis's X
     focus: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     focus_limb: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     has_effort: bool = False  # joint balls coloured by effort (statics known)
@@ -313,6 +314,7 @@ def build_drawing(
         target_lines=targets,
         figure_points=figure.positions,
         figure_body=man.body,
+        facing=frames.rotation[0, 0][:, 0],
         furniture=boxes,
         focus=np.isin(man.body, held),
         focus_limb=np.isin(man.body, [*held, *model.parent[held]]),

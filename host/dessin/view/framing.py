@@ -18,10 +18,12 @@ from dessin.view.drawables import Drawing
 MARGIN = 0.06  # of the picture's half height (or width) left free around the framed points
 
 
-def camera_for(scene: Drawing, view: str, size) -> cameras.Camera:
-    """A named view framing the whole scene: the figures, the props and the floor marks."""
+def camera_for(scene: Drawing, view: str, size, *, look_around: bool = True) -> cameras.Camera:
+    """A named view framing the whole scene: the figures, the props and the floor marks
+    (``look_around``: as :func:`view_direction`)."""
     points = scene.frame_points if len(scene.frame_points) else None
-    return cameras.fit(scene.scene_bounds, view, size[0] / size[1], margin=MARGIN, direction=view_direction(scene, view), points=points)
+    direction = view_direction(scene, view, look_around=look_around)
+    return cameras.fit(scene.scene_bounds, view, size[0] / size[1], margin=MARGIN, direction=direction, points=points)
 
 
 TURNS_DEG = (0.0, 20.0, -20.0, 35.0, -35.0, 50.0, -50.0)  # a front, back or side view turns this far about Z ...
@@ -29,13 +31,17 @@ HIDDEN = 0.35  # ... until no more than this fraction of the target bodies is be
 COVER_M = 0.03  # a vertex nearer the camera within this distance across the view hides one behind it
 
 
-def view_direction(scene: Drawing, view: str) -> np.ndarray:
+def view_direction(scene: Drawing, view: str, *, look_around: bool = True) -> np.ndarray:
     """The named view's direction, turned where the scene needs it: the three-quarter view goes
     round the figure to where the fewest of its limbs hide behind the rest of it (and no desk or
     wall stands between it and the camera); the front, back and side views turn a little when the
     bodies the pose holds in place (its targets: pose5's lifted foot) would hide behind the rest of
-    the figure."""
+    the figure. Without ``look_around`` (the live window, where the user orbits the camera at will
+    and a fit should not take a second) the three-quarter view only moves behind the figure when
+    furniture stands in the way."""
     direction = np.asarray(cameras.VIEWS[view][0], dtype=float)
+    if view == "three-quarter" and not look_around:
+        return direction * [-1.0, 1.0, 1.0] if _in_the_way(scene, direction) else direction
     if view == "three-quarter" and len(scene.figure_body):
         return _least_hidden(scene, direction)
     if view in ("front", "back", "side") and scene.focus.any():
@@ -51,6 +57,7 @@ def view_direction(scene: Drawing, view: str) -> np.ndarray:
 
 ROUND_STEP_DEG = 15.0  # the three-quarter view tries the directions round the figure this far apart ...
 OFF_DIAGONAL = 0.75  # ... each costing this per 45 degrees away from the named view or its mirror images (front-left, back-right, back-left)
+BEHIND = 0.5  # ... and this from behind the figure, where its face does not show
 LIMBS = ("upper_arm", "forearm", "hand", "thigh", "shank", "foot")
 
 
@@ -68,8 +75,8 @@ def limb_hidden(scene: Drawing, direction) -> float:
 
 def _least_hidden(scene: Drawing, named) -> np.ndarray:
     """The direction at the named one's height round the figure that hides the least of its limbs,
-    near the named one or a mirror image of it, with no furniture in the way (the named one if every
-    direction has some)."""
+    near the named one or a mirror image of it, from the front rather than from behind, with no
+    furniture in the way (the named one if every direction has some)."""
     a0 = np.rad2deg(np.arctan2(named[1], named[0]))
     mirrors = np.array([a0, -a0, 180.0 - a0, a0 - 180.0])
     best, best_cost = named, np.inf
@@ -78,7 +85,7 @@ def _least_hidden(scene: Drawing, named) -> np.ndarray:
         if _in_the_way(scene, d):
             continue
         off = np.abs((a0 + turn - mirrors + 180.0) % 360.0 - 180.0).min()  # degrees from the nearest mirror image
-        cost = limb_hidden(scene, d) + OFF_DIAGONAL * off / 45.0
+        cost = limb_hidden(scene, d) + OFF_DIAGONAL * off / 45.0 + BEHIND * float(d[:2] @ scene.facing[:2] < 0)
         if cost < best_cost - 1e-9:
             best, best_cost = d, cost
     return best

@@ -147,7 +147,7 @@ class Viewer:
     def fit(self, scene: Drawing, fb_size) -> None:
         from dessin.view.picture import camera_for
 
-        self.orbit = Orbit.from_camera(camera_for(scene, self.view, fb_size))
+        self.orbit = Orbit.from_camera(camera_for(scene, self.view, fb_size, look_around=False))
         self._fitted = scene.bounds.copy()
         self._user_camera = False
 
