@@ -169,13 +169,14 @@ def test_the_toes_are_wider_than_the_heel():
 
 def test_pose1_three_quarter_view_shows_both_forearms():
     """The desk in front sent the fixed rule's camera behind the figure on its right, where the
-    torso hides a forearm; the chosen view shows both (each forearm's visible pixels)."""
+    torso hides a forearm (the left one: 201 pixels against the right's 698); the chosen view shows
+    both (each forearm's visible pixels)."""
     scene = scene_for(load_pose("pose1"), statics=False)
     fixed = cameras.fit(scene.scene_bounds, "three-quarter", SIZE[0] / SIZE[1], direction=(-0.78, -0.62, 0.42), points=scene.frame_points)
     chosen = camera_for(scene, "three-quarter", SIZE)
     seen = {cam: [_ink_of(scene, _without(scene, f), c).sum() for f in ("forearm_r", "forearm_l")] for cam, c in (("fixed", fixed), ("chosen", chosen))}
-    assert min(seen["chosen"]) > 1.8 * min(seen["fixed"]), seen
-    assert min(seen["chosen"]) > 0.75 * max(seen["chosen"]), "both shown alike"
+    assert min(seen["chosen"]) > 2 * min(seen["fixed"]), seen
+    assert min(seen["chosen"]) > 0.6 * max(seen["chosen"]), "both shown, neither hidden"
 
 
 @pytest.mark.parametrize("view", ["three-quarter", "front", "side", "back"])

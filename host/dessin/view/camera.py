@@ -10,7 +10,8 @@ Named views (the figure faces world +X): ``front`` looks at its face from +X,
 ``back`` from -X, ``side`` from its right (-Y, the figure faces right in the
 picture), ``three-quarter`` from front-right and a little above, ``top``
 straight down with the figure's front up in the picture. :func:`fit` places
-the camera so that a bounding box fills the frame with a margin, centred.
+the camera so that a bounding box (or a set of points: what a scene shows)
+fills the frame with a margin, centred.
 """
 
 from __future__ import annotations

@@ -1,8 +1,11 @@
 """Choosing a camera for a scene: a named view, framing everything, turned where the scene needs it.
 
 :func:`camera_for` fits a named view (camera.py) to the whole scene (the
-figures, the props, the floor marks) and turns it where the named direction
-would hide what the pose is about (:func:`view_direction`).
+figures, the props, the floor marks: their points, not their box, so the
+figure fills the frame) and turns it where the named direction would hide
+what the pose is about (:func:`view_direction`): the three-quarter view is
+chosen among the directions round the figure by how much of its limbs the
+rest of it hides (docs/pictures.md).
 """
 
 from __future__ import annotations
@@ -62,15 +65,24 @@ LIMBS = ("upper_arm", "forearm", "hand", "thigh", "shank", "foot")
 
 
 def limb_hidden(scene: Drawing, direction) -> float:
-    """The sum over the limbs (both sides) of the fraction of each that the rest of the figure hides seen from ``direction``."""
+    """How much of the limbs (both sides) a camera looking from ``direction`` loses: per limb, 1 -
+    (the fraction of it the rest of the figure leaves uncovered) x (the sine between its length
+    and the line of sight: a limb pointing at the camera shows little, however uncovered), summed."""
     model = default_model()
-    seen = _projected(scene.figure_points, direction)
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    seen = _projected(scene.figure_points, d)
     total = 0.0
     for name in (f"{limb}_{side}" for limb in LIMBS for side in SIDES):
         b = model.body_index(name)
         mine = scene.figure_body == b
-        total += _hidden_fraction(scene.figure_points, mine, np.isin(scene.figure_body, [b, model.parent[b]]), direction, seen)
+        shown = 1.0 - _hidden_fraction(scene.figure_points, mine, np.isin(scene.figure_body, [b, model.parent[b]]), d, seen)
+        total += 1.0 - shown * float(np.linalg.norm(np.cross(_length_axis(scene.figure_points[mine]), d)))
     return total
+
+
+def _length_axis(points: np.ndarray) -> np.ndarray:
+    """The unit direction along which ``points`` spread the most (a limb's length)."""
+    return np.linalg.svd(points - points.mean(0), full_matrices=False)[2][0]
 
 
 def _least_hidden(scene: Drawing, named) -> np.ndarray:

@@ -17,7 +17,9 @@ Styles:
   figure and its loads; the furniture as one blended layer against the
   figure's depth (in front of the figure it tints it, behind it it is
   hidden), with its edges drawn as lines; the force arrows and the
-  centre-of-mass sign last, through the figure.
+  centre-of-mass sign last, through the figure, then the targets' marks.
+  The support polygon and the centre of mass's floor mark fade as the camera
+  comes down to the floor (seen edge on they would read as a slab).
 - ``outline``: line art, black and grey on white: the figure and the ghost
   are each drawn into a normal/depth/part-number buffer, and a screen pass
   marks pixels whose neighbours belong to another part, lie at another depth
@@ -25,8 +27,11 @@ Styles:
   dashed grey, only outside the solid figure (so what is traced inside it is
   the suggestion alone). The furniture's edges are thin grey lines, hidden
   behind the figure and behind the furniture's own faces, seen through in
-  front of the figure. No fills: the statics marks in grey (their colours'
-  luma, darkened), the grid only when asked for.
+  front of the figure. No fills, no colour: the force arrows and the centre
+  of mass are traced like the figure, in dark grey, through it (outlined
+  shafts and heads; the centre of mass an open circle with a cross, the
+  drafting mark); the support polygon's outline and the targets' marks in
+  grey (their colours' luma, darkened); the grid only when asked for.
 """
 
 from __future__ import annotations
