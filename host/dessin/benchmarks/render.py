@@ -76,6 +76,7 @@ def headless(repeats: int) -> tuple[list[dict], dict]:
     cam = camera_for(scene, "three-quarter", SIZE)
 
     rows = [_row("scene build (pose1 + suggestion, statics)", _times(lambda: scene_for(pose, suggested), max(3, repeats // 4)))]
+    rows.append(_row("three-quarter view chosen round the figure", _times(lambda: camera_for(scene, "three-quarter", SIZE), max(3, repeats // 4))))
     fbo = ctx.framebuffer([ctx.renderbuffer(SIZE, 4)])
 
     def baseline():

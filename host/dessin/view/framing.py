@@ -58,7 +58,7 @@ def view_direction(scene: Drawing, view: str, *, look_around: bool = True) -> np
     return direction
 
 
-ROUND_STEP_DEG = 15.0  # the three-quarter view tries the directions round the figure this far apart ...
+ROUND_STEP_DEG = 30.0  # the three-quarter view tries the directions round the figure this far apart ...
 OFF_DIAGONAL = 0.75  # ... each costing this per 45 degrees away from the named view or its mirror images (front-left, back-right, back-left)
 BEHIND = 0.5  # ... and this from behind the figure, where its face does not show
 LIMBS = ("upper_arm", "forearm", "hand", "thigh", "shank", "foot")

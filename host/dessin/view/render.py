@@ -444,12 +444,12 @@ class Renderer:
         ctx.blend_func = mgl.SRC_ALPHA, mgl.ONE_MINUS_SRC_ALPHA
         ctx.depth_func = "<"
 
-    def _draw_marks(self, flat_color: int = 0) -> None:
+    def _draw_marks(self) -> None:
         # The centre of mass lies inside the body: drawn last, through it.
         ctx, mgl = self.ctx, self.mgl
         ctx.disable(mgl.DEPTH_TEST)
         ctx.enable(mgl.CULL_FACE)
-        self.shaded["flat_color"].value = flat_color
+        self.shaded["flat_color"].value = 0
         self.meshes["marks"].draw("shaded", mgl.TRIANGLES)
         ctx.disable(mgl.CULL_FACE)
         ctx.enable(mgl.DEPTH_TEST)
