@@ -64,7 +64,7 @@ BEHIND = 0.5  # ... and this from behind the figure, where its face does not sho
 LIMBS = ("upper_arm", "forearm", "hand", "thigh", "shank", "foot")
 
 
-def limb_hidden(scene: Drawing, direction) -> float:
+def _limb_hidden(scene: Drawing, direction) -> float:
     """How much of the limbs (both sides) a camera looking from ``direction`` loses: per limb, 1 -
     (the fraction of it the rest of the figure leaves uncovered) x (the sine between its length
     and the line of sight: a limb pointing at the camera shows little, however uncovered), summed."""
@@ -97,7 +97,7 @@ def _least_hidden(scene: Drawing, named) -> np.ndarray:
         if _in_the_way(scene, d):
             continue
         off = np.abs((a0 + turn - mirrors + 180.0) % 360.0 - 180.0).min()  # degrees from the nearest mirror image
-        cost = limb_hidden(scene, d) + OFF_DIAGONAL * off / 45.0 + BEHIND * float(d[:2] @ scene.facing[:2] < 0)
+        cost = _limb_hidden(scene, d) + OFF_DIAGONAL * off / 45.0 + BEHIND * float(d[:2] @ scene.facing[:2] < 0)
         if cost < best_cost - 1e-9:
             best, best_cost = d, cost
     return best
