@@ -119,3 +119,11 @@ def test_a_nudged_pose_warm_starts_from_the_last_suggestion(rig, tmp_path):
     second = session.cycle(CycleReport(), time.perf_counter())
     assert second.suggested.report["warm_start"] is True
     assert second.move.ok
+
+
+def test_write_item_gives_each_servo_its_own_value_and_verifies_it(rig):
+    # The link's public write of one item to many servos (motion's goals, calibration's limits).
+    sim, link = rig
+    wanted = {s.id: 1000 + 37 * s.id for s in DOLL.servos}
+    link.write_item("goal_position", wanted, signed=True)
+    assert {s.id: sim.servo(s.id).mem.get("Goal Position") for s in DOLL.servos} == wanted

@@ -230,8 +230,8 @@ def write_position_limits(link: DollLink, cal: Calibration, margin_deg: float = 
             skipped.append(s.label)
             continue
         mins[s.id], maxs[s.id] = lim
-    link._group("min_position_limit", mins)
-    link._group("max_position_limit", maxs)
+    link.write_item("min_position_limit", mins)
+    link.write_item("max_position_limit", maxs)
     return skipped
 
 

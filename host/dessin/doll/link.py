@@ -109,16 +109,14 @@ class DollLink:
 
     # --- writing ---
 
-    def _group(self, name: str, values: dict[int, int], *, signed: bool = False, verify: bool = True) -> None:
-        """One item written to many servos, grouped by address (models can differ)."""
+    def write_item(self, name: str, values: dict[int, int], *, signed: bool = False) -> None:
+        """The control-table item ``name`` written to many servos, each its own value
+        ({id: value}): one verified Sync Write per address (the models' tables can differ)."""
         by_item: dict[tuple[int, int], dict[int, int]] = {}
         for sid, v in values.items():
             by_item.setdefault(item(self.doll.servo(sid).model, name), {})[sid] = int(v)
         for (address, size), group in by_item.items():
-            if verify:
-                self._write_verified(address, size, group, signed)
-            else:
-                self.bus.sync_write(address, size, group)
+            self._write_verified(address, size, group, signed)
 
     def write_block(self, names: tuple[str, ...], values: dict[int, list[int]]) -> None:
         """Consecutive items (4-byte, signed or not) written together: one verified Sync
@@ -136,7 +134,7 @@ class DollLink:
 
     def torque(self, on: bool, ids=None) -> None:
         ids = list(ids or self.servo_ids)
-        self._group("torque_enable", {i: int(on) for i in ids})
+        self.write_item("torque_enable", {i: int(on) for i in ids})
 
     def torque_off_best_effort(self) -> bool:
         """Torque off every servo, whatever state the bus is in (cleanup path).
@@ -155,7 +153,7 @@ class DollLink:
             values, _ = self.bus.read_values(address, size, self.servo_ids)
             left = [i for i, v in values.items() if v]
             if left:
-                self._group("torque_enable", {i: 0 for i in left})
+                self.write_item("torque_enable", {i: 0 for i in left})
             return True
         except Exception:
             return False

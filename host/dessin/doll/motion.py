@@ -83,7 +83,7 @@ def hold_still(link: DollLink):
     Returns the reading: :func:`move` ``held=`` it starts from (the loop does this while it
     optimizes, so these round trips are not between the press and the first motion)."""
     start = link.read()
-    link._group("goal_position", dict(zip(link.servo_ids, start.ticks.tolist())), signed=True)
+    link.write_item("goal_position", dict(zip(link.servo_ids, start.ticks.tolist())), signed=True)
     link.torque(True)
     return start
 
@@ -110,7 +110,7 @@ def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None) ->
     link.write_block(PROFILE_AND_GOAL, {i: [ms // 4, ms, int(t)] for i, t in zip(ids, first)})
     if torque_on and held is None:
         link.torque(True)
-        link._group("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
+        link.write_item("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
     t_sent = time.perf_counter()
 
     tol_ticks = np.deg2rad(m["tolerance_deg"]) / RAD_PER_TICK
