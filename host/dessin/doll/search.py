@@ -22,7 +22,7 @@ import numpy as np
 
 from dessin.optimize.methods import optimize, prepare
 from dessin.model.pose import Pose
-from dessin.optimize.search_space import ROOT_BOX_M
+from dessin.optimize.search_space import ROOT_BOX_M, JointChain
 from dessin.doll.servo_angles import ServoMap
 
 
@@ -30,6 +30,7 @@ class DollSearchSpace:
     def __init__(self, base: Pose, smap: ServoMap, reference_angles, *, free_root: bool = True,
                  root_box_m: float = ROOT_BOX_M):
         self.smap = smap
+        self.chains = tuple(JointChain(int(j), axes, tuple(int(i) for i in idx)) for j, axes, idx in smap.chains)
         self.free_root = free_root
         self.n_root = 3 if free_root else 0
         self.base_root = np.array(base.root_position, dtype=float)

@@ -126,11 +126,10 @@ def universal_layout(problem, sides: int, chains=None, n_servos: int = 0) -> tup
 
 
 def _chains(space):
-    """The doll's servo chains, when the decision vector is its servo angles."""
-    smap = getattr(space, "smap", None)  # dessin.doll.search.DollSearchSpace
-    if smap is None:
+    """The space's joint chains (None: the model's angles) and how many angles they turn."""
+    if space.chains is None:
         return None, 0
-    return tuple((int(j), axes, tuple(int(i) for i in idx)) for j, axes, idx in smap.chains), int(smap.n)
+    return tuple(space.chains), space.size - space.n_root
 
 
 def layout_for(problem, space) -> tuple[Layout, Slots]:

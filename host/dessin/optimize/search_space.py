@@ -29,7 +29,7 @@ object with the interface of :class:`Space` as ``optimize(search_space=...)``.
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -39,19 +39,34 @@ from dessin.model.pose import Pose
 ROOT_BOX_M = 0.5
 
 
+class JointChain(NamedTuple):
+    """A joint turned by a chain of rotations about its own frame's axes, one angle each:
+    R = R_axes[0](a[variables[0]]) R_axes[1](a[variables[1]]) ..., the first nearest the
+    parent, ``a`` the decision vector's angles (after the root). The doll's joints are
+    chains of servos (:mod:`dessin.doll.search`)."""
+
+    joint: int  # the model's joint index
+    axes: str  # "x", "y", "z" letters, one per rotation
+    variables: tuple[int, ...]  # each rotation's angle: its index among the angles
+
+
 class Space(Protocol):
     """What the optimizer's methods need of a decision vector (length ``size``).
 
     ``lower``/``upper`` (size,) bounds; the first ``n_root`` entries are metres
-    (the local solver scales them), the rest radians. ``decode`` maps (B, size)
-    to root positions (B, 3) and ZXY joint angles (B, 18, 3); ``encode_pose`` a
-    pose to a vector inside the bounds; ``pose`` a vector to a copy of ``like``;
-    ``describe`` a vector to what the report says of it (JSON-able).
+    (the local solver scales them), the rest radians. ``chains``: how the angles
+    turn the joints: None when they are the model's own ZXY angles (each joint's
+    that is searched), else one :class:`JointChain` per joint they turn (every
+    other joint at 0). ``decode`` maps (B, size) to root positions (B, 3) and
+    ZXY joint angles (B, 18, 3); ``encode_pose`` a pose to a vector inside the
+    bounds; ``pose`` a vector to a copy of ``like``; ``describe`` a vector to
+    what the report says of it (JSON-able).
     """
 
     lower: np.ndarray
     upper: np.ndarray
     n_root: int
+    chains: tuple[JointChain, ...] | None
 
     @property
     def size(self) -> int: ...
@@ -69,6 +84,8 @@ class Space(Protocol):
 
 class SearchSpace:
     """The model's joint angles (those with a range of motion, optionally masked) and the root position."""
+
+    chains = None  # the angles are the model's own
 
     def __init__(
         self,
