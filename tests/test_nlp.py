@@ -9,7 +9,7 @@ import pytest
 from dessin.model.body import default_model
 from dessin.model.pose import load_pose, scenario_names
 from dessin.optimize import nlp
-from dessin.optimize.methods import FastSettings, PaperSettings, optimize
+from dessin.optimize.methods import FastSettings, Optimizer, PaperSettings, optimize
 from dessin.optimize.objective import Problem
 from dessin.optimize.search_space import SearchSpace
 from dessin.optimize.suggestion import physical_checks, physically_ok
@@ -30,15 +30,15 @@ def test_nlp_value_at_its_solution_is_problem_evaluate(suggestions):
         assert r["nlp_objective"] == pytest.approx(r["objective_after"], rel=1e-6), name
 
 
-def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost(suggestions):
-    out = suggestions["pose3"]
+def test_the_nested_force_solve_gives_the_nlp_forces_torque_cost():
     pose = load_pose("pose3")
     problem = Problem(pose)
     space = SearchSpace(pose, MODEL)
-    x = space.encode_pose(out)
-    layout, at = nlp.layout_for(problem, space)
-    built = nlp.solver_for(MODEL, layout)
-    last = nlp._LAST[nlp.solver_key(MODEL, layout)]
+    solvers = nlp.Solvers()
+    x = nlp.solve(solvers, problem, space, space.encode_pose(pose))["x"]
+    layout, at = nlp.layout_for(problem, space, solvers.settings)
+    built = nlp.solver_for(solvers, MODEL, layout)
+    last = solvers.last[nlp.solver_key(MODEL, layout)]
     decision = nlp.Decision(space, MODEL)
     p = nlp.parameters(built, at, problem, decision.base_joints)
     torque_nlp = float(built.terms(np.concatenate([last["q"], last["lam"], last["r"], last["y"]]), p)[0])
@@ -57,8 +57,8 @@ def test_the_lifted_start_meets_the_liftings_equalities():
     # input: the lifting's constraints hold there to round-off, so IPOPT starts feasible.
     pose = load_pose("pose2b")  # a load and hand targets: every kind of lifted quantity
     problem, space = Problem(pose), SearchSpace(pose, MODEL)
-    layout, at = nlp.layout_for(problem, space)
-    built = nlp.solver_for(MODEL, layout)
+    layout, at = nlp.layout_for(problem, space, nlp.ProgramSettings())
+    built = nlp.solver_for(nlp.Solvers(), MODEL, layout)
     decision = nlp.Decision(space, MODEL)
     p = nlp.parameters(built, at, problem, decision.base_joints)
     zq = np.concatenate([decision.to_nlp(space.encode_pose(pose)), np.ones(built.nlam)])
@@ -69,13 +69,12 @@ def test_the_lifted_start_meets_the_liftings_equalities():
 
 
 @pytest.mark.parametrize("name", ["pose1", "pose3"])
-def test_lifted_and_explicit_programs_reach_the_same_optimum(name, monkeypatch):
+def test_lifted_and_explicit_programs_reach_the_same_optimum(name):
     # The lifting adds variables and equalities, not a different objective: with the body
     # frames and force sums as plain expressions the solver lands on the same pose.
     pose = load_pose(name)
     lifted = optimize(pose)
-    monkeypatch.setattr(nlp, "LIFTED", False)
-    explicit = optimize(pose)
+    explicit = Optimizer(nlp.ProgramSettings(lifted=False)).suggest(pose).pose
     assert explicit.report["iterations"] != lifted.report["iterations"]  # another program was solved
     assert explicit.report["objective_after"] == pytest.approx(lifted.report["objective_after"], rel=1e-6)
     assert np.abs(explicit.joints - lifted.joints).max() < 1e-3
@@ -85,8 +84,6 @@ def test_never_worse_than_the_input_whatever_ipopt_says(suggestions, monkeypatch
     # From a suggestion (a near-optimal input), no iteration allowed and the start pushed
     # 0.1 into the bounds' interior: IPOPT hands back a worse point at its iteration limit
     # (measured: 1010 against the input's 273). The report says so; the input comes back.
-    monkeypatch.setattr(nlp, "_BUILT", {})
-    monkeypatch.setattr(nlp, "_LAST", {})
     monkeypatch.setattr(nlp, "IPOPT_OPTIONS", {**nlp.IPOPT_OPTIONS, "max_iter": 0, "bound_push": 0.1, "bound_frac": 0.5})
     out = optimize(suggestions["pose3"])
     r = out.report
@@ -96,20 +93,21 @@ def test_never_worse_than_the_input_whatever_ipopt_says(suggestions, monkeypatch
 
 def test_a_warm_step_cut_short_above_its_input_is_continued_warm_from_the_solvers_iterate(suggestions, monkeypatch):
     # The live view's case: a warm step stopped at its limit, worse than its (near-optimal)
-    # input, shows the input; the report's iterate keeps the next step warm (else it would
+    # input, shows the input; the suggestion's iterate keeps the next step warm (else it would
     # start cold from the input). No iteration allowed and the warm start pushed 0.1 into the
     # bounds: the step ends worse than its input.
-    monkeypatch.setattr(nlp, "_BUILT", {})
-    monkeypatch.setattr(nlp, "_LAST", {})
     monkeypatch.setattr(nlp, "WARM_OPTIONS", {**nlp.WARM_OPTIONS, "warm_start_bound_push": 0.1,
                                               "warm_start_bound_frac": 0.5})
     pose = suggestions["pose3"]
     step = FastSettings(warm_max_iter=0)
-    first = optimize(pose)
-    cut = optimize(pose, warm_start=first, fast_settings=step).report
-    assert cut["warm_dual"] and cut["nlp_status"] == "Maximum_Iterations_Exceeded" and cut["kept_input"]
-    assert "iterate" not in first.report
-    again = optimize(pose, warm_start=pose.with_angles(**cut["iterate"]), fast_settings=step).report
+    optimizer = Optimizer()
+    first = optimizer.suggest(pose)
+    assert first.iterate is first.pose  # converged: the next start is the suggestion
+    cut = optimizer.suggest(pose, warm_start=first.pose, fast_settings=step)
+    r = cut.report
+    assert r["warm_dual"] and r["nlp_status"] == "Maximum_Iterations_Exceeded" and r["kept_input"]
+    assert np.array_equal(cut.pose.joints, pose.joints) and not np.array_equal(cut.iterate.joints, pose.joints)
+    again = optimizer.suggest(pose, warm_start=cut.iterate, fast_settings=step).report
     assert again["warm_dual"]
 
 
@@ -117,10 +115,11 @@ def test_a_warm_start_from_the_last_solution_reuses_its_multipliers(suggestions)
     from dessin.benchmarks.optimizer import edited
 
     pose = load_pose("pose6")
-    first = optimize(pose)
+    optimizer = Optimizer()
+    first = optimizer.suggest(pose).pose
     changed = edited(pose)
-    warm = optimize(changed, warm_start=first)
-    cold = optimize(changed)
+    warm = optimizer.suggest(changed, warm_start=first).pose
+    cold = optimizer.suggest(changed).pose
     assert warm.report["warm_dual"] and not cold.report["warm_dual"]
     assert warm.report["iterations"] < cold.report["iterations"]
     assert warm.report["objective_after"] <= cold.report["objective_after"] * (1 + 1e-6)
@@ -168,12 +167,13 @@ def test_ctrl_c_during_a_solve_reaches_the_caller(capfd):
     import time
 
     pose = load_pose("pose3")
-    optimize(pose)  # the solver built: the loop below is solves
+    optimizer = Optimizer()
+    optimizer.suggest(pose)  # the solver built: the loop below is solves
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     end = time.monotonic() + 5
     with pytest.raises(KeyboardInterrupt):
         while time.monotonic() < end:
-            optimize(pose)
+            optimizer.suggest(pose)
     timer.join()
     assert "KeyboardInterrupt" not in capfd.readouterr().err  # IPOPT was not interrupted

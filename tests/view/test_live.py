@@ -73,3 +73,23 @@ def test_suggester_solves_in_the_background_then_warm_starts():
         assert sug.wait_idle(30) and sug.snapshot().solves == 2
     finally:
         sug.close()
+
+
+def test_the_solver_process_keeps_one_optimizer_for_the_session():
+    # The window's default: the solver in a process of its own, which keeps its Optimizer, so a
+    # re-solve after a small change starts from the last solution's forces and multipliers too.
+    sug = LiveSuggester(default_optimize)
+    try:
+        sug.submit(standing(elbow_l=(0, 0, -50), shoulder_r=(0, 0, -40)))
+        assert sug.wait_idle(180)
+        first = sug.snapshot()
+        assert first.error is None and not first.suggestion.report["warm_start"]
+        moved = standing(elbow_l=(0, 0, -60), shoulder_r=(0, 0, -40))
+        sug.submit(moved)
+        assert sug.wait_idle(180)
+        snap = sug.snapshot()
+        assert snap.error is None and snap.input is moved and snap.solves > first.solves
+        assert snap.suggestion.report["warm_dual"]
+        assert snap.statics is not None and len(snap.statics.points)
+    finally:
+        sug.close()

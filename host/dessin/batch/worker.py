@@ -3,11 +3,16 @@
 The result travels back to the process that writes the files, so a Ray
 worker on another machine needs the inputs (at the same path) but never
 writes anywhere. Every failure of the task becomes its result: one input
-that cannot be read or optimized must not stop the others.
+that cannot be read or optimized must not stop the others. Each process
+keeps one :class:`~dessin.optimize.methods.Optimizer` for all the tasks it
+runs (:func:`optimizer`), so a contact layout's solver is built once per
+process; every task is a cold start, so its result does not depend on the
+tasks before it.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import asdict, dataclass
 
@@ -44,17 +49,26 @@ def _load(task: Task):
     return load_pose(task.input)
 
 
+@functools.cache
+def optimizer():
+    """This process's Optimizer (a pool worker forked after :func:`preload` and the solver builds
+    of ``dessin bench-batch`` inherits the parent's)."""
+    from dessin.optimize.methods import Optimizer
+
+    return Optimizer()
+
+
 def _suggest(task: Task, options: Options):
     from dessin.optimize.feasibility import checks
-    from dessin.optimize.methods import PaperSettings, optimize
+    from dessin.optimize.methods import PaperSettings
     from dessin.optimize.objective import Problem
 
     pose = _load(task)
     if not pose.contacts:
         raise UserError("no contacts, so nothing holds the body up; add one (see dessin optimize)", where=task.label)
     settings = PaperSettings(maxiter=options.maxiter) if options.maxiter else None
-    out = optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
-                   paper_settings=settings)
+    out = optimizer().suggest(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
+                              paper_settings=settings).pose
     out.report["feasibility"] = checks(Problem(pose, contact_model=options.contact_model), out)
     return out
 

@@ -6,7 +6,7 @@ two are the same. Each run is a whole ``dessin batch`` into an empty folder
 (pool start, loading, optimizing, checks, writes, summary), timed by the wall
 clock; one-worker and all-worker runs alternate, best of ``rounds`` each, so
 both see the same load. The imports and the optimizer's solver builds (one
-per contact layout, :func:`dessin.optimize.methods.prepare`) are done before
+per contact layout, in :func:`dessin.batch.worker.optimizer`) are done before
 the first run, timed apart: every run in one process shares them (forked
 workers inherit them), so the runs measure solving, not start-up. Then: a re-run over the finished folder (resume),
 and the same poses on a local Ray (its start-up timed apart, since a cluster
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from dessin.batch import runner
-from dessin.batch.worker import Options, preload
+from dessin.batch.worker import Options, optimizer, preload
 from dessin.model.pose import load_pose, scenario_names
 from dessin.benchmarks.optimizer import edited
 
@@ -42,12 +42,11 @@ def write_inputs(folder: Path, count: int) -> list[str]:
 
 
 def _build_solvers(inputs: list[str]) -> float:
-    """Build the solvers every input needs, in this process; returns the seconds it took."""
-    from dessin.optimize.methods import prepare
-
+    """Build the solvers every input needs in this process's batch Optimizer (the forked workers'
+    then); returns the seconds it took."""
     t0 = time.perf_counter()
     for path in inputs:
-        prepare(load_pose(path))
+        optimizer().prepare(load_pose(path))
     return time.perf_counter() - t0
 
 

@@ -13,7 +13,10 @@ Per scenario:
 - the physical checks of the fast suggestion (:func:`dessin.optimize.suggestion.physical_checks`).
 
 Times are wall clock (``time.perf_counter``) inside one process, so their
-ratio compares the methods on the same machine under the same load.
+ratio compares the methods on the same machine under the same load. Each
+program (the shipped one and each variant) has its own
+:class:`~dessin.optimize.methods.Optimizer` for the whole run, as a process
+that suggests many poses keeps one.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ import numpy as np
 from dessin.model.body import default_model
 from dessin.model.kinematics import forward
 from dessin.model.pose import Pose, load_pose, scenario_names
-from dessin.optimize.methods import optimize, prepare, settings_for
+from dessin.optimize.methods import Optimizer, settings_for
+from dessin.optimize.nlp import ProgramSettings
 from dessin.optimize.suggestion import physical_checks, physically_ok
 
 EDIT_JOINT = "shoulder_r"  # the joint the warm re-optimisation turns
@@ -69,30 +73,21 @@ def _row(pose: Pose, out: Pose) -> dict:
 
 
 # The NLP's choices that `dessin bench` measures beside the shipped ones: record key ->
-# (label, the dessin.optimize.nlp settings it changes).
+# (label, the program).
 VARIANTS = {
-    "universal": ("universal layout", {"UNIVERSAL_LAYOUT": True}),
-    "not_lifted": ("not lifted", {"LIFTED": False}),
+    "universal": ("universal layout", ProgramSettings(universal_layout=True)),
+    "not_lifted": ("not lifted", ProgramSettings(lifted=False)),
 }
 
 
-def _variant(pose: Pose, contact_model: str, settings: dict) -> dict:
-    """The fast method with other NLP settings, side by side with the shipped ones: the build,
-    the cold solve and the warm re-solve after the edit."""
-    from dessin.optimize import nlp
-
-    saved = {name: getattr(nlp, name) for name in settings}
-    for name, value in settings.items():
-        setattr(nlp, name, value)
-    try:
-        t = time.perf_counter()
-        prepare(pose, contact_model)
-        build = time.perf_counter() - t
-        cold = optimize(pose, "fast", contact_model)
-        warm = optimize(edited(pose), "fast", contact_model, warm_start=cold)
-    finally:
-        for name, value in saved.items():
-            setattr(nlp, name, value)
+def _variant(optimizer: Optimizer, pose: Pose, contact_model: str) -> dict:
+    """The fast method with another program (``optimizer``'s), side by side with the shipped
+    one: the build, the cold solve and the warm re-solve after the edit."""
+    t = time.perf_counter()
+    optimizer.prepare(pose, contact_model)
+    build = time.perf_counter() - t
+    cold = optimizer.suggest(pose, "fast", contact_model).pose
+    warm = optimizer.suggest(edited(pose), "fast", contact_model, warm_start=cold).pose
     return {"seconds": cold.report["seconds"], "iterations": cold.report["iterations"], "build_s": build,
             "objective": cold.report["objective_after"], "warm_seconds": warm.report["seconds"],
             "warm_iterations": warm.report["iterations"], "warm_objective": warm.report["objective_after"]}
@@ -104,17 +99,20 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
     paper_budget = "quick" if quick else "full"
     paper = settings_for("paper", paper_budget)
     say = progress or (lambda m: None)
+    shipped = Optimizer()
+    variants = {key: Optimizer(program) for key, (_, program) in VARIANTS.items()}
     results = []
     for name in names:
         pose = load_pose(name)
         rec = {"scenario": name, "title": pose.name}
         say(f"{name}: paper, seeds {', '.join(map(str, seeds))} ...")
-        rec["paper"] = [_row(pose, optimize(pose, "paper", contact_model, s, budget=paper_budget)) for s in seeds]
+        rec["paper"] = [_row(pose, shipped.suggest(pose, "paper", contact_model, s, budget=paper_budget).pose)
+                        for s in seeds]
         say(f"{name}: fast ...")
         t = time.perf_counter()
-        prepare(pose, contact_model)
+        shipped.prepare(pose, contact_model)
         build = time.perf_counter() - t
-        runs = [optimize(pose, "fast", contact_model, s) for s in seeds]
+        runs = [shipped.suggest(pose, "fast", contact_model, s).pose for s in seeds]
         fast = runs[0]
         rec["fast"] = _row(pose, fast)
         rec["fast"]["build_s"] = build
@@ -123,10 +121,10 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         rec["fast_identical_for_seeds"] = all(
             np.array_equal(r.joints, fast.joints) and np.array_equal(r.root_position, fast.root_position) for r in runs)
         changed = edited(pose)
-        rec["warm"] = _row(changed, optimize(changed, "fast", contact_model, warm_start=fast))
+        rec["warm"] = _row(changed, shipped.suggest(changed, "fast", contact_model, warm_start=fast).pose)
         if contact_model == "friction":
-            for key, (_, settings) in VARIANTS.items():
-                rec[key] = _variant(pose, contact_model, settings)
+            for key, optimizer in variants.items():
+                rec[key] = _variant(optimizer, pose, contact_model)
             from dessin.optimize.methods import make_problem
 
             rec["physical"] = physical_checks(make_problem(pose, default_model(), contact_model), fast)

@@ -12,15 +12,16 @@ Q term sees one continuous representation. Joints without servos stay at 0.
 Every candidate the optimizer evaluates, and so every suggestion, is then
 exactly a pose the doll can take; nothing is projected afterwards.
 
-It is a :class:`dessin.optimize.search_space.Space`; :func:`suggest` hands it to
-:func:`dessin.optimize.methods.optimize` as ``search_space``.
+It is a :class:`dessin.optimize.search_space.Space` whose joints are chains of
+servos (its ``chains``); :func:`suggest` hands it to an
+:class:`dessin.optimize.methods.Optimizer` as ``search_space``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from dessin.optimize.methods import optimize, prepare
+from dessin.optimize.methods import Optimizer, Suggestion
 from dessin.model.pose import Pose
 from dessin.optimize.search_space import ROOT_BOX_M, JointChain
 from dessin.doll.servo_angles import ServoMap
@@ -73,22 +74,20 @@ class DollSearchSpace:
         return {"search_space": "doll", "servo_angles_rad": self.servo_angles(x).tolist()}
 
 
-def suggest(pose: Pose, smap: ServoMap, reference_angles, *, method: str = "fast", contact_model: str = "friction",
-            seed: int = 0, warm_start: Pose | None = None) -> tuple[Pose, np.ndarray]:
-    """A suggestion for ``pose`` in the doll's own degrees of freedom.
+def suggest(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles, *, method: str = "fast",
+            contact_model: str = "friction", seed: int = 0, warm_start: Pose | None = None) -> Suggestion:
+    """``optimizer``'s suggestion for ``pose`` in the doll's own degrees of freedom.
 
     ``reference_angles``: the present servo angles (rad, bus order); the
-    result's servo angles stay in their turn.
-    Returns the suggested pose, with the optimizer's report (plus
-    ``search_space: "doll"`` and ``servo_angles_rad``), and its servo angles.
+    result's servo angles (its ``servo_angles``) stay in their turn. Its report
+    has the optimizer's fields plus ``search_space: "doll"`` and ``servo_angles_rad``.
     """
     start = warm_start if warm_start is not None else pose
     space = DollSearchSpace(start, smap, reference_angles)
-    out = optimize(pose, method, contact_model, seed, warm_start=warm_start, search_space=space,
-                   model=smap.doll.model)
-    return out, np.array(out.report["servo_angles_rad"])
+    return optimizer.suggest(pose, method, contact_model, seed, warm_start=warm_start, search_space=space,
+                             model=smap.doll.model)
 
 
-def prepare_for(pose: Pose, smap: ServoMap, reference_angles) -> None:
-    """Build the optimizer for poses like ``pose`` in the doll's space (:func:`dessin.optimize.methods.prepare`)."""
-    prepare(pose, search_space=DollSearchSpace(pose, smap, reference_angles), model=smap.doll.model)
+def prepare_for(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles) -> None:
+    """Build ``optimizer``'s solvers for poses like ``pose`` in the doll's space (:meth:`Optimizer.prepare`)."""
+    optimizer.prepare(pose, search_space=DollSearchSpace(pose, smap, reference_angles), model=smap.doll.model)

@@ -31,6 +31,7 @@ from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.drive_settings import configure
 from dessin.doll.motion import MoveResult, NotArrived, hold_still, move
 from dessin.model.pose import Pose
+from dessin.optimize.methods import Optimizer
 from dessin.optimize.suggestion import headline
 
 PRESS_POLL_S = 0.005
@@ -108,6 +109,7 @@ class Session:
         self.press_reading = None  # the reading that saw the press (None: the Enter key, or used)
         self.holding: InBackground | None = None  # the bus work that runs while the optimizer thinks
         self.last_suggested: Pose | None = None
+        self.optimizer = Optimizer()  # every press's suggestion: solvers built once, warm starts
 
     # --- the button ---
 
@@ -150,7 +152,7 @@ class Session:
         """Build the optimizer for poses like the one the doll is in now (the same bodies
         touching), before the first prompt: the press then waits only for the solve."""
         pose, angles = self.capture()
-        prepare_for(pose, self.link.map, angles)
+        prepare_for(self.optimizer, pose, self.link.map, angles)
 
     def cycle(self, report: CycleReport, t_press: float) -> CycleReport:
         link = self.link
@@ -167,7 +169,9 @@ class Session:
         self.holding = holding = InBackground(lambda: (link.led(LED_BUSY), hold_still(link))[1])
         t = time.perf_counter()
         warm = self.warm_start(captured)
-        suggested, target = suggest(captured, link.map, angles, method=self.method, seed=self.seed, warm_start=warm)
+        suggestion = suggest(self.optimizer, captured, link.map, angles, method=self.method, seed=self.seed,
+                             warm_start=warm)
+        suggested, target = suggestion.pose, suggestion.servo_angles
         held = holding.result()
         self.last_suggested = suggested
         suggested.name = "suggested for the doll"

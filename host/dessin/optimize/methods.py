@@ -38,7 +38,8 @@ import numpy as np
 from dessin.model.body import BodyModel, default_model
 from dessin.physics.statics import CONTACT_MODELS
 from dessin.model.pose import Pose
-from dessin.optimize.nlp import MAX_ITER as NLP_MAX_ITER
+from dessin.optimize import nlp
+from dessin.optimize.nlp import MAX_ITER as NLP_MAX_ITER, ProgramSettings
 from dessin.optimize.search_space import SearchSpace, Space
 
 METHODS = ("fast", "paper")
@@ -201,12 +202,11 @@ def run_sampled(objective: Objective, x0: np.ndarray, seed: int, *, warm: bool, 
     return x, f, info
 
 
-def run_nlp(problem, space: Space, x0: np.ndarray, *, warm: bool, max_iter: int = NLP_MAX_ITER):
-    """The NLP (:mod:`dessin.optimize.nlp`) from ``x0``. Returns (x, None, info): its objective
-    is judged by the caller, with the input's."""
-    from dessin.optimize import nlp
-
-    out = nlp.solve(problem, space, x0, warm=warm, start=None if warm else problem.initial, warm_max_iter=max_iter)
+def run_nlp(solvers: nlp.Solvers, problem, space: Space, x0: np.ndarray, *, warm: bool, max_iter: int = NLP_MAX_ITER):
+    """The NLP (:mod:`dessin.optimize.nlp`) from ``x0`` with ``solvers``. Returns (x, None, info):
+    its objective is judged by the caller, with the input's."""
+    out = nlp.solve(solvers, problem, space, x0, warm=warm, start=None if warm else problem.initial,
+                    warm_max_iter=max_iter)
     info = {"nlp_status": out["status"], "nlp_success": out["success"], "iterations": out["iterations"],
             "nlp_objective": out["nlp_objective"], "nlp_build_seconds": out["build_seconds"],
             "nlp_layout": out["layout"], "warm_dual": out["warm_dual"], "nlp_evaluations": out["evaluations"]}
@@ -222,12 +222,6 @@ def make_problem(pose: Pose, model: BodyModel, contact_model: str, support=None)
     return Problem(pose, model=model, contact_model=contact_model, support=support)
 
 
-# The loaded pyramid edges of the last warm-started input: the next one's force solve starts
-# there (the live view's inputs follow each other closely). Cold starts never use it, so that
-# their result does not depend on what was solved before.
-_LAST_INPUT_SUPPORT: list = [None]
-
-
 def settings_for(method: str, budget: str, paper_settings: PaperSettings | None = None,
                  fast_settings: FastSettings | None = None):
     """The method's settings for a budget; explicit settings win."""
@@ -238,141 +232,191 @@ def settings_for(method: str, budget: str, paper_settings: PaperSettings | None 
     return fast_settings or FastSettings()
 
 
-def optimize(
-    pose: Pose,
-    method: str = "fast",
-    contact_model: str = "friction",
-    seed: int = 0,
-    *,
-    warm_start: Pose | None = None,
-    free_axes=None,
-    free_root: bool = True,
-    search_space: Space | None = None,
-    budget: str = "full",
-    model: BodyModel | None = None,
-    paper_settings: PaperSettings | None = None,
-    fast_settings: FastSettings | None = None,
-) -> Pose:
-    """Suggest a pose near ``pose`` that is cheaper to hold (lower T + D + Q).
+@dataclass(frozen=True)
+class Suggestion:
+    """What :meth:`Optimizer.suggest` gives back."""
 
-    ``pose``: the input (its angles are the Q reference; its contacts and
-    targets define D). ``warm_start``: a pose to start from instead of the
-    input (e.g. the previous suggestion after the user moved one joint); the
-    fast method then also reuses its last solution's forces and multipliers
-    when the warm start is that solution, and the sampled path skips its restart.
+    pose: Pose  # the suggested pose (a copy of the input's); its ``report`` is ``report``
+    report: dict  # what the output pose file's "report" holds (docs/DESIGN.md, pinned)
+    # The space's chain angles (rad) when its angles turn joints through chains: the doll's
+    # servo angles, in bus order (dessin.doll.search); None for the model's own angles.
+    servo_angles: np.ndarray | None
+    # Where the next warm start begins: the suggestion, or where the solver stood when a warm
+    # step cut short at its iteration limit ended above its input and the input came back
+    # (continuing from the input would be a cold start: measured 22-33 iterations instead of 8).
+    iterate: Pose
 
-    What is searched: by default the root position and every joint angle with
-    a range of motion (:class:`~dessin.optimize.search_space.SearchSpace`);
-    ``free_axes``: optional (18, 3) booleans (joints x (z, x, y)) restricting
-    which angles may move; ``free_root=False`` holds the pelvis still.
-    ``search_space``: any other decision vector, an object with the interface
-    of :class:`~dessin.optimize.search_space.Space` (e.g. the doll's servo angles,
-    :class:`dessin.doll.search.DollSearchSpace`); build it around the start
-    pose; ``free_axes`` and ``free_root`` do not apply to it.
 
-    ``budget``: the paper method's, "full" or "quick" (CMA-ES capped at
-    QUICK_PAPER_MAXITER iterations); the fast method has one budget and
-    ignores it. ``paper_settings`` / ``fast_settings`` (the sampled path's)
-    override the settings.
+class Optimizer:
+    """Suggests poses, keeping what a caller's later suggestions reuse: the NLP's solvers, built
+    once per contact layout, and the warm state (each layout's last solution, the last input's
+    loaded pyramid edges, the last problem for :meth:`statics`). ``program``: which NLP is
+    built (:class:`dessin.optimize.nlp.ProgramSettings`).
 
-    Returns a copy of ``pose`` with the suggested root position and angles and
-    a ``report`` dict: method, contact_model, budget, seconds, evaluations,
-    objective_before/after, terms_before/after {"T","D","Q"}, the measures of
-    :func:`dessin.optimize.suggestion.measures`, the solver's outcome
-    (``nlp_status`` and ``iterations`` for the NLP) and the search space's
-    ``describe``. The suggestion is never worse than the input: if the solver
-    ends above it, the input comes back (``kept_input``).
+    One per caller or thread: two Optimizers share nothing, so what one solved never changes
+    another's result; one is not to be used by two threads at once. A process that suggests
+    many poses (a batch worker, the live view's solver, the doll loop) keeps one; a cold start
+    gives the same result from any Optimizer.
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if contact_model not in CONTACT_MODELS:
-        raise ValueError(f"contact_model must be one of {CONTACT_MODELS}, got {contact_model!r}")
-    if search_space is not None and (free_axes is not None or not free_root):
-        raise ValueError("free_axes / free_root restrict the default search space; give them to search_space instead")
-    settings = settings_for(method, budget, paper_settings, fast_settings)
-    model = model or default_model()
-    start = warm_start if warm_start is not None else pose
-    space = search_space or SearchSpace(start, model, free_axes=free_axes, free_root=free_root)
-    with _blas_controller().limit(limits=1, user_api="blas"):  # small matrices: threads only add overhead
-        out = _optimize(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings)
-    out.report["budget"] = budget
-    return out
 
+    def __init__(self, program: ProgramSettings = ProgramSettings()):
+        self.program = program
+        self._solvers = nlp.Solvers(program)
+        # The loaded pyramid edges of the last input: a warm-started next input's force solve
+        # starts there (the live view's inputs follow each other closely). Cold starts never
+        # use it, so that their result does not depend on what was solved before.
+        self._input_support = None
+        self._problem = None  # the last suggestion's problem, for :meth:`statics`
+        self._blas: dict = {}  # see _blas_controller
 
-_CONTROLLER: dict = {}
+    def suggest(
+        self,
+        pose: Pose,
+        method: str = "fast",
+        contact_model: str = "friction",
+        seed: int = 0,
+        *,
+        warm_start: Pose | None = None,
+        free_axes=None,
+        free_root: bool = True,
+        search_space: Space | None = None,
+        budget: str = "full",
+        model: BodyModel | None = None,
+        paper_settings: PaperSettings | None = None,
+        fast_settings: FastSettings | None = None,
+    ) -> Suggestion:
+        """Suggest a pose near ``pose`` that is cheaper to hold (lower T + D + Q).
 
+        ``pose``: the input (its angles are the Q reference; its contacts and
+        targets define D). ``warm_start``: a pose to start from instead of the
+        input (e.g. the previous suggestion's ``iterate`` after the user moved one
+        joint); the fast method then also reuses this Optimizer's last solution's
+        forces and multipliers when the warm start is that solution, and the
+        sampled path skips its restart.
 
-def _blas_controller():
-    """threadpoolctl's view of the loaded BLAS libraries, made again only when casadi (and its
-    libraries) has been loaded since: making it scans every loaded library, 2-3 ms a call
-    once casadi is in, which was a tenth of a live-view step."""
-    from threadpoolctl import ThreadpoolController  # not at import: start-up time (bench-startup)
+        What is searched: by default the root position and every joint angle with
+        a range of motion (:class:`~dessin.optimize.search_space.SearchSpace`);
+        ``free_axes``: optional (18, 3) booleans (joints x (z, x, y)) restricting
+        which angles may move; ``free_root=False`` holds the pelvis still.
+        ``search_space``: any other decision vector, an object with the interface
+        of :class:`~dessin.optimize.search_space.Space` (e.g. the doll's servo angles,
+        :class:`dessin.doll.search.DollSearchSpace`); build it around the start
+        pose; ``free_axes`` and ``free_root`` do not apply to it.
 
-    key = "casadi" in sys.modules
-    if key not in _CONTROLLER:
-        _CONTROLLER[key] = ThreadpoolController()
-    return _CONTROLLER[key]
+        ``budget``: the paper method's, "full" or "quick" (CMA-ES capped at
+        QUICK_PAPER_MAXITER iterations); the fast method has one budget and
+        ignores it. ``paper_settings`` / ``fast_settings`` (the sampled path's)
+        override the settings.
 
+        The suggestion's pose is a copy of ``pose`` with the suggested root position
+        and angles; its report: method, contact_model, budget, seconds, evaluations,
+        objective_before/after, terms_before/after {"T","D","Q"}, the measures of
+        :func:`dessin.optimize.suggestion.measures`, the solver's outcome
+        (``nlp_status`` and ``iterations`` for the NLP) and the search space's
+        ``describe``. The suggestion is never worse than the input: if the solver
+        ends above it, the input comes back (``kept_input``).
+        """
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        if contact_model not in CONTACT_MODELS:
+            raise ValueError(f"contact_model must be one of {CONTACT_MODELS}, got {contact_model!r}")
+        if search_space is not None and (free_axes is not None or not free_root):
+            raise ValueError("free_axes / free_root restrict the default search space; give them to search_space instead")
+        settings = settings_for(method, budget, paper_settings, fast_settings)
+        model = model or default_model()
+        start = warm_start if warm_start is not None else pose
+        space = search_space or SearchSpace(start, model, free_axes=free_axes, free_root=free_root)
+        with self._blas_controller().limit(limits=1, user_api="blas"):  # small matrices: threads only add overhead
+            out = self._suggest(pose, start, space, method, contact_model, seed, warm_start is not None, model, settings)
+        out.report["budget"] = budget
+        return out
 
-def prepare(pose: Pose, contact_model: str = "friction", *, search_space: Space | None = None,
-            model: BodyModel | None = None) -> None:
-    """Build the fast method's solvers for poses like ``pose`` (its contact, target and load
-    bodies) ahead of time, e.g. while the doll loop waits for the button: the first
-    :func:`optimize` then only solves."""
-    from dessin.optimize import nlp
+    def prepare(self, pose: Pose, contact_model: str = "friction", *, search_space: Space | None = None,
+                model: BodyModel | None = None) -> None:
+        """Build the fast method's solvers for poses like ``pose`` (its contact, target and load
+        bodies) ahead of time, e.g. while the doll loop waits for the button: the first
+        :meth:`suggest` then only solves."""
+        model = model or default_model()
+        problem = make_problem(pose, model, contact_model)
+        if nlp.applicable(problem):
+            nlp.prepare(self._solvers, problem, search_space or SearchSpace(pose, model))
 
-    model = model or default_model()
-    problem = make_problem(pose, model, contact_model)
-    if nlp.applicable(problem):
-        nlp.prepare(problem, search_space or SearchSpace(pose, model))
+    def statics(self, pose: Pose, shown: Pose | None = None, *, contact_model: str = "friction",
+                model: BodyModel | None = None):
+        """:func:`dessin.optimize.objective.pose_statics` of ``shown`` under ``pose``'s contacts,
+        from the last suggestion's problem when it was made of this very pose (unchanged) with
+        these settings: the live view asks for a suggestion's statics right after it (saves a
+        force solve)."""
+        from dessin.optimize.objective import pose_statics
 
+        p = self._problem
+        same = (p is not None and p.pose is pose and p.model is (model or default_model())
+                and p.contact_model == contact_model and np.array_equal(p.theta0, pose.joints)
+                and np.array_equal(p.pose.root_position, pose.root_position))
+        return pose_statics(pose, shown, contact_model=contact_model, model=model, problem=p if same else None)
 
-def _optimize(pose, start, space, method, contact_model, seed, warm, model, settings) -> Pose:
-    from dessin.optimize import nlp
-    from dessin.optimize.suggestion import measures
+    def _blas_controller(self):
+        """threadpoolctl's view of the loaded BLAS libraries, made again only when casadi (and its
+        libraries) has been loaded since: making it scans every loaded library, 2-3 ms a call
+        once casadi is in, which was a tenth of a live-view step."""
+        from threadpoolctl import ThreadpoolController  # not at import: start-up time (bench-startup)
 
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    problem = make_problem(pose, model, contact_model, _LAST_INPUT_SUPPORT[0] if warm else None)
-    if problem.initial.statics.support is not None:
-        _LAST_INPUT_SUPPORT[0] = problem.initial.statics.support[0]
-    objective = Objective(problem, space)
-    x0 = space.encode_pose(start)
-    if method == "paper":
-        x, _, info = run_paper(objective, x0, seed, settings)
-    elif nlp.applicable(problem):
-        x, _, info = run_nlp(problem, space, x0, warm=warm, max_iter=settings.warm_max_iter)
-    else:
-        x, _, info = run_sampled(objective, x0, seed, warm=warm, settings=settings)
-    out = space.pose(x, pose)
-    measured = measures(problem, pose, out, model)
-    # The fast method is never worse than the input, whatever the solver said (NaN too);
-    # the paper method reports what its CMA-ES found, as the paper does.
-    kept_input = method == "fast" and not measured["objective_after"] <= measured["objective_before"]
-    iterate = None
-    if kept_input:
-        if warm and info.get("nlp_status") == "Maximum_Iterations_Exceeded":
-            # A warm step cut short (the live view's) may pass above its input on its way down:
-            # the next step continues from where the solver stood, not from the input, which
-            # would be a cold start (measured: 22-33 iterations instead of 8).
-            iterate = {"root_position": out.root_position.tolist(), "joints": out.joints.tolist()}
-        x = space.encode_pose(pose)
+        key = "casadi" in sys.modules
+        if key not in self._blas:
+            self._blas[key] = ThreadpoolController()
+        return self._blas[key]
+
+    def _suggest(self, pose, start, space, method, contact_model, seed, warm, model, settings) -> Suggestion:
+        from dessin.optimize.suggestion import measures
+
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        problem = make_problem(pose, model, contact_model, self._input_support if warm else None)
+        if problem.initial.statics.support is not None:
+            self._input_support = problem.initial.statics.support[0]
+        self._problem = problem
+        objective = Objective(problem, space)
+        x0 = space.encode_pose(start)
+        if method == "paper":
+            x, _, info = run_paper(objective, x0, seed, settings)
+        elif nlp.applicable(problem):
+            x, _, info = run_nlp(self._solvers, problem, space, x0, warm=warm, max_iter=settings.warm_max_iter)
+        else:
+            x, _, info = run_sampled(objective, x0, seed, warm=warm, settings=settings)
         out = space.pose(x, pose)
+        iterate = out
         measured = measures(problem, pose, out, model)
-    out.report = {
-        "method": method,
-        "contact_model": contact_model,
-        "seed": seed,
-        "seconds": time.perf_counter() - t0,
-        "cpu_seconds": time.process_time() - c0,
-        "evaluations": objective.evaluations + info.pop("nlp_evaluations", 0),
-        "batch_calls": objective.calls,
-        "warm_start": warm,
-        "kept_input": kept_input,
-        **measured,
-        **info,
-        **space.describe(x),
-    }
-    if iterate is not None:
-        out.report["iterate"] = iterate
-    return out
+        # The fast method is never worse than the input, whatever the solver said (NaN too);
+        # the paper method reports what its CMA-ES found, as the paper does.
+        kept_input = method == "fast" and not measured["objective_after"] <= measured["objective_before"]
+        if kept_input:
+            x = space.encode_pose(pose)
+            out = space.pose(x, pose)
+            measured = measures(problem, pose, out, model)
+            # A warm step cut short (the live view's) may pass above its input on its way down:
+            # the next step continues from where the solver stood (Suggestion.iterate).
+            if not (warm and info.get("nlp_status") == "Maximum_Iterations_Exceeded"):
+                iterate = out
+        out.report = {
+            "method": method,
+            "contact_model": contact_model,
+            "seed": seed,
+            "seconds": time.perf_counter() - t0,
+            "cpu_seconds": time.process_time() - c0,
+            "evaluations": objective.evaluations + info.pop("nlp_evaluations", 0),
+            "batch_calls": objective.calls,
+            "warm_start": warm,
+            "kept_input": kept_input,
+            **measured,
+            **info,
+            **space.describe(x),
+        }
+        angles = None if space.chains is None else np.array(x, dtype=float)[space.n_root:]
+        return Suggestion(out, out.report, angles, iterate)
+
+
+def optimize(pose: Pose, method: str = "fast", contact_model: str = "friction", seed: int = 0, **options) -> Pose:
+    """One suggestion from a fresh :class:`Optimizer` (one-shot: it builds its solver, and no
+    warm state carries over): :meth:`Optimizer.suggest`'s pose, its report attached. A caller
+    that suggests many poses keeps an Optimizer instead."""
+    return Optimizer().suggest(pose, method, contact_model, seed, **options).pose

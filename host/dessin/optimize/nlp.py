@@ -16,11 +16,14 @@ also carries that problem's ridge tie-breaker ``ridge |lambda|^2`` (1e-6 per
 N^2: about 1e-4 of the objective), which T leaves out; :func:`solve` reports
 the objective without it.
 
-Built once per process and layout (:func:`solver_for`); everything that
-differs between poses is a parameter (:func:`parameters`). Start: the
-given pose, its forces from the force problem's solution there. A warm
-start from the pose this process solved last also reuses that solution's
-forces and multipliers (primal and dual), with IPOPT's warm-start options.
+Built once per caller and layout (:class:`Solvers`, which
+:class:`dessin.optimize.methods.Optimizer` holds); everything that differs
+between poses is a parameter (:func:`parameters`). Which program is built (lifted
+or not, the universal layout) is a :class:`ProgramSettings`. Start: the given
+pose, its forces from the force problem's solution there. A warm start from the
+pose the same :class:`Solvers` solved last for that layout also reuses that
+solution's forces and multipliers (primal and dual), with IPOPT's warm-start
+options.
 
 Outcomes: IPOPT's return status goes into the report; whatever the status,
 :mod:`dessin.optimize.methods` keeps the solver's last iterate only if
@@ -33,7 +36,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -56,15 +59,21 @@ IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL
 # the same); on cold starts it costs iterations (pose6 26 against 16), so only here.
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
-# One graph per pose layout (its touching points, targets, loads), not one holding every
-# candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
-# universal graph builds in 0.37 s instead of 0.22 s and solves slower on every scenario
-# (median 43 against 33 ms, worst 137 against 58 ms).
-UNIVERSAL_LAYOUT = False  # read at each call (dessin bench measures the other choice)
-# Lifted: measured side by side (docs/optimizer.md, `dessin bench`'s "not lifted" row), IPOPT
-# needs far fewer iterations (pose3 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit)
-# and the Hessian's graph is a quarter. Read when a solver is built or looked up.
-LIFTED = True
+
+
+@dataclass(frozen=True)
+class ProgramSettings:
+    """Which nonlinear program is built; `dessin bench` measures the choices not made."""
+
+    # Lifted: measured side by side (docs/optimizer.md, `dessin bench`'s "not lifted" row), IPOPT
+    # needs far fewer iterations (pose3 72 -> 18 cold, 26 -> 4 warm after the benchmark's edit)
+    # and the Hessian's graph is a quarter.
+    lifted: bool = True
+    # One graph per pose layout (its touching points, targets, loads), not one holding every
+    # candidate point with unused ones zeroed: measured (dessin bench, docs/optimizer.md) the
+    # universal graph builds in 0.37 s instead of 0.22 s and solves slower on every scenario
+    # (median 43 against 33 ms, worst 137 against 58 ms).
+    universal_layout: bool = False
 
 
 def applicable(problem) -> bool:
@@ -132,18 +141,18 @@ def _chains(space):
     return tuple(space.chains), space.size - space.n_root
 
 
-def layout_for(problem, space) -> tuple[Layout, Slots]:
-    """``problem``'s layout (universal when UNIVERSAL_LAYOUT is set at the call) and its slots."""
+def layout_for(problem, space, settings: ProgramSettings) -> tuple[Layout, Slots]:
+    """``problem``'s layout (universal when ``settings`` say so and it can be) and its slots."""
     chains, n_servos = _chains(space)
     sides = int(problem.weights["pyramid_sides"])
-    if UNIVERSAL_LAYOUT:
+    if settings.universal_layout:
         out = universal_layout(problem, sides, chains, n_servos)
         if out is not None:
             return out
     return body_layout(problem, sides, chains, n_servos)
 
 
-# ---------------------------------------------------------------- the solver, once per layout
+# ---------------------------------------------------------------- a layout's solver
 
 
 @dataclass
@@ -161,32 +170,38 @@ class Built:
     build_seconds: float
 
 
-_BUILT: dict[tuple, Built] = {}
-_LOCK = threading.Lock()
-_LAST: dict[tuple, dict] = {}  # layout key -> the last solution (for warm starts)
+def lifted_program(layout: Layout, settings: ProgramSettings) -> bool:
+    """Whether ``layout``'s program is lifted: the model's joint angles, as ``settings`` say; a
+    doll's servo chains, no. Measured side by side (`dessin bench-doll`, load ~0.8): the doll's
+    solves take 44-64 ms not lifted against 54-84 ms lifted (press to first motion median 85
+    against 98 ms); its joint angles come through asin/atan2 of each chain, which lifting
+    leaves as they are."""
+    return settings.lifted and layout.chains is None
 
 
-def lifted_program(layout: Layout) -> bool:
-    """Whether ``layout``'s program is lifted: the model's joint angles, yes; a doll's servo
-    chains, no. Measured side by side (`dessin bench-doll`, load ~0.8): the doll's solves take
-    44-64 ms not lifted against 54-84 ms lifted (press to first motion median 85 against 98 ms);
-    its joint angles come through asin/atan2 of each chain, which lifting leaves as they are."""
-    return LIFTED and layout.chains is None
+@dataclass
+class Solvers:
+    """One caller's nonlinear programs (the model/data split: the settings say which program,
+    the rest is what solving leaves behind): the solvers built on first use, and each layout's
+    last solution (a warm start's forces and multipliers), both under :func:`solver_key`.
+    Nothing is shared with another :class:`Solvers`; one is not for two threads at once."""
+
+    settings: ProgramSettings = ProgramSettings()
+    built: dict = field(default_factory=dict)  # solver_key -> Built
+    last: dict = field(default_factory=dict)  # solver_key -> the last solution (for warm starts)
 
 
 def solver_key(model: BodyModel, layout: Layout) -> tuple:
     """What a built solver (and the last solution, for warm starts) is kept under."""
-    return id(model), layout, LIFTED
+    return id(model), layout
 
 
-def solver_for(model: BodyModel, layout: Layout) -> Built:
-    """The IPOPT solvers of ``layout`` (cold and warm options), built on first use in this process."""
+def solver_for(solvers: Solvers, model: BodyModel, layout: Layout) -> Built:
+    """The IPOPT solvers of ``layout`` (cold and warm options), built on first use by ``solvers``."""
     key = solver_key(model, layout)
-    with _LOCK:
-        hit = _BUILT.get(key)
-        if hit is None:
-            hit = _BUILT[key] = _build(model, layout, lifted_program(layout))
-        return hit
+    if key not in solvers.built:
+        solvers.built[key] = _build(model, layout, lifted_program(layout, solvers.settings))
+    return solvers.built[key]
 
 
 def _build(model: BodyModel, layout: Layout, lifted: bool) -> Built:
@@ -261,17 +276,16 @@ def _warm_solver(built: Built, max_iter: int = MAX_ITER):
     when a solver is made, so each limit is one more build; only the live loops need them)."""
     import casadi as ca
 
-    with _LOCK:
-        if max_iter not in built.warm:
-            opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS, "max_iter": int(max_iter)}}
-            built.warm[max_iter] = ca.nlpsol("dessin_warm", "ipopt", built.nlp, opts)
-        return built.warm[max_iter]
+    if max_iter not in built.warm:
+        opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS, "max_iter": int(max_iter)}}
+        built.warm[max_iter] = ca.nlpsol("dessin_warm", "ipopt", built.nlp, opts)
+    return built.warm[max_iter]
 
 
-def prepare(problem, space) -> None:
-    """Build ``problem``'s cold and warm solvers now (see :func:`dessin.optimize.methods.prepare`)."""
-    layout, _ = layout_for(problem, space)
-    _warm_solver(solver_for(problem.model, layout))
+def prepare(solvers: Solvers, problem, space) -> None:
+    """Build ``problem``'s cold and warm solvers now (see :meth:`dessin.optimize.methods.Optimizer.prepare`)."""
+    layout, _ = layout_for(problem, space, solvers.settings)
+    _warm_solver(solver_for(solvers, problem.model, layout))
 
 
 # ---------------------------------------------------------------- numbers of one problem
@@ -418,8 +432,10 @@ def _doll_branches(decision: Decision, x0) -> tuple[np.ndarray, np.ndarray]:
 # ---------------------------------------------------------------- solving
 
 
-def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, warm_max_iter: int = MAX_ITER) -> dict:
-    """Minimise ``problem``'s T + D + Q over ``space`` from ``x0`` (a vector of ``space``).
+def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = False, start=None,
+          warm_max_iter: int = MAX_ITER) -> dict:
+    """Minimise ``problem``'s T + D + Q over ``space`` from ``x0`` (a vector of ``space``) with
+    ``solvers``' program, solvers and last solutions.
 
     ``start``: ``problem``'s Evaluation at ``x0`` when the caller has it (its forces
     start the NLP's); ``warm``: when ``x0`` is the last solution of this layout, its
@@ -431,10 +447,10 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
     own T + D + Q there (its ridge tie-breaker left out).
     """
     model = problem.model
-    layout, at = layout_for(problem, space)
+    layout, at = layout_for(problem, space, solvers.settings)
     key = solver_key(model, layout)
-    fresh = key not in _BUILT
-    built = solver_for(model, layout)
+    fresh = key not in solvers.built
+    built = solver_for(solvers, model, layout)
     decision = Decision(space, model)
     branch = turns = None
     if decision.chains is not None:
@@ -447,7 +463,7 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
     args = {"p": p, "lbg": 0.0, "ubg": 0.0,
             "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6 + built.ny, -np.inf)]),
             "ubx": np.concatenate([decision.upper, ubl, np.full(6 + built.ny, np.inf)])}
-    last = _LAST.get(key)
+    last = solvers.last.get(key)
     dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
     if dual:  # the start is the last solution: its forces and multipliers too
         args.update(x0=np.concatenate([q0, last["lam"], last["r"], last["y"]]), lam_x0=last["lam_x"],
@@ -468,13 +484,13 @@ def solve(problem, space, x0: np.ndarray, *, warm: bool = False, start=None, war
     w = np.asarray(result["x"]).ravel()
     nz = built.nq + built.nlam
     q, lam, r, y = w[: built.nq], w[built.nq: nz], w[nz: nz + 6], w[nz + 6:]
-    _LAST[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(), "y": y.copy(),
-                  "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
+    solvers.last[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(), "y": y.copy(),
+                         "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
     ridge = float(p[built.P.index["ridge"]][0] * lam @ lam)
     problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
     return {
         "x": decision.from_nlp(q), "status": stats["return_status"], "success": bool(stats["success"]),
         "iterations": int(stats["iter_count"]), "nlp_objective": float(result["f"]) - ridge,
         "build_seconds": built.build_seconds if fresh else 0.0, "evaluations": int(stats["n_call_nlp_f"]),
-        "warm_dual": bool(dual), "layout": "universal" if UNIVERSAL_LAYOUT and len(layout.targets) == model.n_bodies else "bodies",
+        "warm_dual": bool(dual), "layout": "universal" if solvers.settings.universal_layout and len(layout.targets) == model.n_bodies else "bodies",
     }

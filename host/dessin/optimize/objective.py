@@ -221,7 +221,6 @@ class Problem:
         n_edges = self.constraints.n_points * int(w["pyramid_sides"])
         self._warm = None if support is None or len(support) != n_edges else np.asarray(support, dtype=bool)
         self.initial = self.evaluate(*self.x0)  # the input's own evaluation, for the optimizer's start
-        _RECENT[:] = [self]
 
     def hint_support(self, magnitudes) -> None:
         """Start the next force solve from the pyramid edges ``magnitudes`` (K * sides,) loads
@@ -344,27 +343,15 @@ class PoseStatics:
     contact: np.ndarray | None = None  # (K,) index of each point's contact in the pose
 
 
-_RECENT: list = []  # the last Problem made, for pose_statics right after an optimize of the same pose
-
-
-def _recent(pose: Pose, model: BodyModel, contact_model: str):
-    """The last Problem made, if it was made of this very pose (unchanged) with these settings:
-    the live view asks for a suggestion's statics right after optimizing it (saves a force solve)."""
-    if not _RECENT:
-        return None
-    p = _RECENT[0]
-    same = (p.pose is pose and p.model is model and p.contact_model == contact_model
-            and np.array_equal(p.theta0, pose.joints) and np.array_equal(p.pose.root_position, pose.root_position))
-    return p if same else None
-
-
-def pose_statics(pose: Pose, shown: Pose | None = None, *, contact_model: str = "friction", model: BodyModel | None = None) -> PoseStatics | None:
+def pose_statics(pose: Pose, shown: Pose | None = None, *, contact_model: str = "friction", model: BodyModel | None = None,
+                 problem: Problem | None = None) -> PoseStatics | None:
     """The statics of ``shown`` (default ``pose``) under the contacts of ``pose``
-    (:class:`Problem`); None when the pose has no contacts."""
+    (:class:`Problem`; ``problem``: ``pose``'s own, when the caller has it, saves its force
+    solve); None when the pose has no contacts."""
     if not pose.contacts:
         return None
     shown = shown if shown is not None else pose
-    problem = _recent(pose, model or default_model(), contact_model) or Problem(pose, model=model, contact_model=contact_model)
+    problem = problem or Problem(pose, model=model, contact_model=contact_model)
     ev = problem.evaluate(shown.root_position[None], shown.joints[None], shown.root_rotation[None])
     st = ev.statics
     return PoseStatics(points=st.points[0], forces=st.forces[0], torque=st.torque[0], passive=st.passive[0], contact=st.point_contact)

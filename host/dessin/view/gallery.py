@@ -12,7 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dessin.model.pose import load_pose, scenario_names
-from dessin.optimize.methods import optimize
+from dessin.optimize.methods import Optimizer
 from dessin import atomic
 from dessin.view import png
 from dessin.view.picture import picture
@@ -27,9 +27,10 @@ def gallery(folder, names=None, size=SIZE, log=None) -> list[Path]:
     rule); the files written, in order."""
     folder = atomic.make_folder(folder)
     written = []
+    optimizer = Optimizer()
     for name in names or scenario_names():
         before = load_pose(name)
-        after = optimize(before)
+        after = optimizer.suggest(before).pose
         for style in STYLES:
             for stage, suggested in (("before", None), ("after", after)):
                 path = folder / f"{name}-{stage}-{style}.png"

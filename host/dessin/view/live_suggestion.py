@@ -6,24 +6,25 @@ thread waits for a pose that differs from the last one it solved (by more
 than ``tolerance`` in any joint angle, radians, or in the root position, m)
 and has stayed still for ``settle`` seconds (default 0: the suggestion follows
 the pose while it moves, a warm re-solve takes milliseconds), then runs the
-optimizer in a separate *process* (so the window's frames are
-not starved of the interpreter lock), warm-started from the previous
-suggestion (DESIGN: "re-optimized from the last solution"; the solver process
-keeps that solution's forces and multipliers, so the re-solve is warm in both). :meth:`request`
-(the window's O key) asks for a fresh, cold-started solve of the current pose.
+optimizer in a separate *process* (:class:`SolverProcess`, so the window's
+frames are not starved of the interpreter lock), warm-started from the
+previous suggestion's iterate (DESIGN: "re-optimized from the last solution";
+the solver process keeps one :class:`~dessin.optimize.methods.Optimizer`,
+with that solution's forces and multipliers, so the re-solve is warm in both).
+:meth:`request` (the window's O key) asks for a fresh, cold-started solve of
+the current pose.
 
 The statics of what is shown, for the arrows and colours: the suggestion's
 come with it from the solver process; the input's, while nothing is
 suggested yet, are computed in the worker thread a few times a second.
 
-``optimize`` is injectable (any ``f(pose, warm_start) -> Pose``, picklable
-when a process pool is used); the default is
-``dessin.optimize.methods.optimize(pose, method="fast", warm_start=...)``.
+``optimize`` is injectable (any ``f(optimizer, pose, warm_start) ->
+Suggestion``, picklable when the solver has its own process); the default is
+:func:`default_optimize`.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as futures
 import multiprocessing
 import threading
 import time
@@ -45,12 +46,74 @@ LIVE_MAX_STEPS = 50
 UNFINISHED = "Maximum_Iterations_Exceeded"
 
 
-def default_optimize(pose: Pose, warm_start: Pose | None) -> Pose:
-    """The fast method: from the previous suggestion in steps of LIVE_MAX_ITER iterations
-    when there is one, else to convergence."""
-    from dessin.optimize.methods import FastSettings, optimize
+def default_optimize(optimizer, pose: Pose, warm_start: Pose | None):
+    """``optimizer``'s fast method: from the previous suggestion in steps of LIVE_MAX_ITER
+    iterations when there is one, else to convergence."""
+    from dessin.optimize.methods import FastSettings
 
-    return optimize(pose, method="fast", warm_start=warm_start, fast_settings=FastSettings(warm_max_iter=LIVE_MAX_ITER))
+    return optimizer.suggest(pose, method="fast", warm_start=warm_start,
+                             fast_settings=FastSettings(warm_max_iter=LIVE_MAX_ITER))
+
+
+class Solver:
+    """Suggestions in the calling thread from an Optimizer of its own: ``(pose, warm_start)``
+    -> (the Suggestion, the statics of its pose)."""
+
+    def __init__(self, optimize):
+        from dessin.optimize.methods import Optimizer  # not at import: the window's start-up
+
+        self.optimize = optimize
+        self.optimizer = Optimizer()
+
+    def __call__(self, pose: Pose, warm: Pose | None):
+        result = self.optimize(self.optimizer, pose, warm)
+        return result, _safe_statics(self.optimizer.statics, pose, result.pose)
+
+    def close(self) -> None:
+        pass
+
+
+class SolverProcess:
+    """A :class:`Solver` in a process of its own for the whole session (one Optimizer: its
+    solvers built once, its warm state kept), called the same way."""
+
+    def __init__(self, optimize):
+        context = multiprocessing.get_context("spawn")
+        self._conn, child = context.Pipe()
+        self._process = context.Process(target=_serve, args=(child, optimize), name="dessin-solver", daemon=True)
+        self._process.start()
+        child.close()
+
+    def __call__(self, pose: Pose, warm: Pose | None):
+        try:
+            self._conn.send((pose, warm))
+            ok, value = self._conn.recv()
+        except (EOFError, OSError):
+            raise RuntimeError("the solver process ended") from None
+        if not ok:
+            raise value
+        return value
+
+    def close(self) -> None:
+        # A solve may be minutes from done: stop its process rather than wait for it.
+        self._process.terminate()
+        self._process.join(timeout=2.0)
+        self._conn.close()
+
+
+def _serve(conn, optimize) -> None:
+    """The solver process: one request at a time until the window's end of the pipe closes."""
+    solve = Solver(optimize)
+    while True:
+        try:
+            pose, warm = conn.recv()
+        except EOFError:
+            return
+        try:
+            reply = (True, solve(pose, warm))
+        except Exception as e:  # noqa: BLE001 - the window shows it and goes on
+            reply = (False, e)
+        conn.send(reply)
 
 
 @dataclass
@@ -85,7 +148,6 @@ class LiveSuggester:
         auto: bool = True,
         use_process: bool = True,
     ):
-        self.optimize = optimize
         self.settle = settle
         self.tolerance = tolerance
         self.auto = auto
@@ -99,11 +161,8 @@ class LiveSuggester:
         self._continue: Pose | None = None  # where the next warm step starts (see _solve)
         # The solver process runs at the window's priority: at nice 10 it waited behind every
         # other program on a shared 2-core machine (measured in docs/optimizer.md).
-        self._pool = (
-            futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
-            if use_process
-            else None
-        )
+        self._in_process = use_process
+        self._solver = SolverProcess(optimize) if use_process else Solver(optimize)
         self._thread = threading.Thread(target=self._run, name="dessin-suggest", daemon=True)
         self._thread.start()
 
@@ -142,11 +201,7 @@ class LiveSuggester:
         with self._wake:
             self._stop = True
             self._wake.notify()
-        if self._pool is not None:
-            # A solve may be minutes from done: stop its process rather than wait for it.
-            for proc in list(getattr(self._pool, "_processes", {}).values()):
-                proc.terminate()
-            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._solver.close()
         self._thread.join(timeout=2.0)
 
     # ------------------------------------------------------------ worker side
@@ -178,12 +233,12 @@ class LiveSuggester:
             if snap.suggestion is None and now - last_input_statics > INPUT_STATICS_PERIOD_S:
                 # Nothing suggested yet: show the input's own statics (a few times a second:
                 # the force solve holds the interpreter lock the window needs too).
-                self._set(statics=_safe_statics(pose, pose), statics_of_input=pose)
+                self._set(statics=_safe_statics(pose_statics, pose, pose), statics_of_input=pose)
                 last_input_statics = time.monotonic()
             solved = fresh or self._due(snap.input, pose, still_since)
             if solved:
                 self._solve(pose, None if fresh or snap.suggestion is None else self._continue)
-            if not (solved and self._pool is not None):
+            if not (solved and self._in_process):
                 # Leave the interpreter to the window between looks. Not after a solve in the
                 # solver process: the thread waited on it then, and a pause would only cap the
                 # rate (at most 1 / (solve + 17 ms), under 30 Hz for any solve).
@@ -208,22 +263,18 @@ class LiveSuggester:
         self._set(busy=True)
         t0 = time.perf_counter()
         try:
-            if self._pool is not None:
-                result, statics = self._pool.submit(_solve_job, self.optimize, pose, warm).result()
-            else:
-                result, statics = _solve_job(self.optimize, pose, warm)
+            result, statics = self._solver(pose, warm)
         except Exception as e:  # noqa: BLE001 - shown in the window title, the loop goes on
             self._set(busy=False, error=f"{type(e).__name__}: {e}", input=pose)
             return
         same = self.snapshot().input is pose
         # A step cut short above its input shows the input but continues from the solver's
-        # iterate (the report's "iterate"), which keeps the next step warm.
-        it = (result.report or {}).get("iterate")
-        self._continue = result.with_angles(**it) if it else result
-        self._steps = self._steps + 1 if same and (result.report or {}).get("nlp_status") == UNFINISHED else 0
+        # iterate, which keeps the next step warm.
+        self._continue = result.iterate
+        self._steps = self._steps + 1 if same and result.report.get("nlp_status") == UNFINISHED else 0
         self._set(
             input=pose,
-            suggestion=result,
+            suggestion=result.pose,
             statics=statics,
             busy=False,
             seconds=time.perf_counter() - t0,
@@ -232,14 +283,9 @@ class LiveSuggester:
         )
 
 
-def _solve_job(optimize, pose: Pose, warm: Pose | None):
-    """One solve and the statics of its result, in the solver process (off the window's lock)."""
-    result = optimize(pose, warm)
-    return result, _safe_statics(pose, result)
-
-
-def _safe_statics(pose: Pose, shown: Pose) -> PoseStatics | None:
+def _safe_statics(statics, pose: Pose, shown: Pose) -> PoseStatics | None:
+    """``statics(pose, shown)`` (:func:`~dessin.optimize.objective.pose_statics` or an Optimizer's)."""
     try:
-        return pose_statics(pose, shown)
+        return statics(pose, shown)
     except Exception:  # noqa: BLE001 - a view without arrows is better than no view
         return None
