@@ -26,6 +26,7 @@ Suggestion``, picklable when the solver has its own process); the default is
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -70,7 +71,7 @@ class Solver:
         return result, _safe_statics(self.optimizer.statics, pose, result.pose)
 
     def close(self) -> None:
-        pass
+        """Nothing to stop: it solves in the caller's thread."""
 
 
 class SolverProcess:
@@ -103,6 +104,8 @@ class SolverProcess:
 
 def _serve(conn, optimize) -> None:
     """The solver process: one request at a time until the window's end of the pipe closes."""
+    # Ctrl-C reaches the whole process group: the window acts on it and ends this process.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     solve = Solver(optimize)
     while True:
         try:
