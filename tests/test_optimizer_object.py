@@ -10,6 +10,7 @@ from dessin.model.body import default_model
 from dessin.model.pose import load_pose
 from dessin.optimize.methods import Optimizer
 from dessin.optimize.nlp import ProgramSettings
+from dessin.optimize.objective import pose_statics
 
 MODEL = default_model()
 
@@ -112,3 +113,16 @@ def test_the_program_is_a_setting_of_the_optimizer():
     shipped = Optimizer().suggest(pose)
     assert universal.report["nlp_layout"] == "universal" and shipped.report["nlp_layout"] == "bodies"
     assert universal.report["objective_after"] == pytest.approx(shipped.report["objective_after"], rel=1e-6)
+
+
+def test_statics_reuse_only_the_problem_of_the_pose_asked_about():
+    # The live view asks for a suggestion's statics right after it: the Optimizer's last
+    # problem is reused only when it was made of that very pose; any other pose gets its own.
+    optimizer = Optimizer()
+    pose1, pose3 = load_pose("pose1"), load_pose("pose3")
+    s1 = optimizer.suggest(pose1)
+    s3 = optimizer.suggest(pose3)
+    for pose, s in ((pose3, s3), (pose1, s1)):
+        got, fresh = optimizer.statics(pose, s.pose), pose_statics(pose, s.pose)
+        assert np.array_equal(got.contact, fresh.contact) and np.allclose(got.points, fresh.points, atol=1e-12)
+        assert np.allclose(got.forces, fresh.forces, rtol=1e-6, atol=1e-6)
