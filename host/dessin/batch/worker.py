@@ -3,11 +3,16 @@
 The result travels back to the process that writes the files, so a Ray
 worker on another machine needs the inputs (at the same path) but never
 writes anywhere. Every failure of the task becomes its result: one input
-that cannot be read or optimized must not stop the others.
+that cannot be read or optimized must not stop the others. Each process
+keeps one :class:`~dessin.optimize.methods.Optimizer` for all the tasks it
+runs (:func:`optimizer`), so a contact layout's solver is built once per
+process; every task is a cold start, so its result does not depend on the
+tasks before it.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -48,10 +53,19 @@ def _load(task: Task):
     return load_pose(task.input)
 
 
+@functools.cache
+def optimizer():
+    """This process's Optimizer (a pool worker forked after :func:`preload` and the solver builds
+    of ``dessin bench-batch`` inherits the parent's)."""
+    from dessin.optimize.methods import Optimizer
+
+    return Optimizer()
+
+
 def _suggest(task: Task, options: Options):
-    from dessin.optimize.feasibility import judged, require_valid
-    from dessin.optimize.methods import PaperSettings, optimize
     from dessin.model.pose import hold_contacts
+    from dessin.optimize.feasibility import judged, require_valid
+    from dessin.optimize.methods import PaperSettings
 
     pose = _load(task)
     if options.no_slide:
@@ -63,13 +77,13 @@ def _suggest(task: Task, options: Options):
         from dessin.errors import NoValidSuggestion
         from dessin.optimize.alternatives import alternatives
 
-        found = alternatives(pose, options.alternatives, seed=options.seed, contact_model=options.contact_model,
-                             objective=options.objective)
+        found = alternatives(pose, options.alternatives, seed=options.seed, optimizer=optimizer(),
+                             contact_model=options.contact_model, objective=options.objective)
         if not found:
             raise NoValidSuggestion("no search found a valid pose near this one", where=task.label)
     else:
-        found = [optimize(pose, method=options.method, contact_model=options.contact_model, seed=options.seed,
-                          paper_settings=settings, objective=options.objective)]
+        found = [optimizer().suggest(pose, method=options.method, contact_model=options.contact_model,
+                                     seed=options.seed, paper_settings=settings, objective=options.objective).pose]
     for out in found:
         out.report["feasibility"] = judged(out.report["physical_after"])
     require_valid(found[0].report, task.label)  # an invalid suggestion fails its row, with the reason

@@ -57,17 +57,21 @@ def distinct(a: Pose, b: Pose) -> bool:
     return bool(np.rad2deg(np.abs(a.joints - b.joints)).max() >= settings()["distinct_deg"])
 
 
-def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None = None, **optimize_args) -> list[Pose]:
+def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None = None, optimizer=None,
+                 **suggest_args) -> list[Pose]:
     """Up to ``k`` distinct valid suggestions for ``pose``, best objective first (fewer when the
-    searches find fewer); each report gains ``alternative`` (its rank, 1 = best), ``start`` (the
-    search it came from) and ``alternatives_seconds`` (all the searches)."""
-    from dessin.optimize.methods import optimize
+    searches find fewer), from ``optimizer`` (a :class:`~dessin.optimize.methods.Optimizer`;
+    default a new one: every search shares its solver); each report gains ``alternative`` (its
+    rank, 1 = best), ``start`` (the search it came from) and ``alternatives_seconds`` (all the
+    searches)."""
+    from dessin.optimize.methods import Optimizer
 
     model = model or default_model()
+    optimizer = optimizer or Optimizer()
     found, seconds = [], 0.0
     for name, start in starts(pose, model, seed):
-        out = optimize(pose, "fast", seed=seed, model=model, warm_start=None if name == "input" else start,
-                       **optimize_args)
+        out = optimizer.suggest(pose, "fast", seed=seed, model=model, warm_start=None if name == "input" else start,
+                                **suggest_args).pose
         seconds += out.report["seconds"]
         if out.report["valid"]:
             out.report["start"] = name
