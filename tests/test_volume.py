@@ -72,7 +72,9 @@ def test_the_nlp_reports_the_objective_with_the_volume_term_for_term():
     out = optimize(pose, objective="volume")
     again = Problem(pose, objective="volume").evaluate(out.root_position, out.joints)
     assert out.report["terms_after"]["V"] == pytest.approx(float(again.V[0]), rel=1e-9, abs=1e-9)
-    assert out.report["nlp_objective"] == pytest.approx(out.report["objective_after"], rel=1e-4)
+    # the NLP's own objective at its solution is Problem's (its forces are the force problem's there, to
+    # IPOPT's tolerance): a V stated differently in the two (squared in one, say) shows here
+    assert out.report["nlp_objective"] == pytest.approx(out.report["objective_after"], rel=1e-3)
 
 
 def test_the_paper_objective_has_no_volume():

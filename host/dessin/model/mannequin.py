@@ -100,22 +100,27 @@ def segment(model: BodyModel, i: int, data: dict | None = None) -> Segment:
 
 
 def _segment(model: BodyModel, i: int, data: dict, res: dict) -> shapes.Mesh:
-    s = segment(model, i, data)
+    return _ovoid(segment(model, i, data), res)
+
+
+def extras(model: BodyModel, data: dict | None = None) -> list[tuple[int, str, Segment]]:
+    """``(body index, name, segment)`` of every extra shape of the drawing file, on both sides."""
+    data = data or drawing_data()
+    out = []
+    for e in data.get("extra", []):
+        for name in sorted({e["body"], sides.other(e["body"])}):
+            i = model.body_index(name)
+            radius = model.radius[i]
+            m = sides.SAGITTAL if name.endswith("_r") else 1.0
+            seg = Segment(np.asarray(e["start_r"]) * radius * m, np.asarray(e["end_r"]) * radius * m,
+                          e.get("radius_scale", 0.2) * radius, e.get("roundness", 2.0), e.get("taper", 1.0),
+                          tuple(e.get("section", (1.0, 1.0, 1.0))))
+            out.append((i, f"{name}:{e['name']}", seg))
+    return out
+
+
+def _ovoid(s: Segment, res: dict) -> shapes.Mesh:
     return shapes.ovoid(s.start, s.end, s.radius, roundness=s.roundness, taper=s.taper, section=s.section, **res)
-
-
-def _extra(model: BodyModel, i: int, spec: dict, mirrored: bool, res: dict) -> shapes.Mesh:
-    radius = model.radius[i]
-    m = sides.SAGITTAL if mirrored else 1.0
-    return shapes.ovoid(
-        np.asarray(spec["start_r"]) * radius * m,
-        np.asarray(spec["end_r"]) * radius * m,
-        spec.get("radius_scale", 0.2) * radius,
-        roundness=spec.get("roundness", 2.0),
-        taper=spec.get("taper", 1.0),
-        section=spec.get("section", (1.0, 1.0, 1.0)),
-        **res,
-    )
 
 
 def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "picture") -> Mannequin:
@@ -149,10 +154,8 @@ def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "pi
         ball = shapes.sphere(at, r, section=spec.get("section", (1.0, 1.0, 1.0)), around=res["around"], along=res["along"] // 2 * 2)
         add(ball, child, BALL, j, f"joint:{jname}")
 
-    for e in data.get("extra", []):
-        for name in {e["body"], sides.other(e["body"])}:
-            i = model.body_index(name)
-            add(_extra(model, i, e, name.endswith("_r"), res), i, EXTRA, -1, f"{name}:{e['name']}")
+    for i, name, seg in extras(model, data):
+        add(_ovoid(seg, res), i, EXTRA, -1, name)
 
     merged, source = shapes.merge(meshes)
     body = np.asarray(bodies)[source]

@@ -24,7 +24,7 @@ import numpy as np
 from dessin.model import sides
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import Frames, forward
-from dessin.model.mannequin import drawing_data, segment
+from dessin.model.mannequin import drawing_data, extras, segment
 from dessin.model.mesh import frame_of, ovoid_radius
 
 ROWS_AT = 1.15  # a section this much broader one way than the other gets two more rows of spheres
@@ -97,9 +97,11 @@ def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
 def fit(model: BodyModel, data: dict | None = None) -> Spheres:
     """The spheres of every body of ``model``, fitted to its mannequin segment."""
     data = data or drawing_data()
+    shapes = [(i, segment(model, i, data)) for i in range(model.n_bodies)]
+    shapes += [(i, seg) for i, _, seg in extras(model, data)]  # the nose, the brows, the toe boxes
     body, centre, radius = [], [], []
-    for i in range(model.n_bodies):
-        c, r = _body_spheres(segment(model, i, data))
+    for i, seg in sorted(shapes, key=lambda s: s[0]):  # grouped by body (the mirror index needs it)
+        c, r = _body_spheres(seg)
         body += [i] * len(c)
         centre += c
         radius += r
