@@ -30,6 +30,13 @@ the SDK's ~34 ms status timeout on a loaded machine.  While it runs, the
 server therefore lowers ``sys.setswitchinterval`` to ``switch_interval_s``
 (0.5 ms; None leaves it alone) and restores it on close.  A client in another
 process (``python -m dxlsim``) is not affected either way.
+
+Time: ``clock`` (default ``time.monotonic``) times the replies: Return Delay
+Time, byte time, the delay fault and the USB latency timer.  With a
+:class:`~dxlsim.clock.ManualClock` they wait for simulated time: until the
+test advances the clock, or, with ``auto=True``, not at all (the clock jumps
+to the time the server waits for).  The parser's gap timer and the guard
+against a full pty stay on wall time: they are about the real pty.
 """
 
 from __future__ import annotations
@@ -48,6 +55,7 @@ import tty
 from pathlib import Path
 
 from dxlsim import packet as P
+from dxlsim.clock import ManualClock
 from dxlsim.usb_serial import LatencyBuffer
 
 
@@ -61,8 +69,10 @@ _SPEEDS = {getattr(termios, n): int(n[1:]) for n in dir(termios) if n.startswith
 class PtyServer:
     def __init__(self, bus, *, link: str | os.PathLike | None = None, byte_time: bool = False,
                  baud: int = 1_000_000, enforce_baud: bool = False, gap_timeout_s: float = 0.02,
-                 switch_interval_s: float | None = 0.0005, usb_latency_s: float = 0.0):
+                 switch_interval_s: float | None = 0.0005, usb_latency_s: float = 0.0, clock=None):
         self.bus = bus
+        self.clock = clock or time.monotonic
+        self._manual = isinstance(clock, ManualClock)
         self.usb_latency_s = usb_latency_s
         self.usb: LatencyBuffer | None = None
         self.switch_interval_s = switch_interval_s
@@ -98,8 +108,12 @@ class PtyServer:
             self._link_lock.write(f"{os.getpid()} {self.port}\n")
             self._link_lock.flush()
         self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
+        if self._manual:
+            self.clock.subscribe(self._wake)
         if self.usb_latency_s > 0:
-            self.usb = LatencyBuffer(self.usb_latency_s, time.monotonic())
+            self.usb = LatencyBuffer(self.usb_latency_s, self.clock())
         if self.switch_interval_s is not None and sys.getswitchinterval() > self.switch_interval_s:
             self._saved_interval = sys.getswitchinterval()
             sys.setswitchinterval(self.switch_interval_s)
@@ -111,7 +125,9 @@ class PtyServer:
         if self._thread is None:
             return
         self._stop = True
-        os.write(self._wake_w, b"x")
+        if self._manual:
+            self.clock.unsubscribe(self._wake)
+        self._wake()
         self._thread.join(timeout=2.0)
         self._thread = None
         for fd in (self._master, self._slave, self._wake_r, self._wake_w):
@@ -182,16 +198,15 @@ class PtyServer:
         poller.register(self._wake_r, select.POLLIN)
         try:
             while not self._stop:
-                deadlines = [d for d in (self.parser.deadline(), self._usb_deadline()) if d is not None]
-                # whole milliseconds, rounded up: never wake before a deadline
-                timeout = math.ceil(max(0.0, min(deadlines) - time.monotonic()) * 1000) if deadlines else None
-                events = poller.poll(timeout)
+                events = poller.poll(self._poll_timeout_ms())
                 if self._stop:
                     return
-                now = time.monotonic()  # the parser's gap timer runs on wall time, whatever bus.clock is
-                self._usb_flush(now)
+                if any(fd == self._wake_r for fd, _ in events):
+                    self._drain_wake()
+                self._usb_flush(self.clock())
                 if not events:
-                    self._handle(self.parser.expire(now))
+                    if not self._auto_advance():
+                        self._handle(self.parser.expire(time.monotonic()))
                     continue
                 try:
                     data = os.read(self._master, 65536)
@@ -203,7 +218,7 @@ class PtyServer:
                 if self.bus.faults.corrupt_rx:
                     with self.bus.lock:
                         data = self.bus.faults.corrupt(data, self.bus.faults.corrupt_rx)
-                self._handle(self.parser.feed(data, now))
+                self._handle(self.parser.feed(data, time.monotonic()))
         except BaseException as e:  # keep the reason for the embedding to see
             self.error = e
             raise
@@ -216,7 +231,7 @@ class PtyServer:
             if frame.is_status:
                 continue  # our own kind of packet echoed back: not an instruction
             self.packets += 1
-            t_end = time.monotonic()
+            t_end = self.clock()
             try:
                 replies = self.bus.process(frame, baud=self.client_baud() if self.enforce_baud else None)
             except Exception as e:  # a model bug must not kill the bus: the packet goes unanswered
@@ -251,14 +266,59 @@ class PtyServer:
             self._write(pending)
 
     def _wait_until(self, t: float) -> None:
-        """Sleep until ``t``, meanwhile delivering what the USB chip's timer releases."""
-        while True:
-            now = time.monotonic()
+        """Wait until ``t`` on the server's clock, meanwhile delivering what the USB chip's timer releases."""
+        while not self._stop:
+            now = self.clock()
             self._usb_flush(now)
             if now >= t:
                 return
             usb = self._usb_deadline()
-            time.sleep(min(t, usb if usb is not None else t) - now)
+            until = min(t, usb) if usb is not None else t
+            if not self._manual:
+                time.sleep(until - now)
+            elif self.clock.auto:
+                self.clock.advance_to(until)
+            else:
+                select.select([self._wake_r], [], [])  # until the test advances the clock (or close)
+                self._drain_wake()
+
+    def _poll_timeout_ms(self) -> int | None:
+        """Milliseconds to the next deadline, rounded up (never wake before one); None: no deadline.
+
+        The parser's gap runs on wall time; the USB timer on the server's clock, whose
+        advance wakes the server itself when it is manual (at once when it is auto)."""
+        waits = []
+        gap = self.parser.deadline()
+        if gap is not None:
+            waits.append(gap - time.monotonic())
+        usb = self._usb_deadline()
+        if usb is not None and not self._manual:
+            waits.append(usb - self.clock())
+        elif usb is not None and self.clock.auto:
+            waits.append(0.0)
+        return math.ceil(max(0.0, min(waits)) * 1000) if waits else None
+
+    def _auto_advance(self) -> bool:
+        """Nothing came in and an auto clock waits only for the USB timer: jump there and deliver."""
+        usb = self._usb_deadline()
+        if usb is None or not self._manual or not self.clock.auto:
+            return False
+        self.clock.advance_to(usb)
+        self._usb_flush(self.clock())
+        return True
+
+    def _wake(self) -> None:
+        try:
+            os.write(self._wake_w, b"x")
+        except BlockingIOError:
+            pass  # the pipe is full: a wake-up is already pending
+
+    def _drain_wake(self) -> None:
+        try:
+            while os.read(self._wake_r, 4096):
+                pass
+        except BlockingIOError:
+            pass
 
     def _usb_deadline(self) -> float | None:
         return self.usb.deadline() if self.usb is not None else None
@@ -274,7 +334,7 @@ class PtyServer:
         if self.usb is None:
             self._write_now(data)
             return
-        for packet in self.usb.put(data, time.monotonic()):
+        for packet in self.usb.put(data, self.clock()):
             self._write_now(packet)
 
     def _write_now(self, data: bytes) -> None:

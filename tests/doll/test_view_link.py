@@ -1,11 +1,17 @@
 """The live view's doll link over the simulator: latest pose without waiting, send, close torque-off."""
 
-import time
-
 import numpy as np
 
 from dessin.model.pose import load_pose
 from dessin.doll.live_link import connect_sim
+from waiting import wait_for
+
+
+def fresh_reads(link) -> None:
+    """Until the reader has read the doll twice more: the second read started after the first was
+    placed, so the latest pose is no older than this call."""
+    seen = link.sim.server.packets
+    wait_for(lambda: link.sim.server.packets >= seen + 2, "the reader reads the doll")
 
 
 def test_view_link_reads_sends_and_releases():
@@ -13,17 +19,17 @@ def test_view_link_reads_sends_and_releases():
     try:
         sim = link.sim
         sim.pose(load_pose("pose6").joints)
-        time.sleep(0.2)
-        t = time.perf_counter()
-        pose = link.read_pose()
-        assert time.perf_counter() - t < 0.005  # never waits for the bus
+        fresh_reads(link)
+        with link.lock:  # no transaction can run now: the reader and the mover wait for this lock
+            packets = sim.server.packets
+            pose = link.read_pose()
+            assert sim.server.packets == packets  # the latest pose, never a read of the bus
         knee = link.doll.model.joint_index("knee_l")
         assert np.allclose(pose.joints[knee], sim.joints()[knee], atol=np.deg2rad(0.5))
         target = load_pose("pose3")
         link.send(target)
-        time.sleep(0.05)
         assert link.wait_idle(30) and link.error is None
-        time.sleep(0.1)
+        fresh_reads(link)
         j = link.doll.model.joint_index("elbow_r")
         assert np.rad2deg(np.abs(link.read_pose().joints[j] - target.joints[j])).max() < 2.0
         assert all(sim.servo(i).torque_on for i in link.doll.ids)

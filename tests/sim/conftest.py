@@ -9,20 +9,8 @@ import pytest
 from dynamixel_sdk import PacketHandler, PortHandler
 
 from dxlsim import Bus, PtyServer
+from dxlsim.clock import ManualClock
 from sdk_timing import prompt_sdk_threads
-
-
-class ManualClock:
-    """A bus clock that moves only when a test says so (motion without waiting)."""
-
-    def __init__(self, t: float = 100.0):
-        self.t = t
-
-    def __call__(self) -> float:
-        return self.t
-
-    def advance(self, seconds: float) -> None:
-        self.t += seconds
 
 
 @dataclass
@@ -46,18 +34,20 @@ def prompt_threads():
 
 @pytest.fixture
 def make_sim():
-    """make_sim(servos=[(id, model)], rdt=0, clock=None, seed=0, board=None) -> Sim on a pty."""
+    """make_sim(servos=[(id, model)], rdt=0, clock=None, seed=0, board=None, server_clock=None) -> Sim on a pty.
+
+    ``clock`` times the servos' motion, ``server_clock`` the replies (dxlsim.clock)."""
     opened = []
 
     def make(servos=((1, "XL330-M288"),), *, rdt: int = 0, clock=None, seed: int = 0, board=None,
-             byte_time: bool = False) -> Sim:
+             byte_time: bool = False, server_clock=None) -> Sim:
         kw = {"seed": seed}
         if clock is not None:
             kw["clock"] = clock
         bus = Bus.from_models(servos, board=board, **kw)
         for s in bus.servos:
             s.mem.set("Return Delay Time", rdt)
-        server = PtyServer(bus, byte_time=byte_time).start()
+        server = PtyServer(bus, byte_time=byte_time, clock=server_clock).start()
         port = PortHandler(server.port)
         assert port.openPort()
         opened.append((server, port))
@@ -79,6 +69,7 @@ def sim(make_sim) -> Sim:
 
 @pytest.fixture
 def clock() -> ManualClock:
+    """A clock the test advances (motion without waiting)."""
     return ManualClock()
 
 

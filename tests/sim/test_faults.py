@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-import time
+import select
 
 import pytest
 from dynamixel_sdk import COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncRead, port_handler
+
+from dxlsim.clock import ManualClock
 
 XL330 = "XL330-M288"
 
@@ -18,6 +20,7 @@ def quick_timeouts():
     yield
     port_handler.LATENCY_TIMER = saved
 PRESENT, GOAL, LED = 132, 116, 65
+HANG_GUARD_S = 30.0
 
 
 def read_with_retries(sim, dxl_id, address=PRESENT, tries=30):
@@ -75,44 +78,55 @@ def test_corrupted_instructions_never_change_state(make_sim):
     assert failures > 0
 
 
+def wait_readable(port) -> None:
+    """Until the bytes the server wrote reach the host's side of the pty (the kernel passes them on
+    asynchronously); the limit only turns a hang into a failure, the bytes are due at once."""
+    assert select.select([port.ser.fileno()], [], [], HANG_GUARD_S)[0], "the server wrote nothing"
+
+
 def test_a_late_reply_is_flushed_not_taken_for_the_next_one(make_sim):
-    sim = bus_of(make_sim, n=2)
-    sim.bus.fault("delay", 0.3)  # beyond the SDK read timeout (~200 ms with the fixtures' latency)
+    clock = ManualClock()
+    sim = bus_of(make_sim, n=2, server_clock=clock)
+    sim.bus.fault("delay", 0.3)
+    # the simulated time does not move while the SDK waits: the reply is still held when it gives up
     assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT
-    time.sleep(0.2)  # the late status has now arrived
-    assert sim.port.getBytesAvailable() > 0
+    assert sim.port.getBytesAvailable() == 0
+    clock.advance(0.3)  # the late status now arrives
+    wait_readable(sim.port)
     sim.bus.fault("clear")
     sim.servo(1).set_present_ticks(1234)
     assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT) == (1234, COMM_SUCCESS, 0)  # txPacket flushed it
 
 
-@pytest.mark.usefixtures("quick_timeouts")
 def test_a_late_reply_arrives_during_the_next_transaction(make_sim):
     """What a careless host meets: the late status lands after it gave up and sent its next request."""
-    sim = bus_of(make_sim, n=1)
-    sim.bus.fault("delay", 0.05)  # the SDK gives up after ~34 ms; the reply comes at 50 ms
-    t0 = time.perf_counter()
-    assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT
-    assert time.perf_counter() - t0 < 0.05 and sim.port.getBytesAvailable() == 0  # nothing yet to flush
+    clock = ManualClock()
+    sim = bus_of(make_sim, n=1, server_clock=clock)
+    sim.bus.fault("delay", 0.05)
+    assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT  # gave up before the 50 ms
+    assert sim.port.getBytesAvailable() == 0  # nothing yet to flush
     sim.servo(1).set_present_ticks(1500)  # the doll moved meanwhile
-    value, result, _ = sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)  # txPacket's flush found nothing
+    assert sim.ph.read4ByteTx(sim.port, 1, PRESENT) == COMM_SUCCESS  # txPacket's flush finds nothing
+    clock.advance(0.05)  # the first reply is due while the host waits for the second
+    value, result, _ = sim.ph.read4ByteRx(sim.port, 1)
     assert (value, result) == (1001, COMM_SUCCESS)  # the first request's late answer, taken as this one's
-    time.sleep(0.1)
-    assert sim.port.getBytesAvailable() > 0  # and this request's own answer follows
+    clock.advance(0.05)
+    sim.port.setPacketTimeout(4 + 11)  # the SDK's own timeout for a 4-byte read, from now
+    assert sim.ph.read4ByteRx(sim.port, 1)[:2] == (1500, COMM_SUCCESS)  # and this request's own answer follows
 
 
 def test_late_replies_in_one_sync_read_do_not_add_up(make_sim):
-    """Every reply 50 ms late: the read ends ~50 ms late, not 4 x 50 (the others wait behind, not after)."""
-    sim = bus_of(make_sim, n=4)
+    """Every reply 50 ms late: the read ends 50 ms late, not 4 x 50 (the others wait behind, not after)."""
+    clock = ManualClock(auto=True)  # simulated time jumps to each reply's time: the elapsed time is exact
+    sim = bus_of(make_sim, n=4, server_clock=clock)
     read = GroupSyncRead(sim.port, sim.ph, PRESENT, 4)
     for i in (1, 2, 3, 4):
         read.addParam(i)
     sim.bus.fault("delay", 0.05)
-    t0 = time.perf_counter()
-    assert read.txRxPacket() == COMM_SUCCESS  # the fixtures' SDK waits ~200 ms a reply
-    elapsed = time.perf_counter() - t0
+    t0 = clock()
+    assert read.txRxPacket() == COMM_SUCCESS
     assert [read.getData(i, PRESENT, 4) for i in (1, 2, 3, 4)] == [1001, 1002, 1003, 1004]
-    assert 0.05 <= elapsed < 0.15
+    assert clock() - t0 == pytest.approx(0.05, abs=1e-9)
 
 
 def test_a_missing_servo_is_silent_and_breaks_a_sync_read(make_sim):

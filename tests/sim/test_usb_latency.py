@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
 
 from dxlsim import Bus, PtyServer
+from dxlsim.clock import ManualClock
 from dxlsim.usb_serial import LatencyBuffer
 
 
@@ -23,25 +22,28 @@ def test_the_chip_holds_bytes_until_its_timer_runs_out_or_a_packet_is_full():
     assert chip.due(0.057) == b"z" * 7
 
 
-def _ping_times(latency_s: float, n: int = 12) -> list[float]:
+def _ping_times(latency_s: float, idle_s: float = 0.0, n: int = 12) -> list[float]:
+    """Simulated seconds each ping takes (an auto clock: no wall time is measured), ``idle_s`` between pings."""
+    clock = ManualClock(auto=True)
     bus = Bus.from_models([(1, "XL330-M288")], eeprom={"Return Delay Time": 0})
-    with PtyServer(bus, usb_latency_s=latency_s) as server:
+    with PtyServer(bus, usb_latency_s=latency_s, clock=clock) as server:
         port, ph = PortHandler(server.port), PacketHandler(2.0)
         assert port.openPort()
         try:
             times = []
             for _ in range(n):
-                t0 = time.perf_counter()
+                clock.advance(idle_s)
+                t0 = clock()
                 assert ph.ping(port, 1)[1] == COMM_SUCCESS
-                times.append(time.perf_counter() - t0)
+                times.append(clock() - t0)
             return times
         finally:
             port.closePort()
 
 
 def test_a_request_reply_loop_runs_at_one_exchange_per_timer_period():
-    fast, slow = _ping_times(0.0), _ping_times(0.016)
-    slow.sort()
-    assert sorted(fast)[len(fast) // 2] < 0.005
+    assert _ping_times(0.0) == [0.0] * 12  # no chip: the reply is there at once
     # back-to-back pings: each reply waits for the next expiry of a timer that restarted at the last send
-    assert 0.012 < slow[len(slow) // 2] < 0.030
+    assert _ping_times(0.016) == pytest.approx([0.016] * 12, abs=1e-9)
+    # a host idle 5 ms between pings meets a timer already running: 11 ms to the next expiry
+    assert _ping_times(0.016, idle_s=0.005) == pytest.approx([0.011] * 12, abs=1e-9)
