@@ -6,7 +6,7 @@ import sys
 from dataclasses import dataclass
 
 import pytest
-from dynamixel_sdk import PacketHandler, PortHandler
+from dynamixel_sdk import COMM_SUCCESS, PacketHandler, PortHandler
 
 from dxlsim import Bus, PtyServer
 from dxlsim.clock import ManualClock
@@ -22,6 +22,11 @@ class Sim:
 
     def servo(self, dxl_id: int):
         return self.bus.servo(dxl_id)
+
+    def served(self) -> None:
+        """Once this returns, the server has served every packet sent before it: a ping's reply
+        comes only after them (the bus is first in, first out). Nothing is timed."""
+        assert self.ph.ping(self.port, self.bus.servos[0].id)[1] == COMM_SUCCESS
 
 
 @pytest.fixture(autouse=True)

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 from dynamixel_sdk import (COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupBulkRead, GroupBulkWrite, GroupSyncRead,
                            GroupSyncWrite, port_handler)
 
 from dxlsim import packet as P
+from dxlsim.clock import ManualClock
 from dxlsim.crc import crc16
+from waiting import wait_for
 
 XL330, XL430 = "XL330-M288", "XL430-W250"
 ADDR_ID, ADDR_BAUD, ADDR_RDT, ADDR_MODE, ADDR_OFFSET = 7, 8, 9, 11, 20
@@ -135,7 +135,7 @@ def test_unknown_instruction_is_an_instruction_error(sim):
 
 def test_broadcast_write_applies_to_all_without_reply(sim):
     assert sim.ph.write1ByteTxRx(sim.port, P.BROADCAST_ID, ADDR_LED, 1)[0] == COMM_SUCCESS
-    time.sleep(0.02)
+    sim.served()
     assert sim.port.getBytesAvailable() == 0
     assert [sim.ph.read1ByteTxRx(sim.port, i, ADDR_LED)[0] for i in (1, 2, 3, 4)] == [1, 1, 1, 1]
 
@@ -171,7 +171,7 @@ def test_broadcast_action_and_action_without_reg_write(sim):
     for i in (1, 2):
         ph.regWriteTxRx(port, i, ADDR_LED, 1, [1])
     assert ph.action(port, P.BROADCAST_ID) == COMM_SUCCESS
-    time.sleep(0.02)
+    sim.served()
     assert port.getBytesAvailable() == 0  # broadcast: no replies
     assert [ph.read1ByteTxRx(port, i, ADDR_LED)[0] for i in (1, 2, 3)] == [1, 1, 0]
     ph.action(port, 3)
@@ -207,10 +207,10 @@ def test_factory_reset_options(sim, option, expect_id, expect_baud):
 def test_broadcast_factory_reset_all_is_refused(sim):
     _configure(sim, 1)
     assert sim.ph.factoryReset(sim.port, P.BROADCAST_ID, 0xFF)[0] == COMM_SUCCESS
-    time.sleep(0.02)
+    sim.served()
     assert sim.bus.servos[0].id == 7  # unchanged: resetting every ID to 1 at once would collide
     sim.ph.factoryReset(sim.port, P.BROADCAST_ID, 0x01)
-    time.sleep(0.02)
+    sim.served()
     assert sim.bus.servos[0].id == 7 and sim.bus.servos[0].mode == 3
 
 
@@ -252,7 +252,7 @@ def test_sync_read_and_sync_write_of_26_servos(make_sim, clock):
     for i in range(1, 27):
         goals.addParam(i, list((1000 + 100 * i).to_bytes(4, "little")))
     assert goals.txPacket() == COMM_SUCCESS
-    time.sleep(0.01)
+    sim.served()
     clock.advance(5.0)
     read = GroupSyncRead(port, ph, ADDR_PRESENT, 4)
     for i in range(1, 27):
@@ -269,7 +269,7 @@ def test_sync_read_replies_in_the_order_of_the_id_list(make_sim):
         sim.servo(i).set_present_ticks(100 * i)
     sim.port.clearPort()
     sim.port.writePort(P.encode(P.BROADCAST_ID, P.SYNC_READ, bytes([ADDR_PRESENT, 0, 4, 0, 3, 1, 2])))
-    time.sleep(0.05)
+    wait_for(lambda: sim.port.getBytesAvailable() >= 3 * 15, "three 15-byte statuses")
     frames = P.StreamParser().feed(sim.port.readPort(1000))
     assert [(f.id, int.from_bytes(f.data, "little")) for f in frames] == [(3, 300), (1, 100), (2, 200)]
 
@@ -295,7 +295,7 @@ def test_bulk_read_bulk_write_and_fast_bulk_read(sim, clock):
     assert bw.addParam(1, ADDR_LED, 1, [1])
     assert bw.addParam(4, ADDR_OFFSET, 4, list(u32(-50).to_bytes(4, "little")))
     assert bw.txPacket() == COMM_SUCCESS
-    time.sleep(0.01)
+    sim.served()
     br = GroupBulkRead(port, ph)
     assert br.addParam(1, ADDR_LED, 1)
     assert br.addParam(4, ADDR_PRESENT, 4)
@@ -313,7 +313,7 @@ def test_sync_and_bulk_writes_skip_unlisted_and_erroneous_servos(sim):
     w.addParam(1, [2])  # out of range: silently refused (sync write has no status)
     w.addParam(2, [4])
     assert w.txPacket() == COMM_SUCCESS
-    time.sleep(0.01)
+    sim.served()
     assert [sim.servo(i).mode for i in (1, 2, 3)] == [3, 4, 3]
     # Bulk write: each listed servo its own item; an erroneous group is refused alone.
     offsets = [sim.servo(i).mem.get("Homing Offset") for i in (1, 2, 3)]
@@ -321,7 +321,7 @@ def test_sync_and_bulk_writes_skip_unlisted_and_erroneous_servos(sim):
     assert bw.addParam(1, ADDR_MODE, 1, [2])  # out of range again
     assert bw.addParam(3, ADDR_OFFSET, 4, list(u32(-70).to_bytes(4, "little")))
     assert bw.txPacket() == COMM_SUCCESS
-    time.sleep(0.01)
+    sim.served()
     assert [sim.servo(i).mode for i in (1, 2, 3)] == [3, 4, 3]
     assert [sim.servo(i).mem.get("Homing Offset") for i in (1, 2, 3)] == [offsets[0], offsets[1], -70]
 
@@ -353,23 +353,19 @@ def test_status_return_level_1_answers_ping_and_reads(sim):
 
 def test_return_delay_time_orders_and_delays_replies(make_sim):
     """Each status waits its device's Return Delay Time, in the order of the ID list (3, 1, 2: the
-    SDK reads the replies in that order and fails otherwise). Load only lengthens an exchange, so the
-    fastest of many is a fair lower bound; the same exchange with RDT 0 is faster than the delays
-    alone, so the bound is not met by the pty's own slowness."""
-    def fastest(rdt: int, n: int) -> float:
-        sim = make_sim([(1, XL330), (2, XL330), (3, XL330)], rdt=rdt)
+    SDK reads the replies in that order and fails otherwise), on simulated time: exact."""
+    def exchange_s(rdt: int) -> float:
+        clock = ManualClock(auto=True)
+        sim = make_sim([(1, XL330), (2, XL330), (3, XL330)], rdt=rdt, server_clock=clock)
         read = GroupSyncRead(sim.port, sim.ph, ADDR_PRESENT, 4)
         for i in (3, 1, 2):
             read.addParam(i)
-        best = float("inf")
-        for _ in range(n):
-            t = time.perf_counter()
-            assert read.txRxPacket() == COMM_SUCCESS
-            best = min(best, time.perf_counter() - t)
-        return best
+        t0 = clock()
+        assert read.txRxPacket() == COMM_SUCCESS
+        return clock() - t0
 
-    assert fastest(250, 10) >= 3 * 500e-6  # 250 x 2 us each, the factory default
-    assert fastest(0, 50) < 3 * 500e-6
+    assert exchange_s(250) == pytest.approx(3 * 500e-6, abs=1e-12)  # 250 x 2 us each, the factory default
+    assert exchange_s(0) == 0.0
 
 
 # ------------------------------------------------- hardware error/alert
@@ -390,14 +386,16 @@ def test_alert_bit_and_shutdown_held_until_reboot(sim):
 
 
 def test_byte_time_paces_replies_at_the_baud_rate(make_sim):
-    sim = make_sim([(i, XL330) for i in range(1, 11)], byte_time=True)
+    clock = ManualClock(auto=True)
+    sim = make_sim([(i, XL330) for i in range(1, 11)], byte_time=True, server_clock=clock)
     assert sim.port.setBaudRate(115200)  # the client's baud on the slave side is accepted
     read = GroupSyncRead(sim.port, sim.ph, ADDR_PRESENT, 4)
     for i in range(1, 11):
         read.addParam(i)
-    t = time.perf_counter()
+    t0 = clock()
     assert read.txRxPacket() == COMM_SUCCESS
-    assert time.perf_counter() - t >= 10 * 15 * 10 / 115200  # ten 15-byte statuses at 115200 baud
+    request = 14 + 10  # a Sync Read's header, start and length, CRC, and one byte per ID
+    assert clock() - t0 == pytest.approx((request + 10 * 15) * 10 / 115200)  # then ten 15-byte statuses
 
 
 def test_enforced_baud_rates_as_a_scan_meets_them(make_sim):
@@ -419,9 +417,7 @@ def test_clients_may_reopen_the_port_and_stop_reading(make_sim):
     sim = make_sim([(1, XL330)])
     for _ in range(600):  # 90 kB of statuses nobody reads: more than the pty holds
         sim.port.writePort(P.encode(1, P.READ, bytes([0, 0, 140, 0])))
-    deadline = time.monotonic() + 5
-    while sim.server.packets < 600 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_for(lambda: sim.server.packets == 600, "the server serves every request")
     assert sim.server.packets == 600 and sim.server.dropped_bytes > 0  # it flushed instead of blocking
     sim.port.closePort()
     assert sim.port.openPort()  # a new client flushes what is left
@@ -482,9 +478,9 @@ def test_the_sdk_fast_bulk_read_misreads_when_a_parameter_byte_equals_an_id(sim)
 def test_broadcast_reg_write_then_one_action(sim):
     ph, port = sim.ph, sim.port
     assert ph.regWriteTxOnly(port, P.BROADCAST_ID, ADDR_LED, 1, [1]) == COMM_SUCCESS
-    time.sleep(0.02)
+    sim.served()
     assert [sim.servo(i).mem.get("Registered Instruction") for i in (1, 2, 3, 4)] == [1, 1, 1, 1]
     assert [sim.servo(i).mem.get("LED") for i in (1, 2, 3, 4)] == [0, 0, 0, 0]
     assert ph.action(port, P.BROADCAST_ID) == COMM_SUCCESS
-    time.sleep(0.02)
+    sim.served()
     assert [sim.servo(i).mem.get("LED") for i in (1, 2, 3, 4)] == [1, 1, 1, 1]
