@@ -3,7 +3,6 @@
 import json
 import os
 import signal
-import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ from dessin.model.pose import load_pose
 from dessin.doll.simulated import SimDoll
 
 from procs import Sim, history_path, run_process
+from waiting import wait_for
 
 DOLL = load_doll()
 DATA = Path(__file__).parent / "data"
@@ -77,19 +77,15 @@ def test_ctrl_c_mid_move_leaves_torque_off(tmp_path, sim):
     p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--scene", "pose5")
     err.wait_for("press the button")
     sim.send("press")
-    end = time.monotonic() + 60
-    while not any(s.get("torque") for s in sim.send("state")["servos"]):  # torque on: held, about to move
-        assert time.monotonic() < end
-        time.sleep(0.01)
+    wait_for(lambda: any(s.get("torque") for s in sim.send("state")["servos"]),  # held, about to move
+             "torque on after the press")
     p.send_signal(signal.SIGINT)
     assert p.wait(timeout=60) == 130
     # The run's last act is the torque-off Sync Write (no reply); the simulator answers `state`
     # on its control thread, which on a loaded machine can run before the pty thread has read
     # those bytes: wait for torque off (it must come, from bytes already sent), not a moment.
-    end = time.monotonic() + 10
-    while any(s["torque"] for s in sim.send("state")["servos"] if s["id"] in DOLL.ids):
-        assert time.monotonic() < end, "torque still on 10 s after the run exited"
-        time.sleep(0.05)
+    wait_for(lambda: not any(s["torque"] for s in sim.send("state")["servos"] if s["id"] in DOLL.ids),
+             "torque off after the run exited")
     assert "Traceback" not in err.rest()
 
 

@@ -18,15 +18,13 @@ from dessin.doll.description import load_doll
 from dessin.model.pose import Pose
 
 from procs import history_path, read_history, run_process
+from waiting import wait_for
 
 DOLL = load_doll()
 
 
-def _waitread_history(tmp_path, n, timeout=120):
-    end = time.monotonic() + timeout
-    while len(read_history(tmp_path)) < n:
-        assert time.monotonic() < end, "history did not grow"
-        time.sleep(0.02)
+def _waitread_history(tmp_path, n):
+    wait_for(lambda: len(read_history(tmp_path)) >= n, "the history grows")
 
 
 def _torque_all_off(sim):
