@@ -28,7 +28,7 @@ Modules (one concept each):
 
 - :mod:`dxlsim.crc` CRC-16 (0x8005); :mod:`dxlsim.packet` packets, stuffing,
   the resynchronising :class:`~dxlsim.packet.StreamParser`;
-- :mod:`dxlsim.control_table` models' tables loaded from ``dxlsim/data/*.toml``;
+- :mod:`dxlsim.control_table` models' tables, from the servo models' table the host reads too (``dessin/data/dynamixel.toml``);
 - :mod:`dxlsim.motion` velocity- and time-based profiles;
 - :mod:`dxlsim.servo` :class:`Servo`: state, instructions, motion, load, stall, shutdown;
 - :mod:`dxlsim.device` the protocol of raw devices (the button board);

@@ -39,7 +39,6 @@ from dxlsim.device import Device
 FIRMWARE = Path(__file__).parent / "firmware"
 LIBRARY_NAME = "libbuttonboard.so"
 
-MODEL_NUMBER = 5100
 ADDR_ID, ADDR_BAUD, ADDR_RETURN_DELAY = 7, 8, 9
 ADDR_LED_MODE, ADDR_STATUS_RETURN_LEVEL, ADDR_DEBOUNCE_MS = 65, 68, 80
 ADDR_PRESS_COUNT, ADDR_BUTTON_STATE = 132, 134
@@ -167,7 +166,6 @@ class ButtonBoard(Device):
     """
 
     model = "button-board"
-    model_number = MODEL_NUMBER
 
     def __init__(self, dxl_id: int | None = None, *, eeprom: bytes | None = None, now_s: float = 0.0):
         self._lib = load_library()
@@ -237,6 +235,11 @@ class ButtonBoard(Device):
 
     def _u8(self, addr: int) -> int:
         return self._lib.vb_table_byte(self._vb, addr)
+
+    @property
+    def model_number(self) -> int:
+        """What the firmware answers (board.h; tests/firmware checks it against the servo models' table)."""
+        return int.from_bytes(self.read_table(0, 2), "little")
 
     @property
     def id(self) -> int:

@@ -1,7 +1,10 @@
-"""Control tables as data: one TOML file per servo model in ``dxlsim/data/``.
+"""Control tables as data: the servo models' table the host reads too (``dessin/data/dynamixel.toml``).
 
+The facts of a servo model live in one file, read through
+:func:`dessin.doll.servo_models.table` (which honours ``$DESSIN_SERVO_MODELS``).
 A :class:`ControlTable` is the definition of a model's table (items with
-address, size, area, access, default and range); :class:`Memory` is one servo's
+address, size, area, access, default and range; the area is EEPROM below the
+model's ``ram_start``, Model Number's default is its ``number``); :class:`Memory` is one servo's
 bytes of that table.  Multi-byte items are little-endian; signed items are two's
 complement.  Addresses that no item covers read as 0 and refuse writes.
 
@@ -16,15 +19,12 @@ nothing.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
 
+from dessin.doll import servo_models
 from dxlsim import packet as P
 
-# Model name -> data file, and model number -> model name.
-MODEL_FILES = {"XL330-M288": "xl330_m288.toml", "XL430-W250": "xl430_w250.toml"}
 TORQUE_ENABLE_ADDRESS = 64
 
 
@@ -66,11 +66,13 @@ class Item:
 class ControlTable:
     """One model's table: items by name and by address, defaults, physics constants."""
 
-    def __init__(self, spec: dict):
-        self.model: str = spec["model"]
-        self.model_number: int = spec["model_number"]
+    def __init__(self, model: str, spec: dict, baud_codes: dict):
+        self.model = model
+        self.model_number: int = spec["number"]
+        self.ticks_per_turn: int = spec["ticks_per_turn"]
+        self.current_unit_ma: float | None = spec.get("current_unit_ma")  # None: no current control
         self.physics: dict = spec.get("physics", {})
-        items = [Item(**{k: (tuple(v) if k == "values" else v) for k, v in d.items()}) for d in spec["items"]]
+        items = [_item(d, spec) for d in spec["items"]]
         ind = spec.get("indirect")
         # (first Indirect Address, first Indirect Data, count): Indirect Data k reads and writes
         # the byte at the address held in Indirect Address k (any item from 64 up).
@@ -91,18 +93,13 @@ class ControlTable:
                 if self._owner[a] is not None:
                     raise ValueError(f"{self.model}: {item.name} overlaps {self._owner[a].name}")
                 self._owner[a] = item
-        self.baud_codes = {int(k): v for k, v in self.physics.get("baud_codes", {}).items()}
+        baud = self.by_name["Baud Rate"]
+        self.baud_codes = {int(k): v for k, v in baud_codes.items() if baud.check_range(int(k))}
 
     @classmethod
-    @cache
     def load(cls, model: str) -> "ControlTable":
-        """The table of ``model`` ("XL330-M288" or "XL430-W250") from its data file."""
-        try:
-            name = MODEL_FILES[model]
-        except KeyError:
-            raise ValueError(f"unknown servo model {model!r}; known: {', '.join(MODEL_FILES)}") from None
-        text = resources.files("dxlsim").joinpath("data", name).read_bytes()
-        return cls(tomllib.loads(text.decode()))
+        """The table of a servo model ("XL330-M288", "XL430-W250", ...) from the servo models' table."""
+        return _load(model, servo_models.source())
 
     def __contains__(self, name: str) -> bool:
         return name in self.by_name
@@ -139,6 +136,24 @@ class ControlTable:
             covered.append(item)
             a += item.size
         return 0, covered
+
+
+def _item(d: dict, spec: dict) -> Item:
+    fields = {k: (tuple(v) if k == "values" else v) for k, v in d.items()}
+    fields["area"] = "EEPROM" if d["address"] < spec["ram_start"] else "RAM"
+    if d["name"] == "Model Number":
+        fields["default"] = spec["number"]
+    return Item(**fields)
+
+
+@cache
+def _load(model: str, source: str | None) -> ControlTable:
+    """One table per model and file (``source``: which servo models' file)."""
+    servos = servo_models.servo_names()
+    if model not in servos:
+        raise ValueError(f"unknown servo model {model!r}; known: {', '.join(servos)}")
+    table = servo_models.table()
+    return ControlTable(model, table["model"][model], table["protocol"]["baud_codes"])
 
 
 class Memory:

@@ -6,9 +6,10 @@ describes it: each ``[[servo]]`` turns one joint about one joint-frame axis
 outwards (``order``; the joint's rotation is the product of their rotations,
 first servo leftmost), and ``direction`` (+1/-1) with ``zero_ticks`` relates
 Present Position to the servo's angle: ``angle = direction * (ticks -
-zero_ticks) * 2 pi / 4096``.  ``limits_deg`` is where the joint stops (a
+zero_ticks) * 2 pi / ticks_per_turn`` (the servo model's, from the servo
+models' table).  ``limits_deg`` is where the joint stops (a
 servo without it has no stop the simulator knows of).  Defaults as the format
-gives them: order 1, direction 1, zero_ticks 2048.
+gives them: order 1, direction 1, zero_ticks half a turn.
 
 This module is the simulator's own reading of that contract, written apart
 from the host's (scipy's rotations, a numerical nearest fit), so a test that
@@ -29,8 +30,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-TICKS_PER_TURN = 4096
-RAD_PER_TICK = 2 * math.pi / TICKS_PER_TURN
+from dessin.doll import servo_models
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,11 @@ class ServoMount:
     direction: int
     zero_ticks: int
     limits_rad: tuple[float, float]
+    ticks_per_turn: int
+
+    @property
+    def rad_per_tick(self) -> float:
+        return 2 * math.pi / self.ticks_per_turn
 
 
 class DollMechanics:
@@ -60,10 +65,11 @@ class DollMechanics:
         path = Path(path)
         try:
             spec = tomllib.loads(path.read_text())
+            turns = [servo_models.model(str(s["model"])).ticks_per_turn for s in spec.get("servo", [])]
             mounts = [ServoMount(int(s["id"]), str(s["joint"]), str(s["axis"]).lower(), int(s.get("order", 1)),
-                                 int(s.get("direction", 1)), int(s.get("zero_ticks", 2048)),
-                                 tuple(math.radians(float(v)) for v in s.get("limits_deg", (-180, 180))))
-                      for s in spec.get("servo", [])]
+                                 int(s.get("direction", 1)), int(s.get("zero_ticks", turn // 2)),
+                                 tuple(math.radians(float(v)) for v in s.get("limits_deg", (-180, 180))), turn)
+                      for s, turn in zip(spec.get("servo", []), turns)]
         except (OSError, tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as e:
             raise ValueError(f"{path}: cannot read the doll's servos ({e})") from None
         return cls(mounts)
@@ -71,7 +77,7 @@ class DollMechanics:
     # ------------------------------------------------------------ reading
     def servo_angles(self, ticks) -> np.ndarray:
         """Present Position (any turn) -> each servo's joint-axis angle (rad), within half a turn of 0."""
-        a = np.array([m.direction * (t - m.zero_ticks) * RAD_PER_TICK for m, t in zip(self.mounts, ticks)])
+        a = np.array([m.direction * (t - m.zero_ticks) * m.rad_per_tick for m, t in zip(self.mounts, ticks)])
         return (a + np.pi) % (2 * np.pi) - np.pi
 
     def rotations(self, ticks) -> dict[str, Rotation]:
@@ -103,7 +109,8 @@ class DollMechanics:
                 want = Rotation.from_euler("ZXY", np.asarray(joints_zxy[joint], dtype=float))
                 target[idx] = self._chain_angles(idx, want, now[idx])
         direction = np.array([m.direction for m in self.mounts], dtype=float)
-        return np.rint(present + direction * _wrap(target - now) / RAD_PER_TICK).astype(np.int64)
+        rad_per_tick = np.array([m.rad_per_tick for m in self.mounts])
+        return np.rint(present + direction * _wrap(target - now) / rad_per_tick).astype(np.int64)
 
     def _chain_angles(self, idx: list[int], want: Rotation, now: np.ndarray) -> np.ndarray:
         seq = self._seq(idx)

@@ -17,9 +17,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-TICKS_PER_REV = 4096
-VELOCITY_UNIT_TICKS_S = 0.229 * TICKS_PER_REV / 60.0  # one Profile/Present Velocity unit in ticks/s
-ACCEL_UNIT_TICKS_S2 = 214.577 * TICKS_PER_REV / 3600.0  # one Profile Acceleration unit in ticks/s^2
+VELOCITY_UNIT_RPM = 0.229  # one Profile/Present Velocity unit
+ACCEL_UNIT_RPM2 = 214.577  # one Profile Acceleration unit
+
+
+def velocity_unit_ticks_s(ticks_per_turn: int) -> float:
+    """One Profile/Present Velocity unit in ticks/s, for a servo of ``ticks_per_turn``."""
+    return VELOCITY_UNIT_RPM * ticks_per_turn / 60.0
+
+
+def accel_unit_ticks_s2(ticks_per_turn: int) -> float:
+    """One Profile Acceleration unit in ticks/s^2."""
+    return ACCEL_UNIT_RPM2 * ticks_per_turn / 3600.0
 
 
 @dataclass(frozen=True)

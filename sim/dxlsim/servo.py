@@ -1,6 +1,6 @@
 """A simulated X-series servo: control table, instruction handling and motion.
 
-Positions: Present Position (132) is in ticks, 4096 per turn, 2048 = 0 rad,
+Positions: Present Position (132) is in ticks, 4096 per turn (the model's ticks_per_turn), 2048 = 0 rad,
 signed.  Inside, ``shaft`` is the physical output-shaft angle in ticks
 (continuous, multi-turn, 2048 = 0 rad); the reading is
 
@@ -93,7 +93,10 @@ class Servo:
         self.clock = clock
         self.lock = lock or threading.RLock()
         self.overload_after_s = overload_after_s
-        self.shaft = 2048.0 + angle_rad * motion.TICKS_PER_REV / (2 * math.pi)
+        self.turn = self.table.ticks_per_turn  # ticks in one turn; the shaft's middle is half of it
+        self.velocity_unit = motion.velocity_unit_ticks_s(self.turn)
+        self.accel_unit = motion.accel_unit_ticks_s2(self.turn)
+        self.shaft = self.turn / 2 + angle_rad * self.turn / (2 * math.pi)
         self.load_torque_nm = 0.0
         self.obstacle: float | None = None
         self._obstacle_side = 0.0
@@ -180,7 +183,7 @@ class Servo:
         return 0 if self.mode == 3 and abs(off) > 1024 else off
 
     def _single_turn_reset(self) -> None:
-        self._shift = math.floor(self._dir * self.shaft / motion.TICKS_PER_REV) * motion.TICKS_PER_REV
+        self._shift = math.floor(self._dir * self.shaft / self.turn) * self.turn
 
     def _present(self) -> float:
         return self._dir * self.shaft - self._shift + self._offset()
@@ -301,15 +304,15 @@ class Servo:
         goal = float(self.mem.get("Goal Position"))
         start = self._present() + self._sag  # the set-point it was holding, not where the load let it sag
         v0 = 0.0 if self._stalled_by_obstacle else self._velocity  # blend from the present motion
-        v_cap = self.table.physics["no_load_speed_rpm"] * motion.TICKS_PER_REV / 60.0
+        v_cap = self.table.physics["no_load_speed_rpm"] * self.turn / 60.0
         pv = self.mem.get("Profile Velocity")
         pa = self.mem.get("Profile Acceleration")
         if self.mem.get("Drive Mode") & 4:
             self._profile = motion.time_based(now, start, goal, pv / 1000.0, pa / 1000.0, v_cap)
         else:
-            v = v_cap if pv == 0 else min(pv, self.mem.get("Velocity Limit") or pv) * motion.VELOCITY_UNIT_TICKS_S
+            v = v_cap if pv == 0 else min(pv, self.mem.get("Velocity Limit") or pv) * self.velocity_unit
             v = min(v, v_cap)
-            a = math.inf if pa == 0 else pa * motion.ACCEL_UNIT_TICKS_S2
+            a = math.inf if pa == 0 else pa * self.accel_unit
             self._profile = motion.velocity_based(now, start, goal, v, a, v0)
         # A stall goes on through new goals: the next advance ends it only if the joint gets free.
 
@@ -352,13 +355,13 @@ class Servo:
 
     def _v_load(self, now: float) -> int:
         current = self._current_ma()
-        if self.table.physics["load_unit"] == "mA":
-            return int(round(current))
+        if self.table.current_unit_ma:  # Present Current
+            return int(round(current / self.table.current_unit_ma))
         load = current * self.kt_nm_per_ma / self.table.physics["stall_torque_nm"] * 1000
         return int(round(max(-1000, min(1000, load))))
 
     def _v_velocity(self, now: float) -> int:
-        return int(round(self._velocity / motion.VELOCITY_UNIT_TICKS_S))
+        return int(round(self._velocity / self.velocity_unit))
 
     def _v_voltage(self, now: float) -> int:
         if self.supply is None:
@@ -373,7 +376,7 @@ class Servo:
         return self.present_ticks()
 
     def _v_velocity_trajectory(self, now: float) -> int:
-        return int(round(self._profile.at(now)[1] / motion.VELOCITY_UNIT_TICKS_S)) if self._profile else 0
+        return int(round(self._profile.at(now)[1] / self.velocity_unit)) if self._profile else 0
 
     def _v_position_trajectory(self, now: float) -> int:
         return int(round(self._profile.at(now)[0])) if self._profile else self.present_ticks()
@@ -391,7 +394,7 @@ class Servo:
     # ------------------------------------------------------- embedding API
     def hand_set_angle(self, angle_rad: float, now: float | None = None) -> None:
         """A hand bends the joint: the shaft goes to ``angle_rad`` (0 rad = 2048 ticks, no offset)."""
-        self.hand_set_shaft_ticks(2048.0 + angle_rad * motion.TICKS_PER_REV / (2 * math.pi), now)
+        self.hand_set_shaft_ticks(self.turn / 2 + angle_rad * self.turn / (2 * math.pi), now)
 
     def hand_set_shaft_ticks(self, shaft_ticks: float, now: float | None = None) -> None:
         with self.lock:
@@ -413,7 +416,7 @@ class Servo:
 
     def angle_rad(self) -> float:
         """Physical shaft angle (rad, 0 = 2048 shaft ticks)."""
-        return (self.shaft - 2048.0) * 2 * math.pi / motion.TICKS_PER_REV
+        return (self.shaft - self.turn / 2) * 2 * math.pi / self.turn
 
     def set_load_torque(self, nm: float) -> None:
         with self.lock:
@@ -701,7 +704,7 @@ class Servo:
 
     def _start_velocity(self, now: float) -> None:
         self._v_origin, self._v_t0 = self._present(), now
-        self._velocity_mode_v = self.mem.get("Goal Velocity") * motion.VELOCITY_UNIT_TICKS_S
+        self._velocity_mode_v = self.mem.get("Goal Velocity") * self.velocity_unit
 
     def _torque_written(self, was_on: bool, now: float) -> None:
         on = self.torque_on

@@ -46,14 +46,16 @@ def test_goals_stay_in_the_present_turn_and_within_limits():
 
 
 @pytest.mark.parametrize("model", ["XL330-M288", "XL430-W250"])
-def test_the_host_knows_which_items_are_eeprom_as_the_servos_do(model):
-    """bus.in_eeprom (the host's table) against the simulator's control table, from the e-manual."""
+def test_the_host_and_the_simulator_split_eeprom_and_ram_where_the_e_manual_does(model):
+    """One table, two readers: the host's in_eeprom and the simulated servo's areas agree, and the
+    split is the e-manual's (EEPROM 0-63, RAM from Torque Enable at 64)."""
     from dxlsim.control_table import ControlTable
 
-    from dessin.doll.bus import in_eeprom, table
+    from dessin.doll import servo_models
+    from dessin.doll.bus import in_eeprom
 
     sim = ControlTable.load(model)
-    by_address = {i.address: i for i in sim.by_name.values()}
-    names = table()["item"][model]
-    assert {n: in_eeprom(model, n) for n in names} == {n: by_address[a].area == "EEPROM" for n, (a, _) in names.items()}
+    names = servo_models.model(model).items
+    assert {n: in_eeprom(model, n) for n in names} == {n: sim.owner(a).area == "EEPROM" for n, (a, _) in names.items()}
     assert {"return_delay_time", "operating_mode", "drive_mode"} <= {n for n in names if in_eeprom(model, n)}
+    assert [i.name for i in sim.items if i.area == "RAM"][0] == "Torque Enable" == sim.owner(64).name

@@ -92,7 +92,7 @@ def test_calibrate_finds_zero_directions_ranges_and_check_agrees(tmp_path):
 
 
 def test_position_limits_have_the_margin_and_skip_a_wrapping_range():
-    lims = calibration.position_limits([2048, 100], [1, -1], [[-45, 90], [-45, 90]], margin_deg=5)
+    lims = calibration.position_limits([2048, 100], [1, -1], [[-45, 90], [-45, 90]], [4096, 4096], margin_deg=5)
     assert lims[0] == (2048 - 569, 2048 + 1081)  # 50 and 95 degrees of 4096 ticks per turn, rounded outwards
     assert lims[1] is None  # 100 ticks + 50 degrees backwards passes 0: left to the host's clamp
 

@@ -19,7 +19,7 @@ from dessin.doll.servo_angles import ServoMap
 from procs import connected
 
 DOLL = load_doll()
-KT_NM_PER_MA = 0.52 / 1470  # XL330-M288 stall torque / stall current (sim/dxlsim/data)
+KT_NM_PER_MA = 0.52 / 1470  # XL330-M288 stall torque / stall current (its datasheet)
 
 
 def _potential(doll, smap, q) -> float:

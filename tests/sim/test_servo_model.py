@@ -60,7 +60,7 @@ def test_velocity_based_profile_without_acceleration(one):
     s.w(PROFILE_VEL, 100, 4)  # 100 x 0.229 rpm = 1563 ticks/s
     s.w(TORQUE, 1, 1)
     s.w(GOAL, 3048, 4)
-    v = 100 * motion.VELOCITY_UNIT_TICKS_S
+    v = 100 * motion.velocity_unit_ticks_s(4096)
     clock.advance(0.25)
     assert s.r(PRESENT, 4) == round(2048 + v * 0.25)
     assert s.r(MOVING, 1) == 1 and s.r(VELOCITY, 4) == 100
@@ -74,7 +74,7 @@ def test_velocity_based_profile_accelerates_and_is_symmetric(one):
     s.w(PROFILE_ACC, 50, 4)
     s.w(TORQUE, 1, 1)
     s.w(GOAL, 1048, 4)  # downwards
-    v, a = 200 * motion.VELOCITY_UNIT_TICKS_S, 50 * motion.ACCEL_UNIT_TICKS_S2
+    v, a = 200 * motion.velocity_unit_ticks_s(4096), 50 * motion.accel_unit_ticks_s2(4096)
     assert a * (v / a) ** 2 < 1000  # reaches Profile Velocity: a trapezoid, not a triangle
     t_acc = v / a
     clock.advance(t_acc / 2)
@@ -96,7 +96,7 @@ def test_time_based_profile_takes_the_given_time(one):
     s.w(GOAL, 2648, 4)
     clock.advance(0.5)
     assert s.r(PRESENT, 4) == 2348
-    peak = round(600 / 0.75 / motion.VELOCITY_UNIT_TICKS_S)
+    peak = round(600 / 0.75 / motion.velocity_unit_ticks_s(4096))
     assert s.r(VELOCITY, 4) == peak
     clock.advance(0.499)
     assert s.r(MOVING, 1) == 1
@@ -209,7 +209,7 @@ def test_velocity_mode_follows_goal_velocity(one):
     s.w(TORQUE, 1, 1)
     s.w(GOAL_VELOCITY, -50, 4)
     clock.advance(2.0)
-    assert s.r(PRESENT, 4) == round(2048 - 2.0 * 50 * motion.VELOCITY_UNIT_TICKS_S)
+    assert s.r(PRESENT, 4) == round(2048 - 2.0 * 50 * motion.velocity_unit_ticks_s(4096))
     assert s.r(VELOCITY, 4) == -50
 
 

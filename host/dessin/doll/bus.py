@@ -2,8 +2,8 @@
 
 One :class:`Bus` owns one serial port (a U2D2, or the simulator's pty) and
 speaks Protocol 2.0 through the real SDK (``PortHandler`` and
-``Protocol2PacketHandler``). Control-table addresses come from
-``data/control_table.toml``.
+``Protocol2PacketHandler``). Control-table addresses come from the servo
+models' table (:mod:`dessin.doll.servo_models`).
 
 Reading is careful about freshness. The SDK's ``GroupSyncRead`` keeps the
 data of a previous round for the IDs after the first one that failed and
@@ -34,17 +34,16 @@ torque off.
 
 from __future__ import annotations
 
-import functools
 import os
 import time
-import tomllib
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import dynamixel_sdk as sdk
 
+from dessin.doll import servo_models
 from dessin.doll.description import Doll
+from dessin.doll.servo_models import model_name
 from dessin.errors import UserError
 
 ALERT_BIT = 0x80
@@ -68,29 +67,23 @@ class LostDevices(DollFault):
         self.ids = ids
 
 
-@functools.cache
-def table() -> dict:
-    text = resources.files("dessin").joinpath("data/control_table.toml").read_text(encoding="utf-8")
-    return tomllib.loads(text)
-
-
 def item(model: str, name: str) -> tuple[int, int]:
     """(address, size) of a control-table item of a model ("XL330-M288", "button")."""
-    return tuple(table()["item"][model][name])
+    return servo_models.model(model).item(name)
 
 
 def in_eeprom(model: str, name: str) -> bool:
     """Whether an item lies in the model's EEPROM area (kept through power-off; torque off to write)."""
-    return item(model, name)[0] < int(table()["ram_start"][model])
+    return servo_models.model(model).in_eeprom(name)
 
 
 def decode_hardware_error(bits: int) -> list[str]:
-    names = table()["hardware_error_bits"]
+    names = servo_models.protocol()["hardware_error_bits"]
     return [names.get(str(b), f"hardware error bit {b}") for b in range(8) if bits >> b & 1]
 
 
 def decode_status_error(err: int) -> str:
-    return table()["status_errors"].get(str(err & 0x7F), f"error {err & 0x7F}")
+    return servo_models.protocol()["status_errors"].get(str(err & 0x7F), f"error {err & 0x7F}")
 
 
 def to_signed(value: int, size: int) -> int:
@@ -117,7 +110,7 @@ def u2d2_ports() -> list[str]:
     """Serial devices with the U2D2's USB IDs (pyserial's list_ports)."""
     from serial.tools import list_ports
 
-    ids = table()["u2d2"]
+    ids = servo_models.protocol()["u2d2"]
     return sorted(p.device for p in list_ports.comports() if p.vid == ids["vid"] and p.pid == ids["pid"])
 
 
@@ -129,7 +122,7 @@ def find_port(port: str | None) -> str:
         return port
     found = u2d2_ports()
     if not found:
-        ids = table()["u2d2"]
+        ids = servo_models.protocol()["u2d2"]
         raise UserError(f"no U2D2 found (USB {ids['vid']:04x}:{ids['pid']:04x}); plug it in or pass --port PORT")
     if len(found) > 1:
         raise UserError(f"several U2D2s found ({', '.join(found)}); pass --port PORT")
@@ -467,16 +460,9 @@ def scan(bus: Bus, ids=range(0, 253)) -> dict[int, int]:
     return dict(sorted(found.items()))
 
 
-def model_name(number: int) -> str:
-    for name, n in table()["models"].items():
-        if n == number:
-            return name
-    return f"model {number}"
-
-
 def baud_scan(port: str, doll: Doll, probe_ids: list[int]) -> "Bus":
     """Open ``port`` at the doll's baud rate, or find the rate its servos answer at."""
-    rates = [doll.baud_rate] + [int(b) for b in table()["baud_codes"] if int(b) != doll.baud_rate]
+    rates = [doll.baud_rate] + [b for b in servo_models.baud_rates() if b != doll.baud_rate]
     bus = Bus(port, rates[0])
     for rate in rates:
         bus.set_baud(rate)
@@ -491,7 +477,7 @@ def check_devices(bus: Bus, doll: Doll) -> None:
     problems = []
     expected = [(s.id, s.model_number, s.label) for s in doll.servos]
     if doll.button_id is not None:
-        expected.append((doll.button_id, table()["models"]["button"], doll.label(doll.button_id)))
+        expected.append((doll.button_id, servo_models.model("button").number, doll.label(doll.button_id)))
     for dxl_id, want, label in expected:
         got = bus.ping(dxl_id)
         if got is None:

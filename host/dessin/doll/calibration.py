@@ -45,9 +45,9 @@ import numpy as np
 
 from dessin import atomic
 from dessin.doll.bus import item
-from dessin.doll.description import Doll, TICKS_PER_TURN
+from dessin.doll.description import Doll
 from dessin.doll.link import DollLink
-from dessin.doll.ticks import RAD_PER_TICK, Ticks
+from dessin.doll.ticks import Ticks
 
 MARGIN_DEG = 5.0
 SWEEP_POLL_S = 0.05
@@ -85,9 +85,9 @@ class Calibration:
         return list(dict.fromkeys(s.joint for s, ok in zip(doll.servos, self.swept) if not ok))
 
 
-def _angles(ticks, zero, direction) -> np.ndarray:
+def _angles(ticks, zero, direction, per_turn) -> np.ndarray:
     """Servo angles relative to the zero capture, within (-180, 180] degrees."""
-    a = direction * (np.asarray(ticks, dtype=float) - zero) * RAD_PER_TICK
+    a = direction * (np.asarray(ticks, dtype=float) - zero) * 2 * np.pi / per_turn
     return np.rad2deg((a + np.pi) % (2 * np.pi) - np.pi)
 
 
@@ -116,8 +116,8 @@ def capture_zero(link: DollLink, prompt, tell=print) -> np.ndarray:
             samples.append(link.read().ticks)
         samples = np.array(samples)
         spread = np.ptp(samples, axis=0)
-        zero = samples[-1] % TICKS_PER_TURN
-        off = np.abs(_angles(zero, file_zero, 1.0))
+        zero = samples[-1] % link.ticks.per_turn
+        off = np.abs(_angles(zero, file_zero, 1.0, link.ticks.per_turn))
         problems = [f"{s.label} moved {d} ticks while it should be held still: hold the doll still and confirm again"
                     for s, d in zip(doll.servos, spread) if d > r["steady_ticks"]]
         problems += [f"{s.label} reads {a:.0f} deg from the zero in {doll.path.name if doll.path else 'the file'}: "
@@ -144,7 +144,7 @@ def check_directions(link: DollLink, zero, prompt, tell=print) -> np.ndarray:
                 prompt(f"{spec['ask']}, hold it there, then confirm")
                 after = link.read().ticks
                 prompt(f"let {joint} go back to the zero pose, then confirm")
-                moved = _angles(after, before, 1.0)
+                moved = _angles(after, before, 1.0, link.ticks.per_turn)
                 problems = [f"{doll.servos[i].label} turned {abs(moved[i]):.1f} deg, at least {r['clear_deg']:g} needed: "
                             f"{spec['ask']} further" for i in named if abs(moved[i]) < r["clear_deg"]]
                 problems += [f"{s.label} turned too ({abs(m):.1f} deg): {spec['ask']}, and move nothing else"
@@ -171,7 +171,7 @@ def sweep_ranges(link: DollLink, zero, direction, show, done) -> np.ndarray:
     hi = np.full(len(doll.servos), -np.inf)
     need = min_spans(doll)
     while True:
-        now = _angles(link.read().ticks, zero, direction)
+        now = _angles(link.read().ticks, zero, direction, link.ticks.per_turn)
         lo, hi = np.minimum(lo, now), np.maximum(hi, now)
         show(live_table(doll, now, lo, hi, need))
         if done():
@@ -197,13 +197,14 @@ def limits_table(doll: Doll, cal: Calibration) -> list[str]:
     return lines
 
 
-def position_limits(zero, direction, limits_deg, margin_deg: float = MARGIN_DEG):
-    """Single-turn Min/Max Position Limit ticks per servo, or None where the range wraps past 0/4095."""
+def position_limits(zero, direction, limits_deg, per_turn, margin_deg: float = MARGIN_DEG):
+    """Single-turn Min/Max Position Limit ticks per servo, or None where the range wraps past
+    0 / ``per_turn`` - 1 (each servo's ticks per turn)."""
     out = []
-    for z, d, (lo, hi) in zip(zero, direction, limits_deg):
-        ends = sorted(z + d * np.deg2rad([lo - margin_deg, hi + margin_deg]) / RAD_PER_TICK)
+    for z, d, (lo, hi), turn in zip(zero, direction, limits_deg, per_turn):
+        ends = sorted(z + d * np.deg2rad([lo - margin_deg, hi + margin_deg]) * turn / (2 * np.pi))
         a, b = int(math.floor(ends[0])), int(math.ceil(ends[1]))
-        out.append((a, b) if 0 <= a and b <= TICKS_PER_TURN - 1 else None)
+        out.append((a, b) if 0 <= a and b <= turn - 1 else None)
     return out
 
 
@@ -216,7 +217,7 @@ def file_position_limits(doll: Doll, margin_deg: float | None = None):
     """The Min/Max Position Limit ticks a doll file implies per servo (None: the range wraps)."""
     ticks = Ticks(doll)
     margin = file_margin(doll) if margin_deg is None else margin_deg
-    return position_limits(ticks.zero, ticks.direction, np.rad2deg(ticks.limits), margin)
+    return position_limits(ticks.zero, ticks.direction, np.rad2deg(ticks.limits), ticks.per_turn, margin)
 
 
 def write_position_limits(link: DollLink, cal: Calibration, margin_deg: float = MARGIN_DEG) -> list[str]:
@@ -225,7 +226,8 @@ def write_position_limits(link: DollLink, cal: Calibration, margin_deg: float = 
     link.torque(False)
     skipped = []
     mins, maxs = {}, {}
-    for s, lim in zip(link.doll.servos, position_limits(cal.zero_ticks, cal.direction, cal.limits_deg, margin_deg)):
+    for s, lim in zip(link.doll.servos, position_limits(cal.zero_ticks, cal.direction, cal.limits_deg,
+                                                                link.ticks.per_turn, margin_deg)):
         if lim is None:
             skipped.append(s.label)
             continue

@@ -29,17 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from dessin.doll import servo_models
 from dessin.model.body import AXES, BodyModel, default_model
 from dessin.errors import UserError, cannot_read
 from dessin.fields import FieldReader
 
 FORMAT = "dessin.doll/1"
-TICKS_PER_TURN = 4096
-# Model Number of each supported servo (docs/REFERENCE.md).
-MODELS = {"XL330-M288": 1200, "XL430-W250": 1060}
-BUTTON_MODEL_NUMBER = 5100
-# Models that have Goal Current and current-based position mode (5).
-CURRENT_CONTROL = {"XL330-M288"}
 AXIS_NAMES = ("x", "y", "z")
 
 DEFAULT_MOTION = {
@@ -63,8 +58,13 @@ class Servo:
     limits: tuple[float, float]  # radians, joint-axis angle
 
     @property
+    def spec(self) -> servo_models.Model:
+        """The model's facts (data/dynamixel.toml)."""
+        return servo_models.model(self.model)
+
+    @property
     def model_number(self) -> int:
-        return MODELS[self.model]
+        return self.spec.number
 
     @property
     def label(self) -> str:
@@ -118,6 +118,13 @@ class Doll:
     def limits(self) -> np.ndarray:
         """(n_servos, 2) [min, max] servo angles, radians."""
         return np.array([s.limits for s in self.servos], dtype=float)
+
+    def by_model(self) -> dict[str, list[int]]:
+        """model -> the IDs of its servos, in bus order."""
+        out: dict[str, list[int]] = {}
+        for s in self.servos:
+            out.setdefault(s.model, []).append(s.id)
+        return out
 
     def devices(self) -> list[tuple[int, str]]:
         """(id, model) of every device, servos then the button board (for the simulator)."""
@@ -201,8 +208,8 @@ class _Reader(FieldReader):
             self.number(value, f"motion.{key}", positive=True)
             motion[key] = value  # as written (an integer stays one when calibration rewrites the file)
         baud = data.get("baud_rate", 1_000_000)
-        if baud not in (57600, 115200, 1_000_000, 2_000_000, 3_000_000, 4_000_000):
-            raise self.fail("baud_rate", f"unsupported baud rate {baud!r}")
+        if baud not in servo_models.baud_rates():
+            raise self.fail("baud_rate", f"unsupported baud rate {baud!r}; use one of {', '.join(map(str, servo_models.baud_rates()))}")
         return Doll(
             name=str(data.get("name", path.stem if path else "doll")),
             servos=servos,
@@ -219,7 +226,7 @@ class _Reader(FieldReader):
     def servo(self, s: dict, f: str) -> Servo:
         sid = self.integer(s.get("id"), f"{f}.id", 0, 252)
         f = f"servo id {sid}"
-        model = self.name(s.get("model"), f"{f}.model", MODELS, "model")
+        model = self.name(s.get("model"), f"{f}.model", servo_models.servo_names(), "model")
         joint = self.name(s.get("joint"), f"{f}.joint", self.model.joint_names, "joint")
         axis = s.get("axis")
         if axis not in AXIS_NAMES:
@@ -228,7 +235,8 @@ class _Reader(FieldReader):
         direction = s.get("direction", 1)
         if direction not in (1, -1) or isinstance(direction, bool):
             raise self.fail(f"{f}.direction", f"expected 1 or -1, got {direction!r}")
-        zero = self.integer(s.get("zero_ticks", TICKS_PER_TURN // 2), f"{f}.zero_ticks", 0, TICKS_PER_TURN - 1)
+        turn = servo_models.model(model).ticks_per_turn
+        zero = self.integer(s.get("zero_ticks", turn // 2), f"{f}.zero_ticks", 0, turn - 1)
         limits = s.get("limits_deg")
         if limits is None:
             j = self.model.joint_index(joint)

@@ -18,7 +18,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from dessin.doll.bus import Bus, DollFault, decode_hardware_error, item, model_name, table, u2d2_ports
+from dessin.doll import servo_models
+from dessin.doll.bus import Bus, DollFault, decode_hardware_error, item, model_name, u2d2_ports
 from dessin.doll.description import Doll
 from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
 
@@ -40,7 +41,7 @@ class Check:
 
 def check_port(port: str | None) -> tuple[Check, str | None]:
     """The serial device: ``--port``, else the one U2D2 found by its USB IDs."""
-    ids = table()["u2d2"]
+    ids = servo_models.protocol()["u2d2"]
     usb = f"USB {ids['vid']:04x}:{ids['pid']:04x}"
     if port is None:
         found = u2d2_ports()
@@ -99,7 +100,7 @@ class Doctor:
         """{id: value} of one item from every (present) servo that has it, a Sync Read per address."""
         by_item: dict[tuple[int, int], list[int]] = {}
         for s in self.servos_present() if servos is None else servos:
-            if name in table()["item"][s.model]:
+            if servo_models.model(s.model).has(name):
                 by_item.setdefault(item(s.model, name), []).append(s.id)
         out = {}
         for (address, size), ids in by_item.items():
@@ -206,14 +207,14 @@ class Doctor:
 
     def hold(self) -> tuple[dict[int, float], dict[int, int], list[int]]:
         """Hold the present pose for a moment (RAM only); (volts, currents, ids held)."""
-        drive = table()["drive"]
         modes = self.read("operating_mode")
-        servos = [s for s in self.servos_present() if modes.get(s.id) == drive[s.model]["operating_mode"]]
+        servos = [s for s in self.servos_present()
+                  if modes.get(s.id) == servo_models.model(s.model).drive["operating_mode"]]
         ids = [s.id for s in servos]
         if not ids:
             return {}, {}, []
-        cap = int(self.doll.motion["goal_current_ma"])
-        self.write("goal_current", {s.id: cap for s in servos if drive[s.model]["current_control"]})
+        self.write("goal_current", {s.id: s.spec.current_units(self.doll.motion["goal_current_ma"])
+                                    for s in servos if s.spec.current_control})
         present = self.read("present_position", servos, signed=True)
         self.write("goal_position", present, signed=True)
         try:

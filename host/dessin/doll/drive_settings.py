@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dessin.doll.bus import in_eeprom, item, table
+from dessin.doll import servo_models
+from dessin.doll.bus import in_eeprom, item
 from dessin.doll.link import DollLink
 from dessin.errors import UserError
 
@@ -37,8 +38,9 @@ def settings(doll, model: str) -> dict:
     """What the host drives ``model`` with: item -> (value now -> value wanted; RAM items are
     written without reading, ``now`` None), in writing order (EEPROM first: a mode change
     resets the RAM gains)."""
-    drive = table()["drive"][model]
-    time_bit = table()["drive_mode"]["time_based_bit"]
+    spec = servo_models.model(model)
+    drive = spec.drive
+    time_bit = servo_models.protocol()["time_based_bit"]
     out = {
         # Return Delay Time 0 (default 500 us a reply): 27 replies a read cost 13 ms otherwise.
         "return_delay_time": lambda now: 0,
@@ -47,22 +49,15 @@ def settings(doll, model: str) -> dict:
     }
     if "position_p_gain" in drive:  # stiffer than the default: a smaller sag under load
         out["position_p_gain"] = lambda now: int(drive["position_p_gain"])
-    if drive["current_control"]:
-        out["goal_current"] = lambda now: int(doll.motion["goal_current_ma"])
+    if spec.current_control:  # the cap in the model's current unit
+        out["goal_current"] = lambda now: spec.current_units(doll.motion["goal_current_ma"])
     return out
-
-
-def _by_model(doll) -> dict[str, list[int]]:
-    by_model: dict[str, list[int]] = {}
-    for s in doll.servos:
-        by_model.setdefault(s.model, []).append(s.id)
-    return by_model
 
 
 def eeprom_changes(link: DollLink) -> list[EepromChange]:
     """The EEPROM items that differ from what the host drives with (read, nothing written)."""
     out = []
-    for model, ids in _by_model(link.doll).items():
+    for model, ids in link.doll.by_model().items():
         for name, want in settings(link.doll, model).items():
             if not in_eeprom(model, name):
                 continue
@@ -86,7 +81,7 @@ def configure(link: DollLink, confirm=None) -> None:
         for (model, name), values in _grouped(link.doll, changes).items():
             address, size = item(model, name)
             link.bus.sync_write_verified(address, size, values)
-    for model, ids in _by_model(link.doll).items():
+    for model, ids in link.doll.by_model().items():
         for name, want in settings(link.doll, model).items():
             if not in_eeprom(model, name):
                 address, size = item(model, name)

@@ -17,7 +17,8 @@ import numpy as np
 
 from dessin.doll.bus import (ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item,
                              to_bytes, to_signed)
-from dessin.doll.description import CURRENT_CONTROL, Doll
+from dessin.doll import servo_models
+from dessin.doll.description import Doll
 from dessin.doll.servo_angles import ServoMap
 from dessin.doll.ticks import Ticks
 
@@ -74,12 +75,14 @@ class DollLink:
 
     def currents(self) -> dict[int, int]:
         """{id: Present Current (mA, signed)} of the servos that measure current (XL330)."""
-        ids = [s.id for s in self.doll.servos if s.model in CURRENT_CONTROL]
-        if not ids:
-            return {}
-        address, size = item(self.doll.servo(ids[0]).model, "present_current")
-        values, _ = self.bus.read_values(address, size, ids, signed=True)
-        return values
+        out: dict[int, float] = {}
+        for model, ids in self.doll.by_model().items():
+            spec = servo_models.model(model)
+            if spec.current_control:
+                address, size = spec.item("present_current")
+                values, _ = self.bus.read_values(address, size, ids, signed=True)
+                out.update({i: spec.current_ma(v) for i, v in values.items()})
+        return out
 
     def joints(self, angles, reference=None) -> np.ndarray:
         """Servo angles -> (18, 3) ZXY joint angles."""

@@ -30,7 +30,6 @@ import numpy as np
 from dessin.doll.bus import DollFault
 from dessin.doll.link import DollLink
 from dessin.doll.servo_angles import chain_rotation
-from dessin.doll.ticks import RAD_PER_TICK
 
 POLL_S = 0.01  # between progress readings
 MOTION_TICKS = 3  # a servo counts as moving once it left its start by this much
@@ -113,7 +112,7 @@ def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None) ->
         link.write_item("goal_position", dict(zip(ids, goal_ticks.tolist())), signed=True)
     t_sent = time.perf_counter()
 
-    tol_ticks = np.deg2rad(m["tolerance_deg"]) / RAD_PER_TICK
+    tol_ticks = np.deg2rad(m["tolerance_deg"]) / link.ticks.rad_per_tick
     deadline = t_sent + duration + float(m["timeout_margin_s"])
     t_first = None
     now = link.read()

@@ -24,7 +24,8 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 
-from dessin.doll.bus import Bus, DollFault, item, model_name, table
+from dessin.doll import servo_models
+from dessin.doll.bus import Bus, DollFault, item, model_name
 from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll
 
@@ -40,12 +41,12 @@ def rules() -> dict:
 
 def baud_rates(first: int) -> list[int]:
     """Every baud rate a device can be set to, ``first`` first."""
-    rates = [int(b) for b in table()["baud_codes"]]
+    rates = servo_models.baud_rates()
     return [first] + [r for r in rates if r != first]
 
 
 def baud_code(baud: int) -> int:
-    return int(table()["baud_codes"][str(baud)])
+    return servo_models.baud_code(baud)
 
 
 def search_wait_s(baud: int) -> float:
@@ -65,17 +66,16 @@ class Device:
 
     @property
     def model_number(self) -> int:
-        return int(table()["models"][self.model])
+        return servo_models.model(self.model).number
 
 
 def devices(doll: Doll) -> list[Device]:
     """The doll's devices in setup order, each with the EEPROM settings it must hold."""
-    drive = table()["drive"]
-    time_bit = table()["drive_mode"]["time_based_bit"]
+    time_bit = servo_models.protocol()["time_based_bit"]
     delay = int(rules()["setup"]["return_delay_time"])
     out = []
     for s, lim in zip(doll.servos, file_position_limits(doll)):
-        settings = [("return_delay_time", delay), ("operating_mode", int(drive[s.model]["operating_mode"])),
+        settings = [("return_delay_time", delay), ("operating_mode", int(servo_models.model(s.model).drive["operating_mode"])),
                     ("drive_mode", time_bit), ("homing_offset", 0)]
         if lim is not None:
             settings += [("min_position_limit", lim[0]), ("max_position_limit", lim[1])]
@@ -123,7 +123,7 @@ def answers_alone(bus: Bus, found: Found, model: str, tries: int = 3) -> bool:
     """Whether one device answers as ``found``: two identical servos on one ID send identical
     ping replies, which merge into one valid packet, but their Present Positions differ, and
     two different replies at once arrive garbled."""
-    if "present_position" not in table()["item"][model]:
+    if not servo_models.model(model).has("present_position"):
         return True
     import dynamixel_sdk as sdk
 

@@ -1,6 +1,7 @@
 """Raw Present/Goal Position ticks <-> servo angles, through the calibration.
 
-``angle = direction * (ticks - zero_ticks) * 2 pi / 4096``, then shifted by
+``angle = direction * (ticks - zero_ticks) * 2 pi / ticks_per_turn`` (the
+servo model's, 4096 on the X series: data/dynamixel.toml), then shifted by
 whole turns into the half turn around the middle of the servo's limits.
 
 Why whole turns are dropped: with torque off an X-series servo counts whole
@@ -22,10 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dessin.doll.description import TICKS_PER_TURN, Doll
-
-RAD_PER_TICK = 2.0 * np.pi / TICKS_PER_TURN
-SINGLE_TURN_MAX = TICKS_PER_TURN - 1
+from dessin.doll.description import Doll
 
 
 class Ticks:
@@ -34,12 +32,14 @@ class Ticks:
     def __init__(self, doll: Doll):
         self.zero = np.array([s.zero_ticks for s in doll.servos], dtype=float)
         self.direction = np.array([s.direction for s in doll.servos], dtype=float)
+        self.per_turn = np.array([s.spec.ticks_per_turn for s in doll.servos], dtype=np.int64)
+        self.rad_per_tick = 2.0 * np.pi / self.per_turn
         self.limits = doll.limits
         self.mid = self.limits.mean(-1)
 
     def angles(self, ticks) -> np.ndarray:
         """Raw ticks (any turn) -> servo angles (rad) within half a turn of the limits' middle."""
-        a = self.direction * (np.asarray(ticks, dtype=float) - self.zero) * RAD_PER_TICK
+        a = self.direction * (np.asarray(ticks, dtype=float) - self.zero) * self.rad_per_tick
         return self.mid + (a - self.mid + np.pi) % (2.0 * np.pi) - np.pi
 
     def goal_ticks(self, angles, present_ticks) -> np.ndarray:
@@ -47,10 +47,10 @@ class Ticks:
         angles first clamped to the calibrated limits."""
         present_ticks = np.asarray(present_ticks, dtype=float)
         target = np.clip(np.asarray(angles, dtype=float), self.limits[:, 0], self.limits[:, 1])
-        delta = (target - self.angles(present_ticks)) / RAD_PER_TICK * self.direction
+        delta = (target - self.angles(present_ticks)) / self.rad_per_tick * self.direction
         return np.rint(present_ticks + delta).astype(np.int64)
 
     def single_turn_ticks(self, angles) -> np.ndarray:
-        """Servo angles -> single-turn ticks (0..4095), e.g. for Min/Max Position Limit."""
-        t = self.zero + self.direction * np.asarray(angles, dtype=float) / RAD_PER_TICK
-        return np.rint(t).astype(np.int64) % TICKS_PER_TURN
+        """Servo angles -> single-turn ticks (0..ticks per turn - 1), e.g. for Min/Max Position Limit."""
+        t = self.zero + self.direction * np.asarray(angles, dtype=float) / self.rad_per_tick
+        return np.rint(t).astype(np.int64) % self.per_turn
