@@ -13,6 +13,7 @@ from dessin.optimize.methods import FastSettings, Optimizer, PaperSettings, opti
 from dessin.optimize.objective import Problem
 from dessin.optimize.search_space import SearchSpace
 from dessin.optimize.suggestion import physical_checks, physically_ok
+from waiting import HANG_GUARD_S
 
 MODEL = default_model()
 
@@ -171,7 +172,7 @@ def test_ctrl_c_during_a_solve_reaches_the_caller(capfd):
     optimizer.suggest(pose)  # the solver built: the loop below is solves
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
-    end = time.monotonic() + 5
+    end = time.monotonic() + HANG_GUARD_S  # the signal comes at 0.5 s; this only ends a hang
     with pytest.raises(KeyboardInterrupt):
         while time.monotonic() < end:
             optimizer.suggest(pose)

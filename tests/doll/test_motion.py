@@ -14,7 +14,9 @@ DOLL = load_doll()
 
 
 class Recorder:
-    """Samples every servo's Present Position from the simulator's side while a move runs."""
+    """Samples every servo's Present Position from the simulator's side while a move runs, stamped
+    with the servos' own clock (their motion is a function of it: a loaded machine samples less
+    often, never at the wrong time)."""
 
     def __init__(self, sim):
         self.sim, self.samples, self.stop = sim, [], threading.Event()
@@ -22,7 +24,7 @@ class Recorder:
 
     def _run(self):
         while not self.stop.is_set():
-            self.samples.append((time.perf_counter(), self.sim.present_ticks()))
+            self.samples.append((self.sim.bus.clock(), self.sim.present_ticks()))
             time.sleep(0.002)
 
     def __enter__(self):
