@@ -17,6 +17,7 @@ from dessin.model.pose import load_pose
 from dessin.doll.servo_angles import ServoMap
 
 from procs import connected
+from waiting import wait_for
 
 DOLL = load_doll()
 KT_NM_PER_MA = 0.52 / 1470  # XL330-M288 stall torque / stall current (its datasheet)
@@ -64,12 +65,19 @@ def test_upright_doll_hangs_almost_free():
     assert np.abs(hold).max() / KT_NM_PER_MA < 10  # mA: nothing leans in the zero pose
 
 
+def loads_applied(sim) -> None:
+    """Until the simulated doll's gravity thread has given every servo the load of the pose it
+    stands in (it follows every 40 ms; how soon is not what these tests check)."""
+    wait_for(lambda: np.allclose([servo.load_torque_nm for servo in sim.slots], sim.loads()),
+             "the servos carry the pose's loads")
+
+
 def test_present_current_follows_the_pose_through_the_sdk():
     with connected("pose6") as (sim, link):
         start = link.read().angles
         result = move(link, start)  # torque on where it stands: hold pose6
         assert result.ok
-        time.sleep(0.1)
+        loads_applied(sim)
         want = sim.loads() / KT_NM_PER_MA
         got = link.currents()
         assert max(abs(v) for v in got.values()) > 100  # pose6 leans: the abdomen holds > 100 mA
@@ -78,7 +86,7 @@ def test_present_current_follows_the_pose_through_the_sdk():
         abdomen = DOLL.servos[DOLL.chains["abdomen"][0]].id
         assert result.hold_current_ma[DOLL.label(abdomen)] == pytest.approx(abs(got[abdomen]), abs=3)
         move(link, np.zeros(len(DOLL.servos)))  # upright: the load goes as the pose changes
-        time.sleep(0.1)
+        loads_applied(sim)
         assert max(abs(v) for v in link.currents().values()) < 10
 
 
@@ -90,8 +98,9 @@ def test_a_load_beyond_the_goal_current_cap_trips_an_overload(tmp_path):
     abdomen = weak.servos[weak.chains["abdomen"][0]]
     with connected("pose6", weak) as (sim, link):
         assert abs(sim.loads()[weak.chains["abdomen"][0]]) / KT_NM_PER_MA > 150
+        loads_applied(sim)
         move(link, link.read().angles)
-        time.sleep(1.3)  # the simulator's overload trips after 1 s at the cap
+        time.sleep(1.3)  # the simulator's overload trips after 1 s at the cap (on its clock, this one)
         with pytest.raises(DollFault, match=f"overload on {re.escape(abdomen.label)}"):
             link.raise_hardware_errors()
         assert sim.servo(abdomen.id).torque_on is False
