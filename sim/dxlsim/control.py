@@ -6,7 +6,7 @@ split as a shell does: ``hand 3 45``), one JSON object a line out:
 
 | command | reply |
 |---|---|
-| ``state`` | ``{"event": "state", "servos": [{"id", "model", "torque", "present", "goal", ...}, ...]}`` (every device) |
+| ``state`` | ``{"event": "state", "servos": [{"id", "model", "torque", "present", "goal", ...}, ...], "packets": N}`` (every device; N instruction packets served so far) |
 | ``press`` | press and release the button: ``{"event": "pressed", "devices": N}`` |
 | ``fault KIND [ARGS]`` | ``{"event": "fault", "kind": KIND, "args": [...]}`` (kinds: :mod:`dxlsim.faults`) |
 | ``hand ID DEG`` | the hand bends servo ID to DEG degrees of shaft angle (torque off only) |
@@ -96,7 +96,7 @@ class ControlChannel:
 
     # ---------------------------------------------------------- commands
     def _state(self, args: list[str]) -> dict:
-        reply = {"event": "state", "servos": self.bus.snapshot()}
+        reply = {"event": "state", "servos": self.bus.snapshot(), "packets": self.server.packets}
         for hook in self.state_hooks:
             hook(reply)
         return reply

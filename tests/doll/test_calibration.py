@@ -1,7 +1,5 @@
 """`dessin calibrate` over the simulator: a simulated hand follows the prompts."""
 
-import time
-
 import numpy as np
 import pytest
 
@@ -10,6 +8,7 @@ from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll
 from dessin.doll.link import DollLink
 from dessin.doll.simulated import SimDoll
+from waiting import wait_for
 
 RNG = np.random.default_rng(11)
 
@@ -195,6 +194,13 @@ def test_the_default_doll_is_the_users_calibrated_one(tmp_path, monkeypatch):
     assert default_doll_path() == user and load_doll().name.startswith("my doll")
 
 
+def read_again(sim) -> None:
+    """Until the doll has been read twice since this call (the simulator counts the packets it
+    serves): the reading calibrate takes of the pose the hand holds, however slow the machine."""
+    seen = sim.send("state")["packets"]
+    wait_for(lambda: sim.send("state")["packets"] >= seen + 2, "calibrate reads the doll again")
+
+
 def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path, sim):
     """`dessin calibrate` as a process, a hand on the simulator's control channel following
     its prompts: the calibrated doll lands in ~/.config/dessin/doll.toml and becomes the default."""
@@ -220,10 +226,9 @@ def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path,
         if line.startswith("now move every joint"):
             p.stdin.write("\n")
             p.stdin.flush()
-            for target in (lo, hi):
-                time.sleep(0.3)
+            for target in (lo, hi):  # the sweep: each end held until calibrate has read it
                 hand(target)
-            time.sleep(0.3)
+                read_again(sim)
         else:
             deg = {}
             for joint, specs in calibration.motions().items():
