@@ -28,6 +28,7 @@ from dessin.cli import main
 from dessin.model.pose import load_pose
 
 from mocap_writer import Convention, write
+from waiting import HANG_GUARD_S, wait_for
 
 DESSIN = [sys.executable, "-m", "dessin"]
 
@@ -165,8 +166,7 @@ def test_ctrl_c_stops_the_workers_and_loses_nothing(twelve, tmp_path):
     assert proc.wait(timeout=30) == 130
     assert proc.stderr.read() == "dessin: interrupted\n"
     assert len(members) == 3  # the command and its two workers ...
-    time.sleep(0.2)
-    assert not [m for m in members if _alive(m)]  # ... all gone
+    wait_for(lambda: not [m for m in members if _alive(m)], "the command and its workers gone")  # ... all gone
     kept = _outputs(out)
     assert 1 <= len(kept) < 12
     assert all("report" in doc for doc in kept.values())  # whole files only
@@ -240,7 +240,7 @@ def test_workers_end_when_the_batch_is_killed(twelve, tmp_path):
     assert len(workers) == 2
     proc.kill()  # no finally runs: a crash
     proc.wait()
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + HANG_GUARD_S  # how soon they notice is not the question
     while [w for w in workers if _alive(w)] and time.monotonic() < deadline:
         time.sleep(0.1)
     left = [w for w in workers if _alive(w)]
