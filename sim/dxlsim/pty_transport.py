@@ -230,8 +230,8 @@ class PtyServer:
                 continue
             if frame.is_status:
                 continue  # our own kind of packet echoed back: not an instruction
+            t_end = self.clock()  # before the count: a test that sees the count may move the clock
             self.packets += 1
-            t_end = self.clock()
             try:
                 replies = self.bus.process(frame, baud=self.client_baud() if self.enforce_baud else None)
             except Exception as e:  # a model bug must not kill the bus: the packet goes unanswered

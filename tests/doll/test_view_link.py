@@ -4,6 +4,7 @@ import numpy as np
 
 from dessin.model.pose import load_pose
 from dessin.doll.live_link import connect_sim
+from sdk_timing import prompt_sdk_threads
 from waiting import wait_for
 
 
@@ -12,9 +13,15 @@ def fresh_reads(link) -> None:
     placed, so the latest pose is no older than this call."""
     seen = link.sim.server.packets
     wait_for(lambda: link.sim.server.packets >= seen + 2, "the reader reads the doll")
+    assert link.error is None  # (a reader that failed turns torque off: packets, but no reading)
 
 
 def test_view_link_reads_sends_and_releases():
+    with prompt_sdk_threads():  # the simulator's pty thread shares this process (tests/sdk_timing.py)
+        _reads_sends_and_releases()
+
+
+def _reads_sends_and_releases():
     link = connect_sim(None)
     try:
         sim = link.sim

@@ -8,6 +8,7 @@ import pytest
 from dynamixel_sdk import COMM_RX_CORRUPT, COMM_RX_TIMEOUT, COMM_SUCCESS, GroupSyncRead, port_handler
 
 from dxlsim.clock import ManualClock
+from waiting import HANG_GUARD_S, wait_for
 
 XL330 = "XL330-M288"
 
@@ -20,7 +21,6 @@ def quick_timeouts():
     yield
     port_handler.LATENCY_TIMER = saved
 PRESENT, GOAL, LED = 132, 116, 65
-HANG_GUARD_S = 30.0
 
 
 def read_with_retries(sim, dxl_id, address=PRESENT, tries=30):
@@ -84,12 +84,19 @@ def wait_readable(port) -> None:
     assert select.select([port.ser.fileno()], [], [], HANG_GUARD_S)[0], "the server wrote nothing"
 
 
+def holding(sim, n: int) -> None:
+    """Until the server has taken the ``n``-th request in (it then holds that reply for the clock):
+    on a loaded machine it may do so only after the SDK gave up, and the clock must not move first."""
+    wait_for(lambda: sim.server.packets >= n, f"the server takes request {n}")
+
+
 def test_a_late_reply_is_flushed_not_taken_for_the_next_one(make_sim):
     clock = ManualClock()
     sim = bus_of(make_sim, n=2, server_clock=clock)
     sim.bus.fault("delay", 0.3)
     # the simulated time does not move while the SDK waits: the reply is still held when it gives up
     assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT
+    holding(sim, 1)
     assert sim.port.getBytesAvailable() == 0
     clock.advance(0.3)  # the late status now arrives
     wait_readable(sim.port)
@@ -104,14 +111,17 @@ def test_a_late_reply_arrives_during_the_next_transaction(make_sim):
     sim = bus_of(make_sim, n=1, server_clock=clock)
     sim.bus.fault("delay", 0.05)
     assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] == COMM_RX_TIMEOUT  # gave up before the 50 ms
+    holding(sim, 1)
     assert sim.port.getBytesAvailable() == 0  # nothing yet to flush
     sim.servo(1).set_present_ticks(1500)  # the doll moved meanwhile
     assert sim.ph.read4ByteTx(sim.port, 1, PRESENT) == COMM_SUCCESS  # txPacket's flush finds nothing
     clock.advance(0.05)  # the first reply is due while the host waits for the second
+    wait_readable(sim.port)  # (the SDK takes bytes already there whatever its timer says)
     value, result, _ = sim.ph.read4ByteRx(sim.port, 1)
     assert (value, result) == (1001, COMM_SUCCESS)  # the first request's late answer, taken as this one's
+    holding(sim, 2)
     clock.advance(0.05)
-    sim.port.setPacketTimeout(4 + 11)  # the SDK's own timeout for a 4-byte read, from now
+    wait_readable(sim.port)
     assert sim.ph.read4ByteRx(sim.port, 1)[:2] == (1500, COMM_SUCCESS)  # and this request's own answer follows
 
 
