@@ -20,6 +20,7 @@ from dessin.doll.simulated import SimDoll
 from dessin.doll.ticks import Ticks
 from dessin.errors import UserError
 from dessin.model.pose import load_pose
+from sdk_timing import prompt_sdk_threads
 
 NEW, NUMBER = "XL330-T288", 1299  # a copy of the XL330-M288 under a new name and Model Number
 
@@ -65,7 +66,7 @@ def test_the_host_validates_ticks_and_drives_the_added_model(doll_file):
 @pytest.mark.usefixtures("added")
 def test_the_simulator_answers_as_the_added_model_and_the_host_drives_it(doll_file):
     doll = load_doll(doll_file)
-    with SimDoll(doll) as sim:
+    with prompt_sdk_threads(), SimDoll(doll) as sim:  # in this process: tests/sdk_timing.py
         sim.servo(doll.ids[0]).configure("Operating Mode", 3)  # as shipped: the host must set it up
         bus = open_doll_bus(sim.port, doll)  # every servo pinged: it answers the new Model Number
         try:
