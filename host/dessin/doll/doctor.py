@@ -208,8 +208,7 @@ class Doctor:
     def hold(self) -> tuple[dict[int, float], dict[int, int], list[int]]:
         """Hold the present pose for a moment (RAM only); (volts, currents, ids held)."""
         modes = self.read("operating_mode")
-        servos = [s for s in self.servos_present()
-                  if modes.get(s.id) == servo_models.model(s.model).drive["operating_mode"]]
+        servos = [s for s in self.servos_present() if modes.get(s.id) == s.spec.drive["operating_mode"]]
         ids = [s.id for s in servos]
         if not ids:
             return {}, {}, []
@@ -220,7 +219,8 @@ class Doctor:
         try:
             self.write("torque_enable", {i: 1 for i in ids})
             time.sleep(float(rules()["doctor"]["hold_s"]))
-            return self.voltages(), self.read("present_current", servos, signed=True), ids
+            currents = self.read("present_current", servos, signed=True)  # in each model's unit
+            return self.voltages(), {i: self.doll.servo(i).spec.current_ma(v) for i, v in currents.items()}, ids
         finally:
             self.write("torque_enable", {i: 0 for i in ids})
 
