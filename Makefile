@@ -4,6 +4,10 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# Real Blender for the add-on's tests: the bpy wheel (Blender as a Python module, Python 3.11 only)
+# in a virtual environment of its own, beside the project's.
+BLENDER_VENV ?= .venv-blender
+BLENDER_STAMP := $(BLENDER_VENV)/.installed
 
 .PHONY: demo test setup system clean
 
@@ -14,7 +18,7 @@ test: setup
 	$(MAKE) -C firmware all test
 	$(VENV)/bin/python -m pytest
 
-setup: system $(STAMP)
+setup: system $(STAMP) $(BLENDER_STAMP)
 
 # System packages (Debian): the AVR cross compiler, Xvfb for window tests, Mesa for EGL.
 system:
@@ -28,5 +32,11 @@ $(STAMP): pyproject.toml
 	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
+$(BLENDER_STAMP):
+	python3.11 -m venv $(BLENDER_VENV)
+	$(BLENDER_VENV)/bin/python -m pip install -q --upgrade pip
+	$(BLENDER_VENV)/bin/python -m pip install -q 'bpy==5.0.*'
+	touch $(BLENDER_STAMP)
+
 clean:
-	rm -rf $(VENV) firmware/build
+	rm -rf $(VENV) $(BLENDER_VENV) firmware/build

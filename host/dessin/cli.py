@@ -38,6 +38,8 @@ COMMANDS = {
     "bringup": ("setup", "doctor", "calibrate"),
     "sim": ("sim",),
     "demo": ("demo",),
+    "serve": ("serve",),
+    "blender_addon": ("blender-addon",),
     "benchmarks.doll": ("bench-doll",),
     "benchmarks.startup": ("bench-startup",),
 }

@@ -13,6 +13,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from dessin import atomic
+from dessin.arguments import host_port
 from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.model.scene import resolve
@@ -50,6 +51,8 @@ def register(sub) -> None:
     _doll_args(p)
     p.add_argument("--scene", help="as for `dessin run`")
     p.add_argument("-o", "--output", help="write the pose file here instead of stdout")
+    p.add_argument("--serve", type=host_port, metavar="HOST:PORT", help="read the pose `dessin serve` serves there instead of a bus")
+    p.add_argument("--token", help="with --serve: the token `dessin serve` printed (a non-loopback address)")
     p.set_defaults(func=read)
 
     p = sub.add_parser("scan", help="list the devices that answer on a bus")
@@ -129,29 +132,45 @@ def run(args) -> int:
 
 
 def read(args) -> int:
-    from dessin.doll.bus import DollFault, open_doll_bus
-    from dessin.doll.link import DollLink
-    from dessin.model.scene import place
-
-    doll = load_doll(args.doll)
     if args.output:
         atomic.check_writable(args.output)
-    bus = open_doll_bus(args.port, doll)
+    from dessin.doll.bus import DollFault
+
     try:
-        link = DollLink(bus, doll)
-        try:
-            reading = link.read()
-        except DollFault as e:
-            return fault_exit(e)
-        pose = place(link.joints(reading.angles), resolve(args.scene), doll.model, name="read from the doll")
-    finally:
-        bus.close()
+        pose = _read_served(args) if args.serve else _read_bus(args)
+    except DollFault as e:
+        return fault_exit(e)
     if args.output:
         pose.save(args.output)
     else:
         json.dump(pose.to_dict(), sys.stdout, indent=2)
         print()
     return 0
+
+
+def _read_served(args):
+    from dessin.live.client import Client
+    from dessin.model.pose import pose_from_dict
+
+    if args.port or args.doll or args.scene:
+        raise UserError("--serve reads what `dessin serve` serves: its own --port, --doll and --scene apply, not these")
+    with Client(*args.serve, token=args.token) as client:
+        return pose_from_dict(client.request("pose")["pose"], where=f"dessin serve at {client.where}")
+
+
+def _read_bus(args):
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.model.scene import place
+
+    doll = load_doll(args.doll)
+    bus = open_doll_bus(args.port, doll)
+    try:
+        link = DollLink(bus, doll)
+        reading = link.read()
+        return place(link.joints(reading.angles), resolve(args.scene), doll.model, name="read from the doll")
+    finally:
+        bus.close()
 
 
 def scan_cmd(args) -> int:

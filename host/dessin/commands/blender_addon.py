@@ -1,0 +1,44 @@
+"""``dessin blender-addon -o FILE.zip``: the Blender add-on ``dessin_blender``, ready to install.
+
+Blender: Edit > Preferences > Add-ons > Install from Disk (or
+``bpy.ops.preferences.addon_install(filepath=...)`` then
+``addon_enable(module="dessin_blender")``); docs/blender.md.
+"""
+
+from __future__ import annotations
+
+from dessin.errors import UserError
+
+ADDON = "dessin_blender"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("blender-addon", help="write the Blender add-on (dessin live in Blender) as a zip to install")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.zip", help="where to write the add-on")
+    p.set_defaults(func=run)
+
+
+def addon_zip() -> bytes:
+    """The add-on's folder as a zip whose top folder is the module, as Blender's installer wants."""
+    import io
+    import zipfile
+    from importlib import resources
+
+    folder = resources.files("dessin").joinpath(f"data/blender/{ADDON}")
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        for item in sorted(folder.iterdir(), key=lambda f: f.name):
+            if item.name.endswith(".py"):
+                z.writestr(f"{ADDON}/{item.name}", item.read_bytes())
+    return out.getvalue()
+
+
+def run(args) -> int:
+    from dessin import atomic
+
+    if not args.output.endswith(".zip"):
+        raise UserError("the add-on is a .zip (Blender installs it from disk as one)", where=args.output)
+    atomic.check_writable(args.output)
+    atomic.write_bytes(args.output, addon_zip())
+    print(f"wrote {args.output}: in Blender, Edit > Preferences > Add-ons > Install from Disk, then enable 'dessin'")
+    return 0

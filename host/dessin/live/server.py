@@ -1,0 +1,176 @@
+"""The ``dessin serve`` server: the live protocol (protocol.py) over TCP, one thread a client.
+
+Operations (docs/DESIGN.md, "Live protocol"):
+
+| op | request fields | reply fields |
+|---|---|---|
+| ``hello`` | ``token`` (when the server has one) | ``format``, ``bodies`` |
+| ``model`` | | ``rest_root``, ``bodies`` (figure.py) |
+| ``pose`` | | ``seq``, ``figure``, ``pose`` (a pose file), ``moving``, ``error`` |
+| ``suggest`` | | ``figure``, ``pose`` (the optimizer output), ``summary`` |
+| ``send`` | ``figure`` | ``moving`` (the doll moves with safe motion) |
+| ``status`` | | ``seq``, ``moving``, ``error`` |
+
+A server on a non-loopback address has a token: a connection's first request
+must then be ``hello`` with it; otherwise one error line and the connection
+is closed. A malformed request gets an error reply and the connection goes on.
+"""
+
+from __future__ import annotations
+
+import hmac
+import ipaddress
+import secrets
+import socket
+import socketserver
+import sys
+import threading
+
+from dessin.errors import UserError
+from dessin.live import protocol
+from dessin.live.figure import model_message
+from dessin.live.protocol import ProtocolError
+from dessin.live.source import Changes
+from dessin.model.body import BodyModel, default_model
+from dessin.model.pose import Pose
+
+
+def needs_token(host: str) -> bool:
+    """Every address but a loopback one (127.0.0.0/8, ::1, localhost) needs a token."""
+    if host == "localhost":
+        return False
+    try:
+        return not ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return True  # a host name: whatever it resolves to, treat it as reachable from outside
+
+
+def default_suggest(pose: Pose) -> Pose:
+    from dessin.optimize.methods import optimize
+
+    return optimize(pose, method="fast")  # cold, as `dessin optimize` of the same pose
+
+
+class Service:
+    """The operations, whatever the transport: ``handle(request) -> reply``."""
+
+    def __init__(self, source, model: BodyModel | None = None, suggest=default_suggest):
+        self.source, self.model = source, model or default_model()
+        self.changes = Changes(source)
+        self.suggest_fn = suggest
+        self._model_message = None
+        self.solving = threading.Lock()  # one solve at a time: the optimizer is not reentrant
+        self.ops = {"hello": self.hello, "model": self.model_op, "pose": self.pose, "suggest": self.suggest,
+                    "send": self.send, "status": self.status}
+
+    def handle(self, msg: dict) -> dict:
+        op = msg["op"]
+        if op not in self.ops:
+            raise ProtocolError(f"unknown op {op!r} (one of {', '.join(self.ops)})")
+        return {"ok": True, "op": op, **self.ops[op](msg)}
+
+    def hello(self, msg) -> dict:
+        return {"format": protocol.FORMAT, "bodies": list(self.model.body_names)}
+
+    def model_op(self, msg) -> dict:
+        if self._model_message is None:  # built once (a tenth of a second), at the first client's ask
+            self._model_message = model_message(self.model)
+        return self._model_message
+
+    def status(self, msg) -> dict:
+        seq, _ = self.changes.latest()
+        return {"seq": seq, "moving": bool(self.source.moving), "error": self.source.error}
+
+    def pose(self, msg) -> dict:
+        seq, pose = self.changes.latest()
+        return {"seq": seq, "figure": protocol.figure(pose, self.model), "pose": pose.to_dict(self.model),
+                "moving": bool(self.source.moving), "error": self.source.error}
+
+    def suggest(self, msg) -> dict:
+        from dessin.optimize.suggestion import headline
+
+        _, pose = self.changes.latest()
+        with self.solving:
+            out = self.suggest_fn(pose)
+        return {"figure": protocol.figure(out, self.model), "pose": out.to_dict(self.model),
+                "summary": headline(out.report)}
+
+    def send(self, msg) -> dict:
+        _, like = self.changes.latest()
+        target = protocol.pose_from_figure(msg.get("figure"), like, self.model)
+        if self.source.moving:
+            raise ProtocolError("the doll is still moving to the last pose sent; send again when status says moving false")
+        self.source.send(target)
+        return {"moving": bool(self.source.moving)}
+
+
+class _Handler(socketserver.StreamRequestHandler):
+    server: "LiveServer"
+
+    def handle(self) -> None:
+        service, token = self.server.service, self.server.token
+        authenticated = token is None
+        while True:
+            line = self.rfile.readline(protocol.MAX_LINE + 1)
+            if not line:
+                return
+            if not line.strip():
+                continue
+            try:
+                if len(line) > protocol.MAX_LINE:
+                    raise ProtocolError(f"a request is at most {protocol.MAX_LINE} bytes")
+                msg = protocol.parse(line)
+                if not authenticated:
+                    if msg["op"] != "hello" or not hmac.compare_digest(str(msg.get("token", "")), token):
+                        self._reply({"ok": False, "op": msg["op"], "error": "wrong or missing token: send {\"op\": \"hello\", \"token\": ...} first, with the token dessin serve printed"})
+                        return
+                    authenticated = True
+                reply = service.handle(msg)
+            except (ProtocolError, UserError) as e:
+                reply = {"ok": False, "op": _op_of(line), "error": str(e)}
+            except Exception as e:  # a bug must not stop the server: say it, keep serving
+                print(f"dessin serve: internal error: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
+                reply = {"ok": False, "op": _op_of(line), "error": f"internal error: {type(e).__name__}: {e}"}
+            self._reply(reply)
+
+    def _reply(self, reply: dict) -> None:
+        try:
+            self.wfile.write(protocol.encode(reply))
+        except OSError:
+            pass  # the client went away
+
+
+def _op_of(line: bytes):
+    try:
+        return protocol.parse(line)["op"]
+    except ProtocolError:
+        return None
+
+
+class LiveServer(socketserver.ThreadingTCPServer):
+    daemon_threads = True
+    allow_reuse_address = True
+
+    def __init__(self, host: str, port: int, service: Service):
+        self.service = service
+        self.token = secrets.token_urlsafe(16) if needs_token(host) else None
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        self.address_family = family
+        try:
+            super().__init__((host, port), _Handler)
+        except OSError as e:
+            raise UserError(f"cannot listen: {e.strerror or e}", where=f"--address {host}:{port}") from None
+        self.thread = threading.Thread(target=self.serve_forever, name="live-server", daemon=True)
+
+    @property
+    def address(self) -> str:
+        host, port = self.server_address[:2]
+        return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+    def start(self) -> "LiveServer":
+        self.thread.start()
+        return self
+
+    def close(self) -> None:
+        self.shutdown()
+        self.server_close()
