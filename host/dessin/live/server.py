@@ -116,16 +116,15 @@ class _Handler(socketserver.StreamRequestHandler):
                 return
             if not line.strip():
                 continue
+            if not authenticated:
+                if not _has_token(line, token):
+                    self._reply({"ok": False, "op": _op_of(line), "error": WRONG_TOKEN})
+                    return
+                authenticated = True
             try:
                 if len(line) > protocol.MAX_LINE:
                     raise ProtocolError(f"a request is at most {protocol.MAX_LINE} bytes")
-                msg = protocol.parse(line)
-                if not authenticated:
-                    if msg["op"] != "hello" or not hmac.compare_digest(str(msg.get("token", "")), token):
-                        self._reply({"ok": False, "op": msg["op"], "error": "wrong or missing token: send {\"op\": \"hello\", \"token\": ...} first, with the token dessin serve printed"})
-                        return
-                    authenticated = True
-                reply = service.handle(msg)
+                reply = service.handle(protocol.parse(line))
             except (ProtocolError, UserError) as e:
                 reply = {"ok": False, "op": _op_of(line), "error": str(e)}
             except Exception as e:  # a bug must not stop the server: say it, keep serving
@@ -138,6 +137,19 @@ class _Handler(socketserver.StreamRequestHandler):
             self.wfile.write(protocol.encode(reply))
         except OSError:
             pass  # the client went away
+
+
+WRONG_TOKEN = ("wrong or missing token: send {\"op\": \"hello\", \"token\": ...} first, "
+               "with the token dessin serve printed at start")
+
+
+def _has_token(line: bytes, token: str) -> bool:
+    """Whether the line is the hello with the server's token (compared in constant time)."""
+    try:
+        msg = protocol.parse(line)
+    except ProtocolError:
+        return False
+    return msg["op"] == "hello" and hmac.compare_digest(str(msg.get("token", "")).encode(), token.encode())
 
 
 def _op_of(line: bytes):
