@@ -78,16 +78,13 @@ def bone_transforms(pose: Pose, model: BodyModel, bm: BoneMap) -> list[tuple[str
     """(Unity bone name, local position (x, y, z), local rotation (x, y, z, w)) per body, Unity axes."""
     frames = forward(model, pose.root_position, pose.root_rotation, pose.joints)
     avatar = frames.rotation[0] @ np.transpose(bm.to_tpose, (0, 2, 1))  # A_i = W_i T_i^-1
-    out = []
-    for i, name in enumerate(bm.names):
-        p = model.parent[i]
-        if p < 0:
-            local, position = avatar[i], C @ pose.root_position
-        else:
-            local, position = avatar[p].T @ avatar[i], C @ bm.to_tpose[p] @ model.offset[i]
-        q = Rotation.from_matrix(C @ local @ C.T).as_quat()
-        out.append((name, [float(v) for v in position], [float(v) for v in q]))
-    return out
+    parent = np.maximum(model.parent, 0)
+    local = np.transpose(avatar[parent], (0, 2, 1)) @ avatar  # A_parent^-1 A_i
+    local[0] = avatar[0]
+    position = np.einsum("ij,njk,nk->ni", C, bm.to_tpose[parent], model.offset)
+    position[0] = C @ pose.root_position
+    quats = Rotation.from_matrix(C @ local @ C.T).as_quat()  # one call: a tenth of the per-bone cost
+    return [(name, position[i].tolist(), quats[i].tolist()) for i, name in enumerate(bm.names)]
 
 
 def bundle(pose: Pose, model: BodyModel, bm: BoneMap, seconds: float) -> bytes:
