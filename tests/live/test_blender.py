@@ -50,7 +50,7 @@ def test_addon_follows_suggests_keyframes_and_sends(tmp_path, rig):
 
     connected = blender("connect", address=serve.address)
     assert connected["result"] == ["FINISHED"], connected
-    assert connected["timer"] and 0 <= connected["interval"] <= 1 / 30 + 1e-9  # sync at 30 Hz while connected
+    assert connected["timer"] and 0 <= connected["interval"] <= 1 / 30 + 1e-9  # sync at 30 Hz or more while connected
     assert {"dessin", "dessin mesh"} <= set(connected["objects"])
 
     followed = {}

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from dessin.errors import UserError
 
-ADDON = "dessin_blender"
-
 
 def register(sub) -> None:
     p = sub.add_parser("blender-addon", help="write the Blender add-on (dessin live in Blender) as a zip to install")
@@ -18,23 +16,9 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def addon_zip() -> bytes:
-    """The add-on's folder as a zip whose top folder is the module, as Blender's installer wants."""
-    import io
-    import zipfile
-    from importlib import resources
-
-    folder = resources.files("dessin").joinpath(f"data/blender/{ADDON}")
-    out = io.BytesIO()
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        for item in sorted(folder.iterdir(), key=lambda f: f.name):
-            if item.name.endswith(".py"):
-                z.writestr(f"{ADDON}/{item.name}", item.read_bytes())
-    return out.getvalue()
-
-
 def run(args) -> int:
     from dessin import atomic
+    from dessin.live.addon import addon_zip
 
     if not args.output.endswith(".zip"):
         raise UserError("the add-on is a .zip (Blender installs it from disk as one)", where=args.output)

@@ -6,7 +6,7 @@ Operations (docs/DESIGN.md, "Live protocol"):
 |---|---|---|
 | ``hello`` | ``token`` (when the server has one) | ``format``, ``bodies`` |
 | ``model`` | | ``rest_root``, ``bodies`` (figure.py) |
-| ``pose`` | | ``seq``, ``figure``, ``pose`` (a pose file), ``moving``, ``error`` |
+| ``pose`` | ``since`` (optional: the seq the client has) | ``seq``, ``moving``, ``error``; ``figure`` and ``pose`` (a pose file) unless ``since`` is ``seq`` |
 | ``suggest`` | | ``figure``, ``pose`` (the optimizer output), ``summary`` |
 | ``send`` | ``figure`` | ``moving`` (the doll moves with safe motion) |
 | ``status`` | | ``seq``, ``moving``, ``error`` |
@@ -18,7 +18,9 @@ is closed. A malformed request gets an error reply and the connection goes on.
 
 from __future__ import annotations
 
+import concurrent.futures as futures
 import hmac
+import multiprocessing
 import ipaddress
 import secrets
 import socket
@@ -59,7 +61,12 @@ class Service:
         self.changes = Changes(source)
         self.suggest_fn = suggest
         self._model_message = None
-        self.solving = threading.Lock()  # one solve at a time: the optimizer is not reentrant
+        self._served: tuple[int | None, dict] = (None, {})  # the pose reply's parts for one seq
+        # The solver in a process of its own: in this one, the doll's reader (and with --sim the
+        # simulator) would share the interpreter lock with every solve. Warmed up at once on the
+        # present pose, so the first Suggest only solves.
+        self.solver = futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        self.solver.submit(suggest, self.changes.pose)
         self.ops = {"hello": self.hello, "model": self.model_op, "pose": self.pose, "suggest": self.suggest,
                     "send": self.send, "status": self.status}
 
@@ -81,17 +88,24 @@ class Service:
         seq, _ = self.changes.latest()
         return {"seq": seq, "moving": bool(self.source.moving), "error": self.source.error}
 
+    def close(self) -> None:
+        self.solver.shutdown(wait=False, cancel_futures=True)
+
     def pose(self, msg) -> dict:
         seq, pose = self.changes.latest()
-        return {"seq": seq, "figure": protocol.figure(pose, self.model), "pose": pose.to_dict(self.model),
-                "moving": bool(self.source.moving), "error": self.source.error}
+        if msg.get("since") == seq:  # the client has this pose: a short reply
+            return {"seq": seq, "moving": bool(self.source.moving), "error": self.source.error}
+        with self.changes.lock:
+            if self._served[0] != seq:  # clients ask 30 times a second; the pose changes less often
+                self._served = (seq, {"figure": protocol.figure(pose, self.model), "pose": pose.to_dict(self.model)})
+            served = self._served[1]
+        return {"seq": seq, **served, "moving": bool(self.source.moving), "error": self.source.error}
 
     def suggest(self, msg) -> dict:
         from dessin.optimize.suggestion import headline
 
         _, pose = self.changes.latest()
-        with self.solving:
-            out = self.suggest_fn(pose)
+        out = self.solver.submit(self.suggest_fn, pose).result()  # one worker: one solve at a time
         return {"figure": protocol.figure(out, self.model), "pose": out.to_dict(self.model),
                 "summary": headline(out.report)}
 
@@ -111,7 +125,10 @@ class _Handler(socketserver.StreamRequestHandler):
         service, token = self.server.service, self.server.token
         authenticated = token is None
         while True:
-            line = self.rfile.readline(protocol.MAX_LINE + 1)
+            try:
+                line = self.rfile.readline(protocol.MAX_LINE + 1)
+            except OSError:  # the client went away (reset)
+                return
             if not line:
                 return
             if not line.strip():
@@ -186,3 +203,4 @@ class LiveServer(socketserver.ThreadingTCPServer):
     def close(self) -> None:
         self.shutdown()
         self.server_close()
+        self.service.close()

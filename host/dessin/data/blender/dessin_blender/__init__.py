@@ -33,7 +33,7 @@ from mathutils import Quaternion, Vector
 
 ARMATURE = "dessin"
 SUGGESTION = "dessin suggestion"
-SYNC_PERIOD_S = 1 / 30  # the timer's period while connected: 30 Hz
+SYNC_PERIOD_S = 1 / 60  # the timer's period while connected: 60 Hz (a cheap ask while the doll is still)
 TIMEOUT_S = 5.0  # a reply later than this is a lost server
 SUGGEST_TIMEOUT_S = 60.0  # a cold solve takes well under a second; a loaded machine, more
 COLORS = {ARMATURE: (0.85, 0.72, 0.58, 1.0), SUGGESTION: (0.45, 0.62, 0.85, 1.0)}
@@ -183,10 +183,11 @@ def _conn():
 
 def sync(context, force=False):
     """Take the served pose once; the armature moves only when the doll's pose changed."""
-    reply = _conn().request("pose")
-    settings = context.scene.dessin
-    settings.status = reply["error"] or ("doll moving" if reply["moving"] else "live")
-    if force or reply["seq"] != _link["seq"]:
+    reply = _conn().request("pose", **({} if force else {"since": _link["seq"]}))
+    status = reply["error"] or ("doll moving" if reply["moving"] else "live")
+    if context.scene.dessin.status != status:
+        context.scene.dessin.status = status
+    if "figure" in reply:
         arm = build_figure(context, ARMATURE, _link["model"])
         apply_figure(arm, reply["figure"])
         _link["seq"] = reply["seq"]
@@ -195,7 +196,7 @@ def sync(context, force=False):
 
 
 def tick():
-    """The 30 Hz timer while connected (bpy.app.timers): sync when Follow the doll is on."""
+    """The timer while connected (bpy.app.timers, every SYNC_PERIOD_S): sync when Follow the doll is on."""
     if _link["conn"] is None:
         return None
     try:
@@ -243,7 +244,7 @@ class _Op:
 
 
 class DESSIN_OT_connect(_Op, bpy.types.Operator):
-    """Connect to dessin serve and follow the doll (30 Hz)"""
+    """Connect to dessin serve and follow the doll (60 times a second)"""
     bl_idname = "dessin.connect"
     bl_label = "Connect"
     address: bpy.props.StringProperty(name="Address", description="dessin serve's HOST:PORT", default="")
