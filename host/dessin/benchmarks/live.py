@@ -5,10 +5,9 @@
 Prints a table and (with ``--json``) writes the numbers atomically. Both
 against a real ``dessin serve --sim`` process:
 
-- follow: the simulated doll is put in another pose (the control command on
-  the serve process's stdin; timed from its reply, which comes as the servos
-  stand in the new pose: the simulated hand's own computation of the servo
-  angles is not the link's) and real Blender (the bpy wheel, running the
+- follow: the hand swings the simulated doll's left arm out or in (``ticks
+  ID TICKS`` on the serve process's stdin, timed from just before it is
+  written: a little more than the doll's own change) and real Blender (the bpy wheel, running the
   add-on's own timer function, data/blender/follow.py) sees its
   armature's left hand move: the time between the two on the machine's
   monotonic clock; target median <= 50 ms;
@@ -37,7 +36,18 @@ from pathlib import Path
 
 TARGET_FOLLOW_MS = 50.0
 TARGET_SERVE_OVERHEAD_MS = 5.0
-POSES = ("pose3", "pose6", "pose1", "pose4")  # the doll goes round these
+ARM_DEG = (20.0, 60.0)  # the hand swings the left arm out to these (the shoulder's x servo)
+# Between changes: the simulator's gravity follows a change on a thread of the serve process (its
+# statics take up to a second on a loaded machine), which would delay the next command's reading.
+SETTLE_S = 1.0
+
+
+def _arm_moves() -> list[str]:
+    """``ID TICKS`` for the shoulder_l x servo of the reference doll at each of ARM_DEG."""
+    from dessin.doll.description import load_doll
+
+    servo = next(s for s in load_doll().servos if s.joint == "shoulder_l" and s.axis == "x")
+    return [f"{servo.id} {round(servo.zero_ticks + servo.direction * deg * 4096 / 360)}" for deg in ARM_DEG]
 
 
 def _blender_python(given: str | None) -> str:
@@ -96,9 +106,9 @@ def follow(serve: _Serve, blender_python: str, changes: int) -> list[float]:
             _wait(out, "READY")
             ms = []
             for k in range(changes + 1):
-                time.sleep(0.25)  # the armature settled on the last pose
-                serve.control(f"pose {POSES[k % len(POSES)]}")
-                t0 = time.monotonic()  # the servos stand in the new pose (the reply follows at once)
+                time.sleep(SETTLE_S)
+                t0 = time.monotonic()  # the hand turns one servo: ticks set as the command is read
+                serve.control(f"ticks {_arm_moves()[k % 2]}")
                 moved = float(_wait(out, "MOVED", 30.0).split()[1])
                 if k:  # the first change also waits for Blender's first frames
                     ms.append((moved - t0) * 1000.0)
