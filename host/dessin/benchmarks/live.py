@@ -121,7 +121,7 @@ def follow(serve: _Serve, blender_python: str, changes: int) -> list[float]:
 def solves(serve: _Serve, n: int) -> tuple[list[float], list[float]]:
     from dessin.live.client import Client
     from dessin.model.pose import pose_from_dict
-    from dessin.optimize.methods import optimize
+    from dessin.optimize.methods import Optimizer
 
     host, port = serve.address.rsplit(":", 1)
     serve.control("pose pose6")
@@ -129,11 +129,12 @@ def solves(serve: _Serve, n: int) -> tuple[list[float], list[float]]:
     direct, served = [], []
     with Client(host, int(port)) as c:
         pose = pose_from_dict(c.request("pose")["pose"])
-        optimize(pose)  # both processes build their solver first
+        optimizer = Optimizer()  # one for the run, as the serve process keeps one
+        optimizer.suggest(pose)  # both processes build their solver first
         c.request("suggest")
         for _ in range(n):
             t = time.perf_counter()
-            optimize(pose)
+            optimizer.suggest(pose)
             direct.append((time.perf_counter() - t) * 1000.0)
             t = time.perf_counter()
             c.request("suggest")

@@ -23,6 +23,7 @@ import hmac
 import multiprocessing
 import ipaddress
 import secrets
+import signal
 import socket
 import socketserver
 import sys
@@ -47,10 +48,22 @@ def needs_token(host: str) -> bool:
         return True  # a host name: whatever it resolves to, treat it as reachable from outside
 
 
-def default_suggest(pose: Pose) -> Pose:
-    from dessin.optimize.methods import optimize
+_optimizer = None  # the solver process's own Optimizer: its solvers built once, kept for the session
 
-    return optimize(pose, method="fast")  # cold, as `dessin optimize` of the same pose
+
+def _start_solver() -> None:
+    """The solver process's start: Ctrl-C reaches the whole process group, and the server ends
+    this process itself (a KeyboardInterrupt here would only print a traceback)."""
+    global _optimizer
+    from dessin.optimize.methods import Optimizer
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _optimizer = Optimizer()
+
+
+def default_suggest(pose: Pose) -> Pose:
+    """In the solver process: the fast method, cold, as `dessin optimize` of the same pose."""
+    return _optimizer.suggest(pose, method="fast").pose
 
 
 class Service:
@@ -65,7 +78,8 @@ class Service:
         # The solver in a process of its own: in this one, the doll's reader (and with --sim the
         # simulator) would share the interpreter lock with every solve. Warmed up at once on the
         # present pose, so the first Suggest only solves.
-        self.solver = futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        self.solver = futures.ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                                  initializer=_start_solver)
         self.solver.submit(suggest, self.changes.pose)
         self.ops = {"hello": self.hello, "model": self.model_op, "pose": self.pose, "suggest": self.suggest,
                     "send": self.send, "status": self.status}
