@@ -5,6 +5,7 @@ and the connection closed), malformed requests answered with an error and the se
 from __future__ import annotations
 
 import json
+import signal
 import socket
 import subprocess
 
@@ -102,3 +103,28 @@ def test_no_server_is_one_error_line(tmp_path):
         port = probe.getsockname()[1]
     r = subprocess.run(DESSIN + ["read", "--serve", f"127.0.0.1:{port}"], env=env(tmp_path), capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "dessin serve" in r.stderr
+
+
+def test_ctrl_c_mid_move_leaves_the_doll_torque_off(tmp_path):
+    """`dessin serve --port` on a `dessin sim` pty: a send starts a move, Ctrl-C stops the server,
+    and the simulator (its own process) shows every servo torque-off."""
+    from dessin.live.client import Client
+
+    sim = subprocess.Popen(DESSIN + ["sim"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env(tmp_path))
+    try:
+        port = json.loads(sim.stdout.readline())["port"]
+        s = Serve(tmp_path, "--port", port, "--address", "127.0.0.1:0")
+        with Client(s.host, s.port) as c:
+            fig = c.request("pose")["figure"]
+            fig["rotations"]["upper_arm_l"] = [float(np.cos(0.7)), float(np.sin(0.7)), 0.0, 0.0]  # 80 degrees out
+            assert c.request("send", figure=fig)["moving"] is True
+        s.p.send_signal(signal.SIGINT)
+        s.p.wait(timeout=30)
+        assert s.p.returncode == 130
+        sim.stdin.write("state\n")
+        sim.stdin.flush()
+        servos = json.loads(sim.stdout.readline())["servos"]
+        assert servos and not any(sv.get("torque") for sv in servos), servos
+    finally:
+        sim.stdin.close()
+        sim.wait(timeout=30)
