@@ -98,9 +98,11 @@ class Service:
             self._model_message = model_message(self.model)
         return self._model_message
 
-    def status(self, msg) -> dict:
-        seq, _ = self.changes.latest()
+    def _state(self, seq: int) -> dict:
         return {"seq": seq, "moving": bool(self.source.moving), "error": self.source.error}
+
+    def status(self, msg) -> dict:
+        return self._state(self.changes.latest()[0])
 
     def close(self) -> None:
         self.solver.shutdown(wait=False, cancel_futures=True)
@@ -108,12 +110,12 @@ class Service:
     def pose(self, msg) -> dict:
         seq, pose = self.changes.latest()
         if msg.get("since") == seq:  # the client has this pose: a short reply
-            return {"seq": seq, "moving": bool(self.source.moving), "error": self.source.error}
+            return self._state(seq)
         with self.changes.lock:
-            if self._served[0] != seq:  # clients ask 30 times a second; the pose changes less often
+            if self._served[0] != seq:  # the add-on asks 60 times a second; the pose changes less often
                 self._served = (seq, {"figure": protocol.figure(pose, self.model), "pose": pose.to_dict(self.model)})
             served = self._served[1]
-        return {"seq": seq, **served, "moving": bool(self.source.moving), "error": self.source.error}
+        return {**self._state(seq), **served}
 
     def suggest(self, msg) -> dict:
         from dessin.optimize.suggestion import headline
