@@ -13,6 +13,7 @@ import logging
 import os
 import secrets
 import shutil
+import signal
 import socket
 import tempfile
 from collections.abc import Iterator
@@ -23,10 +24,19 @@ from dessin.batch.worker import Options, Outcome, solve
 from dessin.errors import UserError
 
 INSTALL_HINT = "pip install 'dessin[cluster]'"
+# How long one wait for a result lasts before a noted signal is handled (see _next_done).
+WAIT_S = 0.2
+_NOTED = (signal.SIGTERM, signal.SIGHUP)
+# Off, Ray binds "127.0.0.1" as given; on (its default on Linux) it swaps in the machine's network address
+# and its servers listen on every interface.
+_LOOPBACK_ONLY = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 
 
-def import_ray():
-    """The ``ray`` module, or a :class:`UserError` saying how to get it."""
+def import_ray(address: str | None = None):
+    """The ``ray`` module, or a :class:`UserError` saying how to get it; without an ``address`` (a
+    local Ray), imported to stay on this machine."""
+    if address is None:
+        os.environ.update(_LOOPBACK_ONLY)  # read once, when ray is imported; the processes it starts inherit it
     try:
         import ray
     except ImportError:
@@ -55,21 +65,21 @@ def check_address(address: str) -> None:
 @contextmanager
 def connected(address: str | None, workers: int):
     """This process connected to Ray: to the one it already is, or else to ``address``, or else to a
-    local Ray of ``workers`` CPUs of its own, without its dashboard, its logs in a temporary folder,
-    shut down and removed afterwards."""
-    ray = import_ray()
+    local Ray of ``workers`` CPUs of its own: listening on 127.0.0.1 only, without its dashboard, its
+    sockets and logs in a private temporary folder, shut down and removed afterwards."""
+    ray = import_ray(address)
     if ray.is_initialized():
         yield ray
         return
-    temp = tempfile.mkdtemp(prefix="dessin-ray-") if address is None else None
-    token = _own_token() if temp else None
+    private = tempfile.mkdtemp(prefix="dessin-ray-") if address is None else None  # mode 700
+    token = _own_token() if private else None
     try:
-        _init(ray, address, workers, temp)
+        _init(ray, address, workers, private)
         yield ray
     finally:
         ray.shutdown()
-        if temp:
-            shutil.rmtree(temp, ignore_errors=True)
+        if private:
+            shutil.rmtree(private, ignore_errors=True)
         if token:
             del os.environ["RAY_AUTH_TOKEN"]
 
@@ -84,15 +94,33 @@ def run(tasks: list[Task], options: Options, workers: int, address: str | None =
         pending = {remote.remote(t, options): t for t in tasks}
         try:
             while pending:
-                done, _ = ray.wait(list(pending), num_returns=1)
-                task = pending.pop(done[0])
+                done = _next_done(ray, list(pending))
+                task = pending.pop(done)
                 try:
-                    yield ray.get(done[0])
+                    yield ray.get(done)
                 except ray.exceptions.RayError as e:  # the worker died, the node was lost
                     yield Outcome(task, None, f"{task.label}: Ray could not run it ({type(e).__name__}); run again to retry")
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
+
+
+def _next_done(ray, refs: list):
+    """The first of ``refs`` to finish. A SIGTERM or SIGHUP while Ray waits is only noted, and handled
+    as it would have been once the wait is over: Ray turns whatever a handler raises inside its wait
+    into a bare KeyboardInterrupt (exit 130, not 143)."""
+    noted = []
+    previous = {sig: signal.signal(sig, lambda signum, _: noted.append(signum)) for sig in _NOTED}
+    try:
+        while not noted:
+            done, _ = ray.wait(refs, num_returns=1, timeout=WAIT_S)
+            if done:
+                return done[0]
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    signal.raise_signal(noted[0])
+    return _next_done(ray, refs)  # the signal was ignored
 
 
 def _own_token() -> str | None:
@@ -108,13 +136,25 @@ def _own_token() -> str | None:
     return token
 
 
-def _init(ray, address: str | None, workers: int, temp: str | None) -> None:
+def _init(ray, address: str | None, workers: int, private: str | None) -> None:
     quiet = {"log_to_driver": False, "logging_level": logging.ERROR, "configure_logging": True}
+    ours = signal.getsignal(signal.SIGTERM)  # ray.init puts in its own, which exits 15 mid-teardown
     try:
         if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, _temp_dir=temp, **quiet)
+            ray.init(num_cpus=workers, include_dashboard=False, _node_ip_address="127.0.0.1",
+                     _temp_dir=os.path.join(private, "ray"), **quiet)  # Ray makes its folders mode 777
         else:
             ray.init(address=address, **quiet)
-    except (ConnectionError, RuntimeError, ValueError) as e:
+    except (ConnectionError, RuntimeError, ValueError, OSError) as e:  # OSError: a socket path too long
         where = "--ray" if address is None else f"--ray {address}"
-        raise UserError(f"cannot start Ray: {str(e).splitlines()[0] if str(e) else type(e).__name__}", where=where) from None
+        raise UserError(f"cannot start Ray: {_reason(str(e))}", where=where) from None
+    finally:
+        signal.signal(signal.SIGTERM, ours)
+
+
+def _reason(message: str) -> str:
+    """Ray's error in one short line: its token advice is a paragraph."""
+    if "token" in message.lower():
+        return ("the cluster wants its token: run `ray get-auth-token` on its head node and set "
+                "RAY_AUTH_TOKEN to it here")
+    return message.splitlines()[0] if message else "no reason given"

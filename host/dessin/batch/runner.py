@@ -58,15 +58,15 @@ def run(inputs: list[str], folder: Path, options: Options, *, workers: int, ever
     if ray:
         from dessin.batch.cluster import check_address, import_ray
 
-        import_ray()  # before any work: without Ray, or with no Ray at the address, say so at once
+        import_ray(ray_address)  # before any work: without Ray, or with no Ray at the address, say so at once
         if ray_address:
             check_address(ray_address)
     made = not folder.exists()
     prepare_folder(folder)
     try:
         return _run(inputs, folder, options, workers, every, ray, ray_address, progress, say)
-    except UserError:  # Ray could not start: leave no empty folder behind
-        if made and not any(folder.iterdir()):
+    except BaseException:  # Ray could not start, or a signal came first: leave no empty folder behind
+        if made and folder.is_dir() and not any(folder.iterdir()):
             folder.rmdir()
         raise
 
