@@ -11,8 +11,12 @@ every device and returns the replies as they go on the wire, in order:
   packet so far, the last one being the packet's CRC; not stuffed).  A listed
   device that does not answer breaks the chain there, as on a real bus;
 - anything else: the addressed device.  Two devices answering in one slot
-  (the duplicate-ID fault) collide: their bytes are ANDed, as on an idle-high
-  open bus.
+  (the duplicate-ID fault, two factory servos plugged at once) collide: each
+  starts after its own clock's Return Delay, a random fraction of a bit to a
+  few bits apart, and the line carries the AND of both (idle high, any 0
+  wins), read back as a UART does (see :func:`collide`). Identical replies
+  less than half a bit apart still read clean; most collisions come out
+  garbled, so the host sees a CRC error or garbage.
 
 Each reply carries its device's Return Delay Time (2 us units) as the delay
 after the previous reply.  Python servos (:class:`dxlsim.servo.Servo`) get the
@@ -262,7 +266,9 @@ class Bus:
         replies = []
         for k in sorted(slots):
             group = slots[k]
-            replies.append(Reply(group[0][0], _collide([d for _, d in group])))
+            datas = [d for _, d in group]
+            skews = [0] + [self.faults.rng.randint(1, MAX_SKEW) for _ in datas[1:]]
+            replies.append(Reply(group[0][0], collide(datas, skews)))
         return replies
 
     def _fast_reply(self, pkt: P.Packet, answers) -> list[Reply]:
@@ -287,9 +293,9 @@ class Bus:
                     continue
                 ans = Response(frames[0].id, frames[0].error, frames[0].data)
             by_id.setdefault(rid, (delay, ans))
-        if not wanted or wanted[0][0] not in by_id:
-            return strays
         total = 1 + sum(4 + n for _, n in wanted)
+        if not wanted or wanted[0][0] not in by_id or total > 0xFFFF:
+            return strays  # a reply too long for its LEN field cannot be framed: the first device stays silent
         out = bytearray(P.HEADER + bytes([0, P.BROADCAST_ID, total & 0xFF, total >> 8, P.STATUS]))
         crc = crc16(out)
         for dxl_id, n in wanted:
@@ -464,15 +470,35 @@ def device_baud(dev) -> int | None:
     return BAUD_CODES.get(code) if code is not None else None
 
 
-def _collide(datas: list[bytes]) -> bytes:
-    """Bytes of replies sent at once: ANDed (the line idles high; any 0 wins)."""
+# Collisions are timed in sixteenths of a bit, as a UART samples the line.
+OVERSAMPLE = 16
+MAX_SKEW = 3 * OVERSAMPLE  # how far apart two devices start the same reply: up to 3 bits
+
+
+def collide(datas: list[bytes], skews: list[int]) -> bytes:
+    """What a UART reads when the replies ``datas`` go on the line at once, each starting
+    ``skews`` sixteenths of a bit late: the line is the AND of the senders (it idles high; any 0
+    wins), each byte a start bit, 8 data bits (LSB first) and a stop bit, sampled mid-bit."""
     if len(datas) == 1:
         return datas[0]
-    n = max(len(d) for d in datas)
-    out = bytearray(b"\xff" * n)
-    for d in datas:
-        for i, b in enumerate(d):
-            out[i] &= b
+    frames = [(skew, [bit for b in data for bit in (0, *((b >> i) & 1 for i in range(8)), 1)])
+              for data, skew in zip(datas, skews)]
+
+    def level(t: int) -> int:
+        for skew, bits in frames:
+            k = (t - skew) // OVERSAMPLE
+            if 0 <= k < len(bits) and not bits[k]:
+                return 0
+        return 1
+
+    end = max(skew + len(bits) * OVERSAMPLE for skew, bits in frames)
+    out, t, half = bytearray(), 0, OVERSAMPLE // 2
+    while t < end:
+        if level(t) or level(t + half):  # no start bit here (or only a glitch)
+            t += 1
+            continue
+        out.append(sum(level(t + half + OVERSAMPLE * (i + 1)) << i for i in range(8)))
+        t += half + 9 * OVERSAMPLE  # the middle of the stop bit: look for the next start from there
     return bytes(out)
 
 

@@ -169,8 +169,23 @@ def test_two_servos_with_one_id_collide(make_sim):
     assert sim.ph.ping(sim.port, 2)[1] == COMM_RX_TIMEOUT
     results = {sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] for _ in range(3)}
     assert results <= {COMM_RX_CORRUPT, COMM_RX_TIMEOUT}  # 1001 and 1002 ANDed: garbage
-    sim.bus.servos[1].set_present_ticks(1001)  # identical replies are indistinguishable on the wire
-    assert sim.ph.read4ByteTxRx(sim.port, 1, PRESENT) == (1001, COMM_SUCCESS, 0)
+    sim.bus.servos[1].set_present_ticks(1001)  # identical replies: two clocks start them apart all the same
+    results = [sim.ph.read4ByteTxRx(sim.port, 1, PRESENT)[1] for _ in range(12)]
+    assert COMM_RX_CORRUPT in results or COMM_RX_TIMEOUT in results  # garbled in most tries
+    assert results.count(COMM_SUCCESS) < len(results) / 2  # and clean only when they start within half a bit
+
+
+def test_colliding_replies_read_as_a_uart_reads_them():
+    from dxlsim import packet as P
+    from dxlsim.bus import OVERSAMPLE, collide
+
+    ping = P.encode_status(1, 0, bytes([0xB0, 0x04, 46]))
+    assert collide([ping], [0]) == ping
+    assert collide([ping, ping], [0, OVERSAMPLE // 2]) == ping  # within half a bit: sampled as one
+    assert collide([ping, ping], [0, OVERSAMPLE]) != ping  # a bit apart: garbled
+    other = P.encode_status(1, 0, bytes([0xB1, 0x04, 46]))
+    merged = collide([ping, other], [0, 0])  # in step: the AND of the bytes (any 0 wins)
+    assert merged == bytes(a & b for a, b in zip(ping, other))
 
 
 def test_faults_are_reproducible_from_their_seed(make_sim):
