@@ -1,5 +1,7 @@
 """`dessin setup` and `dessin doctor` against `dessin sim --factory`: the real SDK over the pty."""
 
+import pytest
+
 from dessin.doll.bus import Bus, item
 from dessin.doll.description import load_doll
 
@@ -84,11 +86,106 @@ def test_setup_refuses_when_two_new_servos_answer(tmp_path):
         p.stdin.close()
         assert p.wait(timeout=60) == 2
         text = out.rest()
-        assert "more than one device answers as ID 1 at 57600 bps" in text and "writing" not in text
+        assert "unplug one of the servos you just connected" in text and "writing" not in text
         state = s.send("state")["servos"]
         assert [d["id"] for d in state] == [1, 1]  # both untouched
     finally:
         s.close()
+
+
+def _enter(p):
+    p.stdin.write("\n")
+    p.stdin.flush()
+
+
+def test_two_servos_plugged_at_one_prompt_keep_their_factory_id(tmp_path):
+    """The issue's case: two servos plugged at the third prompt, identical as shipped (their ping
+    replies and Present Positions the same bytes), got ID 3 both."""
+    s = Sim(tmp_path, "--factory")
+    try:
+        p, out, err = run_process(tmp_path, "setup", "--port", s.port)
+        for _ in range(2):
+            err.wait_for("connect", timeout=60)
+            s.send("plug")
+            _enter(p)
+        third = err.wait_for("connect", timeout=60)
+        s.send("plug")
+        s.send("plug")
+        fresh = s.send("state")["servos"][2:]
+        assert [d["id"] for d in fresh] == [1, 1] and fresh[0]["present"] == fresh[1]["present"]  # the same bytes
+        _enter(p)
+        assert err.wait_for("connect", timeout=120) == third  # asked again for the same servo
+        p.stdin.close()
+        assert p.wait(timeout=60) == 2
+        text = out.rest()
+        assert "unplug one of the servos you just connected" in text, text
+        assert DOLL.servos[2].label + ": writing" not in text
+        ids = [d["id"] for d in s.send("state")["servos"]]
+        assert ids == [DOLL.servos[0].id, DOLL.servos[1].id, 1, 1]  # both kept their factory ID
+        with Bus(s.port, 57600) as bus:  # and their factory settings (they still collide: read one by one)
+            s.send("unplug 4")
+            assert bus.read(1, *item("XL330-M288", "return_delay_time")) == 250
+    finally:
+        s.close()
+
+
+def _differing_servo(sim, dxl_id=14):
+    """A set-up doll whose servo ``dxl_id`` holds another Return Delay Time and Min Position Limit."""
+    with Bus(sim.port, DOLL.baud_rate) as bus:
+        bus.write(dxl_id, *item("XL330-M288", "torque_enable"), 0)
+        bus.write(dxl_id, *item("XL330-M288", "return_delay_time"), 250)
+        bus.write(dxl_id, *item("XL330-M288", "min_position_limit"), 10)
+
+
+def test_setup_without_a_terminal_writes_no_eeprom_and_exits_2(tmp_path, sim):
+    _differing_servo(sim)
+    p, out, err = run_process(tmp_path, "setup", "--port", sim.port)
+    p.stdin.close()  # no terminal, no answer
+    assert p.wait(timeout=120) == 2
+    lines = err.rest().strip().splitlines()
+    assert len(lines) == 1 and "servo 14" in lines[0] and "Nothing was written" in lines[0], lines
+    assert "writing" not in out.rest()
+    assert _eeprom(sim.port, DOLL.baud_rate, [14], "return_delay_time") == {14: 250}
+    assert _eeprom(sim.port, DOLL.baud_rate, [14], "min_position_limit") == {14: 10}
+
+
+def test_setup_with_yes_puts_a_differing_servo_right(tmp_path, sim):
+    _differing_servo(sim)
+    p, out, err = run_process(tmp_path, "setup", "--port", sim.port, "--yes")
+    p.stdin.close()
+    assert p.wait(timeout=120) == 0, err.rest()
+    assert "return delay time 250 -> 0" in out.rest()
+    assert _eeprom(sim.port, DOLL.baud_rate, [14], "return_delay_time") == {14: 0}
+
+
+def test_a_servo_unplugged_during_its_step_is_reported_as_unplugged(monkeypatch):
+    from pathlib import Path
+
+    from dessin.doll import servo_setup
+    from dessin.doll.simulated import SimDoll
+
+    doll = load_doll(Path(__file__).parent / "data" / "mixed_doll.toml")
+    with SimDoll(doll, factory=True) as sim:
+        search = servo_setup.find_new
+
+        def found_then_unplugged(*args):
+            result = search(*args)
+            sim.bus.unplug(1)  # the user pulls the cable just after the search
+            return result
+
+        monkeypatch.setattr(servo_setup, "find_new", found_then_unplugged)
+        asked, said = [], []
+
+        def ask(line):
+            asked.append(line)
+            if len(asked) == 1:
+                sim.bus.plug()
+            return len(asked) == 1
+
+        with Bus(sim.port, 57600) as bus, pytest.raises(EOFError):
+            servo_setup.set_up(bus, doll, ask, said.append, lambda changes: False)
+        assert len(said) == 1 and "stopped answering: it was unplugged or lost its power" in said[0], said
+        assert sim.bus.doll_devices[0].id == 1  # nothing written
 
 
 def test_doctor_without_a_port_cannot_run(tmp_path):
@@ -97,12 +194,28 @@ def test_doctor_without_a_port_cannot_run(tmp_path):
     assert out.rest().splitlines() == ["FAIL  port: no U2D2 (USB 0403:6014) found: plug it in, or pass --port PORT"]
 
 
+@pytest.mark.parametrize("kind", ["a regular file", "a folder", "a device that is no terminal"])
+def test_doctor_refuses_a_port_that_is_not_a_serial_device(tmp_path, kind):
+    port = {"a regular file": tmp_path / "ttyUSB0", "a folder": tmp_path, "a device that is no terminal": "/dev/null"}[kind]
+    if kind == "a regular file":
+        port.write_text("")
+    p, out, err = run_process(tmp_path, "doctor", "--port", str(port))
+    assert p.wait(timeout=60) == 2
+    lines = out.rest().splitlines()
+    assert lines == [f"FAIL  port {port}: {kind}, not a serial device: pass the U2D2's (e.g. /dev/ttyUSB0), "
+                     "or leave --port out to find it"]
+    assert err.rest() == ""
+
+
 def test_doctor_names_a_hardware_error_and_reboot_clears_it(tmp_path, sim):
     sim.send("fault hwerror 7")
     p, out, err = run_process(tmp_path, "doctor", "--port", sim.port)
     assert p.wait(timeout=120) == 1
-    line = next(x for x in out.rest().splitlines() if "hardware error" in x)
+    text = out.rest()
+    line = next(x for x in text.splitlines() if "hardware error" in x)
     assert line.startswith("FAIL") and "overload on servo 7 (shoulder_l, Y)" in line and "--reboot" in line
+    assert "Hardware Error Status 0x20: it held more than it can for too long" in line
+    assert "power" not in text.replace("power the doll off and on", "")  # no supply advice for an overload
     p, out, err = run_process(tmp_path, "doctor", "--port", sim.port, "--reboot")
     p.wait(timeout=120)
     assert "ok    no hardware error latched (after a reboot)" in out.rest().splitlines()
@@ -140,7 +253,7 @@ def test_setup_survives_lost_replies(tmp_path):
 
         said = []
         with Bus(sim.port, doll.baud_rate, retries=10) as bus:
-            set_up(bus, doll, ask, said.append)
+            set_up(bus, doll, ask, said.append, lambda changes: False)
         sim.bus.fault("clear")
         assert len(asked) == 3
         with Bus(sim.port, doll.baud_rate) as bus:

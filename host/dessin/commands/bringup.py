@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from dessin.commands.doll import _doll_args, confirm
+from dessin.commands.doll import _doll_args, confirm, confirm_eeprom
 from dessin.doll.description import load_doll, reference_doll_path, user_doll_path
 from dessin.errors import UserError
 
@@ -23,6 +23,8 @@ def register(sub) -> None:
                                    "doll's ID and settings, read back. Servos already set up are recognised, so a "
                                    "stopped walk goes on where it stopped.")
     _doll_args(p)
+    p.add_argument("--yes", action="store_true",
+                   help="write the doll file's settings into servos already set up whose EEPROM differs, without asking")
     p.set_defaults(func=setup_cmd)
 
     p = sub.add_parser("doctor", help="check the port, the bus, every servo, the supply, the calibration and the button")
@@ -65,7 +67,7 @@ def setup_cmd(args) -> int:
          f"each write is shown before it is made.")
     with Bus(port, doll.baud_rate) as bus:
         try:
-            set_up(bus, doll, _ask, _say)
+            set_up(bus, doll, _ask, _say, confirm_eeprom(args.yes, against="the doll file"))
         except EOFError as e:
             raise UserError(f"input ended: {e}; run `dessin setup` again to go on where it stopped", where=port) from None
         except DollFault as e:

@@ -81,9 +81,10 @@ def confirm(question: str) -> bool:
     return sys.stdin.readline().strip().lower() in ("y", "yes")
 
 
-def confirm_eeprom(yes: bool):
-    """``confirm`` for drive_settings.configure: --yes, else a [y/N] prompt when stdin is a
-    terminal; otherwise no (a script never blocks, and configure's error line says what to do)."""
+def confirm_eeprom(yes: bool, against: str = "what dessin drives with"):
+    """``confirm`` for drive_settings.configure (and setup, ``against`` the doll file): --yes, else
+    a [y/N] prompt when stdin is a terminal; otherwise no (a script never blocks, and the
+    caller's error line says what to do)."""
 
     def ask(changes) -> bool:
         from dessin.doll.drive_settings import per_servo
@@ -95,7 +96,7 @@ def confirm_eeprom(yes: bool):
             return True
         if not sys.stdin.isatty():
             return False
-        print("these EEPROM settings differ from what dessin drives with:", file=sys.stderr)
+        print(f"these EEPROM settings differ from {against}:", file=sys.stderr)
         for line in lines:
             print(f"  {line}", file=sys.stderr)
         return confirm(f"write them to the {len(lines)} servo(s)' EEPROM (torque off)?")

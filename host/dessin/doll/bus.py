@@ -386,8 +386,10 @@ class Bus:
                 if sdk.DXL_MAKEWORD(packet[sdk.PKT_LENGTH_L], packet[sdk.PKT_LENGTH_H]) == 7:
                     found[packet[sdk.PKT_ID]] = sdk.DXL_MAKEWORD(packet[sdk.PKT_PARAMETER0 + 1], packet[sdk.PKT_PARAMETER0 + 2])
                     self._heard(packet[sdk.PKT_ID])
-            elif result == sdk.COMM_RX_CORRUPT and not self.port.isPacketTimeout():
+            elif result == sdk.COMM_RX_CORRUPT:  # bytes that made no packet: replies collided
                 garbled = True
+                if self.port.isPacketTimeout():
+                    break
             else:
                 break
         self._in_doubt = True  # a slow device may answer after the window

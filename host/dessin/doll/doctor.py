@@ -14,6 +14,7 @@ Present, the Goal Current cap, then torque on for a moment) is RAM only.
 from __future__ import annotations
 
 import os
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +57,33 @@ def check_port(port: str | None) -> tuple[Check, str | None]:
         return Check(FAIL, f"port {port}: no such device: plug the U2D2 in, or leave --port out to find it"), None
     if not os.access(port, os.R_OK | os.W_OK):
         return Check(FAIL, f"port {port}: you may not open it: `sudo usermod -aG dialout $USER`, then log in again"), None
+    kind = _not_serial(port)
+    if kind:
+        return Check(FAIL, f"port {port}: {kind}, not a serial device: pass the U2D2's (e.g. /dev/ttyUSB0), "
+                           "or leave --port out to find it"), None
     return Check(OK, f"port {port} ({how}), readable and writable"), port
+
+
+def _not_serial(port: str) -> str | None:
+    """What ``port`` is when it is not a serial device (None: it is one): a terminal's settings
+    can be read only from a terminal."""
+    import termios
+
+    if Path(port).is_dir():
+        return "a folder"
+    if not stat.S_ISCHR(os.stat(port).st_mode):
+        return "a regular file" if Path(port).is_file() else "not a device"
+    try:
+        fd = os.open(port, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError as e:
+        return f"cannot be opened ({e.strerror})"
+    try:
+        termios.tcgetattr(fd)
+        return None
+    except termios.error:
+        return "a device that is no terminal"
+    finally:
+        os.close(fd)
 
 
 def latency_knob(port: str) -> Path:
@@ -86,6 +113,7 @@ class Doctor:
         self.bus = bus
         self.doll = doll
         self.present: list[int] = []
+        self.latched: list[int] = []  # servos with a hardware error: torque stays off until a reboot
 
     def servos_present(self) -> list:
         return [s for s in self.doll.servos if s.id in self.present]
@@ -171,9 +199,15 @@ class Doctor:
             errors = {i: v for i, v in self.read("hardware_error_status").items() if v}
         if not errors:
             return Check(OK, "no hardware error latched" + (" (after a reboot)" if reboot else ""))
-        parts = [f"{' and '.join(decode_hardware_error(bits))} on {self.doll.label(i)}" for i, bits in errors.items()]
-        return Check(FAIL, "hardware error: " + "; ".join(parts) + ": find the cause (a blocked joint, the supply), "
-                     "then clear it by rebooting the servo: `dessin doctor --reboot` (or power the doll off and on)")
+        self.latched = sorted(errors)
+        causes = rules()["doctor"]["hardware_error_cause"]
+        parts = []
+        for i, bits in errors.items():
+            why = [causes[str(b)] for b in range(8) if bits >> b & 1 and str(b) in causes]
+            parts.append(f"{' and '.join(decode_hardware_error(bits))} on {self.doll.label(i)} "
+                         f"(Hardware Error Status {bits:#04x}{': ' + '; '.join(why) if why else ''})")
+        return Check(FAIL, "hardware error: " + "; ".join(parts) + "; torque stays off until the servo reboots: "
+                     "`dessin doctor --reboot` (or power the doll off and on)")
 
     def check_return_delay(self) -> Check:
         want = int(rules()["setup"]["return_delay_time"])
@@ -208,7 +242,8 @@ class Doctor:
     def hold(self) -> tuple[dict[int, float], dict[int, int], list[int]]:
         """Hold the present pose for a moment (RAM only); (volts, currents, ids held)."""
         modes = self.read("operating_mode")
-        servos = [s for s in self.servos_present() if modes.get(s.id) == s.spec.drive["operating_mode"]]
+        servos = [s for s in self.servos_present()
+                  if modes.get(s.id) == s.spec.drive["operating_mode"] and s.id not in self.latched]
         ids = [s.id for s in servos]
         if not ids:
             return {}, {}, []
@@ -259,6 +294,8 @@ class Doctor:
 
         if len(self.present) < len(devices(self.doll)):
             return Check(SKIP, "calibration: not checked while devices are missing")
+        if self.latched:  # its reads fail with the hardware error, which is named above
+            return Check(SKIP, f"calibration: not checked while {self.named(self.latched)} holds a hardware error")
         problems = check(DollLink(self.bus, self.doll))
         if problems:
             more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""

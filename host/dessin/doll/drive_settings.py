@@ -111,15 +111,19 @@ def per_servo(changes: list[EepromChange]) -> list[str]:
     return [f"{label}: {what}" for label, what in _by_servo(changes).values()]
 
 
-def unconfirmed(changes: list[EepromChange]) -> str:
-    """The one error line: servos with the same changes together ("servos 1-26: ...")."""
+def grouped(changes: list[EepromChange]) -> str:
+    """Servos with the same changes together: "servos 1-26: Return Delay Time 250 -> 0; ..."."""
     groups: dict[str, list[tuple[int, str]]] = {}
     for i, (label, what) in _by_servo(changes).items():
         groups.setdefault(what, []).append((i, label))
-    parts = [f"{servos[0][1] if len(servos) == 1 else 'servos ' + id_ranges([i for i, _ in servos])}: {what}"
-             for what, servos in groups.items()]
-    return ("EEPROM settings differ from what dessin drives with: " + "; ".join(parts)
-            + ". Nothing was written; run `dessin setup`, or pass --yes to write them to EEPROM")
+    return "; ".join(f"{servos[0][1] if len(servos) == 1 else 'servos ' + id_ranges([i for i, _ in servos])}: {what}"
+                     for what, servos in groups.items())
+
+
+def unconfirmed(changes: list[EepromChange]) -> str:
+    """The one error line."""
+    return (f"EEPROM settings differ from what dessin drives with: {grouped(changes)}"
+            ". Nothing was written; run `dessin setup`, or pass --yes to write them to EEPROM")
 
 
 def id_ranges(ids: list[int]) -> str:

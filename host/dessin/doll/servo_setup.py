@@ -13,8 +13,10 @@ Then its EEPROM gets the doll's settings (Return Delay Time, and for a servo
 the operating mode, drive mode, Homing Offset and the Position Limits the
 doll file implies), its ID and last its baud rate; every item is read back
 at the new ID and rate before the walk goes on. Each write is announced
-before it is made: running setup is the user's request for these EEPROM
-writes, the line says which.
+before it is made: a new device's, after the Enter that says it is
+connected; a device already set up whose settings differ, only after a
+[y/N] or --yes, as before driving (with no terminal nothing is written).
+Before any write, a new device proves it is alone on its ID (:func:`proof`).
 """
 
 from __future__ import annotations
@@ -28,9 +30,12 @@ from dessin.doll import servo_models
 from dessin.doll.bus import Bus, DollFault, item, model_name
 from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll
+from dessin.doll.drive_settings import EepromChange, grouped
+from dessin.errors import UserError
 
 
 MOVE_TRIES = 5  # writes of the ID or the baud rate, each followed by a look where the device should be
+PROOF_TRIES = 6  # pings (and reads) of a new device before any write: two colliding ones pass all 6 once in 10^9
 
 
 @functools.cache
@@ -119,23 +124,32 @@ def find_new(bus: Bus, doll_baud: int, known: set[tuple[int, int]]) -> tuple[lis
     return found, garbled
 
 
-def answers_alone(bus: Bus, found: Found, model: str, tries: int = 3) -> bool:
-    """Whether one device answers as ``found``: two identical servos on one ID send identical
-    ping replies, which merge into one valid packet, but their Present Positions differ, and
-    two different replies at once arrive garbled."""
-    if not servo_models.model(model).has("present_position"):
-        return True
+def proof(bus: Bus, found: Found, model: str) -> str | None:
+    """Whether exactly one device answers as ``found``, before anything is written: None if so,
+    else "several" or "gone". Two devices on one ID start their replies apart (each on its own
+    clock) and their bytes collide; only when they start within half a bit do two identical
+    replies merge into one that passes its CRC, so :data:`PROOF_TRIES` pings and as many reads of
+    Present Position (where they differ, the replies do) must each come back clean or not at
+    all, and at least one clean. A lost reply is only lost; garbage or another model number is
+    a second device; nothing at all, the device left the bus."""
     import dynamixel_sdk as sdk
 
-    address, size = item(model, "present_position")
     bus.set_baud(found.baud)
-    for _ in range(tries):
+    position = item(model, "present_position") if servo_models.model(model).has("present_position") else None
+    clean = 0
+    for _ in range(PROOF_TRIES):
         bus.settle()
-        _data, result, _err = bus.ph.readTxRx(bus.port, found.id, address, size)
-        if result == sdk.COMM_SUCCESS:
-            return True
-        bus.recover()
-    return False
+        number, result, _err = bus.ph.ping(bus.port, found.id)
+        if result == sdk.COMM_RX_CORRUPT or result == sdk.COMM_SUCCESS and number != found.model_number:
+            return "several"
+        clean += result == sdk.COMM_SUCCESS
+        if position is not None:
+            _data, result, _err = bus.ph.readTxRx(bus.port, found.id, *position)
+            if result == sdk.COMM_RX_CORRUPT:
+                return "several"
+        if result != sdk.COMM_SUCCESS:
+            bus.recover()
+    return None if clean else "gone"
 
 
 def describe(changes: list[tuple[str, int, int]]) -> str:
@@ -190,24 +204,33 @@ def _write_then_find(bus: Bus, dev: Device, dxl_id: int, name: str, value: int, 
     raise DollFault(f"{dev.label}: writing its {name.replace('_', ' ')} did not take; run `dessin setup` again")
 
 
-def recognise(bus: Bus, doll: Doll, devs: list[Device], say) -> set[tuple[int, int]]:
+def recognise(bus: Bus, doll: Doll, devs: list[Device], say, confirm) -> set[tuple[int, int]]:
     """(baud, id) of the devices already at their ID and the doll's rate with their model
-    (one broadcast Ping); their settings are put right where they differ."""
+    (one broadcast Ping). Where their settings differ from the doll file's they are put right
+    only if ``confirm(changes)`` (a list of :class:`EepromChange`) says yes, as before driving
+    (``drive_settings``); otherwise a :class:`UserError` names them and nothing is written."""
     bus.set_baud(doll.baud_rate)
     seen, _garbled = bus.broadcast_ping(search_wait_s(doll.baud_rate))
-    known = set()
-    for dev in devs:
-        if seen.get(dev.id) == dev.model_number:
-            known.add((doll.baud_rate, dev.id))
-            configure(bus, Found(doll.baud_rate, dev.id, dev.model_number), dev, doll.baud_rate, say)
-    return known
+    present = [dev for dev in devs if seen.get(dev.id) == dev.model_number]
+    changes = [EepromChange(dev.id, dev.label, name, now, want)
+               for dev in present for name, now, want in differences(bus, dev.id, dev)]
+    if changes and not confirm(changes):
+        raise UserError(f"EEPROM settings of servos already set up differ from the doll file: {grouped(changes)}. "
+                        "Nothing was written; run `dessin setup` at a terminal to confirm them, or pass --yes")
+    for dev in present:
+        known_at = Found(doll.baud_rate, dev.id, dev.model_number)
+        configure(bus, known_at, dev, doll.baud_rate, say)
+    return {(doll.baud_rate, dev.id) for dev in present}
 
 
-def set_up(bus: Bus, doll: Doll, ask, say) -> int:
+def set_up(bus: Bus, doll: Doll, ask, say, confirm) -> int:
     """The walk; ``ask(line)`` shows a request and returns False when the user is gone
-    (end of input), ``say(line)`` reports. Returns how many devices were set up now."""
+    (end of input), ``say(line)`` reports, ``confirm(changes)`` answers for the EEPROM changes
+    of devices already set up (see :func:`recognise`); a new device's are confirmed by the Enter
+    that says it is connected, and shown before they are written. Returns how many devices were
+    set up now."""
     devs = devices(doll)
-    known = recognise(bus, doll, devs, say)
+    known = recognise(bus, doll, devs, say, confirm)
     done_now = 0
     for k, dev in enumerate(devs, 1):
         if (doll.baud_rate, dev.id) in known:
@@ -220,9 +243,8 @@ def set_up(bus: Bus, doll: Doll, ask, say) -> int:
                 raise EOFError(f"{dev.label} was not set up")
             found, garbled = find_new(bus, doll.baud_rate, known)
             problem = _refusal(dev, found, garbled)
-            if problem is None and not answers_alone(bus, found[0], dev.model):
-                problem = (f"its replies come garbled: more than one device answers as ID {found[0].id} at "
-                           f"{found[0].baud} bps; connect {dev.label} alone and press Enter again; nothing was written")
+            if problem is None:
+                problem = _unproven(dev, found[0], proof(bus, found[0], dev.model))
             if problem is None:
                 break
             say(problem)
@@ -233,11 +255,24 @@ def set_up(bus: Bus, doll: Doll, ask, say) -> int:
     return done_now
 
 
+def _unproven(dev: Device, found: Found, verdict: str | None) -> str | None:
+    """What to do when :func:`proof` finds other than one device (None: it found one)."""
+    if verdict == "several":
+        return (f"more than one device answers as ID {found.id} at {found.baud} bps (their replies collide): "
+                f"unplug one of the servos you just connected, leave {dev.label} alone on the bus among the "
+                f"new ones, and press Enter again; nothing was written")
+    if verdict == "gone":
+        return (f"{dev.label} answered as ID {found.id} at {found.baud} bps, then stopped answering: it was "
+                f"unplugged or lost its power; connect it again and press Enter; nothing was written")
+    return None
+
+
 def _refusal(dev: Device, found: list[Found], garbled: list[int]) -> str | None:
     """Why the search result cannot be set up as ``dev`` (None: it can)."""
     if garbled:
         return (f"garbled replies at {', '.join(map(str, garbled))} bps: two devices share an ID there; "
-                f"connect {dev.label} alone and press Enter again")
+                f"unplug one of the servos you just connected, leave {dev.label} alone among the new ones, "
+                f"and press Enter again; nothing was written")
     if not found:
         return (f"nothing new answers at any baud rate: check {dev.label}'s cable and the power, "
                 f"then press Enter again")
