@@ -2,6 +2,7 @@
 #   make            AVR image build/buttonboard.{elf,hex} and its size report
 #   make test       host unit tests + fuzz driver (ASan, UBSan), the unit tests on the AVR
 #                   under simavr, and the AVR image driven over its UART by libsimavr
+#   make libfuzzer  the parser under libFuzzer (clang; ASan, UBSan) for LIBFUZZER_RUNS inputs
 #   make host-lib   build/host/libbuttonboard.so (loaded by sim/dxlsim/button_board.py)
 #   make bench      reply timing of the real AVR image (table + build/bench.json)
 CORE_SRC := core/dxl_codec.c core/control_table.c core/board.c core/led.c
@@ -27,8 +28,11 @@ SAN      := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-fra
 HOST_FLAGS := $(WARN) -O1 -g
 SIMAVR   := simavr
 FUZZ_ITERATIONS ?= 20000
+CLANG    ?= clang
+LIBFUZZER_RUNS ?= 1000000
+LIBFUZZER_SEED ?= 18
 
-.PHONY: all avr test unit fuzz avr-selftest avr-bus bench host-lib clean size
+.PHONY: all avr test unit fuzz libfuzzer avr-selftest avr-bus bench host-lib clean size
 all: avr
 
 avr: $(B)/buttonboard.hex size
@@ -60,6 +64,14 @@ $(B)/host/core_tests: $(CORE_SRC) $(VB_SRC) $(TEST_SRC) tests/host_main.c tests/
 
 $(B)/host/fuzz_parser: $(CORE_SRC) $(VB_SRC) tests/fuzz_parser.c $(CORE_HDR) | $(B)/host
 	$(CC) $(HOST_FLAGS) $(SAN) -o $@ $(CORE_SRC) $(VB_SRC) tests/fuzz_parser.c
+
+# Coverage-guided: libFuzzer mutates the inputs that reach new code (fixed seed, one process).
+libfuzzer: $(B)/host/fuzz_parser_libfuzzer
+	$< -runs=$(LIBFUZZER_RUNS) -seed=$(LIBFUZZER_SEED) -max_len=4096 -print_final_stats=1
+
+$(B)/host/fuzz_parser_libfuzzer: $(CORE_SRC) $(VB_SRC) tests/fuzz_parser.c $(CORE_HDR) | $(B)/host
+	$(CLANG) $(WARN) -O1 -g -DUSE_LIBFUZZER -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	  -o $@ $(CORE_SRC) $(VB_SRC) tests/fuzz_parser.c
 
 host-lib: $(B)/host/libbuttonboard.so
 

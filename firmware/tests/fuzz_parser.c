@@ -16,7 +16,7 @@
 
 static virtual_board_t vb;
 static uint8_t outbuf[VB_OUT_MAX];
-static unsigned long replies_seen, packets_seen;
+static unsigned long replies_seen;
 
 static void fail(const char *what)
 {
@@ -79,11 +79,21 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t len)
 }
 
 #ifndef USE_LIBFUZZER
+static unsigned long packets_seen;
 static uint32_t rng = 2463534242u;
 static uint32_t rnd(void)
 {
     rng ^= rng << 13; rng ^= rng >> 17; rng ^= rng << 5;
     return rng;
+}
+
+/* The xorshift state of a seed: one state per seed (x -> x * odd and the XOR are bijections),
+ * never the 0 xorshift cannot leave (the one seed that would give it gets seed 0's state's
+ * neighbour).  Not seed | 1, which gave seeds 2 and 3 one run. */
+static uint32_t seed_state(uint32_t seed)
+{
+    uint32_t state = (seed * 2654435761u) ^ 2463534242u;
+    return state ? state : 1u;
 }
 
 static const uint8_t insts[] = {0x01, 0x02, 0x03, 0x06, 0x08, 0x82, 0x83, 0x92, 0x93,
@@ -126,7 +136,7 @@ static int round_trip(void)
 int main(int argc, char **argv)
 {
     unsigned long iterations = argc > 1 ? strtoul(argv[1], 0, 10) : 20000ul;
-    if (argc > 2) rng = (uint32_t)strtoul(argv[2], 0, 10) | 1u;
+    if (argc > 2) rng = seed_state((uint32_t)strtoul(argv[2], 0, 10));
     static uint8_t stream[4096];
     unsigned long bytes = 0;
     for (unsigned long it = 0; it < iterations; it++) {
