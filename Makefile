@@ -8,28 +8,34 @@ STAMP := $(VENV)/.installed
 # in a virtual environment of its own, beside the project's.
 BLENDER_VENV ?= .venv-blender
 BLENDER_STAMP := $(BLENDER_VENV)/.installed
+TEST_STAMP := $(VENV)/.installed-test
 
-.PHONY: demo test setup system clean
+.PHONY: demo test setup setup-test system system-test clean
 
 demo: setup
 	$(VENV)/bin/dessin demo
 
-test: setup
+test: setup-test
 	$(MAKE) -C firmware all test
 	$(VENV)/bin/python -m pytest
 
-setup: system $(STAMP) $(BLENDER_STAMP)
+# What the demo runs on: the runtime packages only. The tests add theirs (.[test], Blender, Xvfb, AVR, clang).
+setup: system $(STAMP)
+setup-test: system-test $(STAMP) $(TEST_STAMP) $(BLENDER_STAMP)
 
-# System packages (Debian): the AVR cross compiler, Xvfb for window tests, Mesa for EGL.
+# System packages (Debian): EGL for the demo's pictures; for the tests also the AVR cross
+# compiler, Xvfb for window tests, clang for libFuzzer.
 system:
-	@scripts/setup-system
+	@scripts/setup-system demo
+system-test:
+	@scripts/setup-system test
 
 # PYTHONWARNINGS: the editable install's only remaining notice is setuptools' information
 # that a meta path finder is used (the packages live under host/ and sim/): not a problem.
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install -q -e '.[test]'
+	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install -q -e .
 	touch $(STAMP)
 
 $(BLENDER_STAMP):
@@ -37,6 +43,10 @@ $(BLENDER_STAMP):
 	$(BLENDER_VENV)/bin/python -m pip install -q --upgrade pip
 	$(BLENDER_VENV)/bin/python -m pip install -q 'bpy==5.0.*'
 	touch $(BLENDER_STAMP)
+
+$(TEST_STAMP): $(STAMP)
+	PYTHONWARNINGS="ignore:Editable installation" $(PY) -m pip install -q -e '.[test]'
+	touch $(TEST_STAMP)
 
 clean:
 	rm -rf $(VENV) $(BLENDER_VENV) firmware/build
