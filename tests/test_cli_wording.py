@@ -95,3 +95,27 @@ def test_an_angle_less_than_a_turn_out_of_range_is_a_warning(tmp_path):
         pose = load_pose(_pose_file(tmp_path, hi + 300))
     assert any(issubclass(w.category, RangeWarning) and "elbow_l" in str(w.message) for w in caught)
     assert np.isclose(np.rad2deg(pose.joint(model, "elbow_l")[2]), hi + 300)
+
+
+def test_an_unknown_body_names_the_bodies(capsys):
+    err = _one_line_error(capsys, "pose", "pose1", "-o", "out.json", "--reach", "nose=0,0,1")
+    assert "unknown body 'nose'; bodies are pelvis," in err and "bodys" not in err
+
+
+def test_a_model_takes_its_article():
+    from dessin.doll.servo_models import a_model, with_article
+
+    assert a_model(1060) == "an XL430-W250" and a_model(1200) == "an XL330-M288"
+    assert with_article("model 5") == "a model 5" and with_article("button") == "a button"
+
+
+@pytest.mark.parametrize("command, option, words", [
+    ("pose", "-o OUT.json, --output OUT.json", "where to write the edited pose"),
+    ("run", "--method {fast,paper}", "the paper's CMA-ES"), ("run", "--seed SEED", "random seed"),
+    ("demo", "--method {fast,paper}", "the paper's CMA-ES"), ("demo", "--seed SEED", "random seed"),
+])
+def test_every_option_has_help(capsys, command, option, words):
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert words in text.rsplit(option, 1)[1][:120]  # the option's own line, after the usage

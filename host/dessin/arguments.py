@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+# --method and --seed read the same in every command that suggests a pose.
+METHOD_HELP = "fast (default: the nonlinear program, IPOPT) or paper (the paper's CMA-ES: minutes, not milliseconds)"
+SEED_HELP = "random seed (results are deterministic for a seed)"
+
 
 def positive_int(text: str) -> int:
     try:

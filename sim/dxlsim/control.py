@@ -125,24 +125,34 @@ class ControlChannel:
     def _servo_arg(self, args: list[str], usage: str):
         if len(args) != 2:
             raise ValueError(f"usage: {usage}")
-        return self.bus.servo(int(args[0])), args[1]
+        return self.bus.servo(_number(args[0], "ID", usage, int)), args[1]
 
     def _hand(self, args: list[str]) -> dict:
         servo, deg = self._servo_arg(args, "hand ID DEGREES")
-        servo.hand_set_angle(math.radians(float(deg)))
+        servo.hand_set_angle(math.radians(_number(deg, "DEGREES", "hand ID DEGREES", float)))
         return {"event": "moved", "id": servo.id, "present": servo.snapshot()["present"]}
 
     def _ticks(self, args: list[str]) -> dict:
         servo, ticks = self._servo_arg(args, "ticks ID TICKS")
-        servo.set_present_ticks(int(ticks))
+        servo.set_present_ticks(_number(ticks, "TICKS", "ticks ID TICKS", int))
         return {"event": "moved", "id": servo.id, "present": servo.snapshot()["present"]}
 
     def _load(self, args: list[str]) -> dict:
         servo, nm = self._servo_arg(args, "load ID NEWTON_METRES")
-        servo.set_load_torque(float(nm))
-        return {"event": "load", "id": servo.id, "torque_nm": float(nm)}
+        torque = _number(nm, "NEWTON_METRES", "load ID NEWTON_METRES", float)
+        servo.set_load_torque(torque)
+        return {"event": "load", "id": servo.id, "torque_nm": torque}
 
     def _block(self, args: list[str]) -> dict:
         servo, at = self._servo_arg(args, "block ID TICKS|none")
         servo.block(None if at == "none" else float(at))
         return {"event": "block", "id": servo.id, "at": None if at == "none" else float(at)}
+
+
+def _number(text: str, name: str, usage: str, kind=int):
+    """``text`` as a number, or a ValueError naming the argument (not Python's "invalid literal")."""
+    try:
+        return kind(text)
+    except ValueError:
+        raise ValueError(f"{name} must be a{'n integer' if kind is int else ' number'}, not {text!r} "
+                         f"(usage: {usage})") from None

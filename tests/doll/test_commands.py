@@ -44,6 +44,9 @@ def test_scan_lists_every_device(tmp_path, sim):
     assert p.wait(timeout=120) == 0, err.rest()
     lines = out.rest().splitlines()
     assert len(lines) == 27 and "XL330-M288" in lines[0] and lines[-1].split()[:2] == ["100", "button"]
+    assert err.rest().splitlines() == [  # not silent for the seconds it takes
+        "scan: IDs 0-63 pinged at 1000000 bps, 26 answered", "scan: IDs 0-110 pinged at 1000000 bps, 27 answered",
+        "scan: 2 broadcast pings for late replies"]
 
 
 def test_history_lists_and_sends_back(tmp_path, sim):

@@ -52,6 +52,9 @@ def test_ready_state_hand_and_quit(channel, tmp_path):
     refused = channel("hand 2 90")
     assert refused["event"] == "error" and "holds torque" in refused["message"]
     assert channel("ticks 3 1000")["present"] == 1000
+    assert channel("ticks 1 abc") == {"event": "error", "command": "ticks",
+                                      "message": "TICKS must be an integer, not 'abc' (usage: ticks ID TICKS)"}
+    assert channel("hand x 10")["message"] == "ID must be an integer, not 'x' (usage: hand ID DEGREES)"
     assert channel("fault missing 3")["event"] == "fault"
     assert ph.ping(port, 3)[1] == COMM_RX_TIMEOUT
     assert channel("fault bogus")["event"] == "error"

@@ -157,7 +157,7 @@ def _calibrate(link, args, out) -> int:
         print(line)
     redo = cal.redo(doll)
     if not args.yes and not confirm(f"write these to {out} and the servos' EEPROM Position Limits?"):
-        _say("nothing was written: the file and the servos keep their old limits.")
+        _say("Nothing was written: the file and the servos keep their old limits.")
         return 1
     with _signals_held():  # Ctrl-C here would leave the servos and the file disagreeing
         skipped = calibration.write_position_limits(link, cal, args.margin)

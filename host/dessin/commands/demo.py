@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dessin import atomic
+from dessin.arguments import METHOD_HELP, SEED_HELP
 from dessin.model import scene as doll_scene
 from dessin.doll.description import load_doll
 from dessin.optimize.methods import METHODS
@@ -37,8 +38,8 @@ EXIT_FAULT = 3
 def register(sub) -> None:
     p = sub.add_parser("demo", help="the whole loop on the built-in simulated doll: pose, press, suggestion, move")
     p.add_argument("--scenario", default="pose3", help="the paper scenario the hand poses the doll into (default pose3)")
-    p.add_argument("--method", default="fast", choices=METHODS)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", default="fast", choices=METHODS, help=METHOD_HELP)
+    p.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     p.add_argument("--out", default="demo-output", help="folder for poses, history, report and pictures (default demo-output/)")
     p.set_defaults(func=run)
 

@@ -13,7 +13,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from dessin import atomic
-from dessin.arguments import host_port
+from dessin.arguments import METHOD_HELP, SEED_HELP, host_port
 from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.model.scene import resolve
@@ -41,8 +41,8 @@ def register(sub) -> None:
     _doll_args(p)
     p.add_argument("--once", action="store_true", help="one cycle (pose, press, suggestion, press to release), then exit")
     p.add_argument("--scene", help="standing, sitting, desk, or a pose file whose contacts/targets/loads to use (default: detect floor contacts)")
-    p.add_argument("--method", default="fast", choices=METHODS)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", default="fast", choices=METHODS, help=METHOD_HELP)
+    p.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
     p.add_argument("--yes", action="store_true", help=YES_HELP)
     p.set_defaults(func=run)
@@ -179,7 +179,7 @@ def scan_cmd(args) -> int:
 
     port = find_port(args.port)
     with Bus(port, args.baud, retries=2) as bus:
-        found = scan(bus, range(0, args.max_id + 1))
+        found = scan(bus, range(0, args.max_id + 1), progress=lambda line: print(line, file=sys.stderr, flush=True))
     if not found:
         raise UserError(
             f"nothing answers at {args.baud} baud (IDs 0-{args.max_id}); check power and cables, or try --baud 57600",

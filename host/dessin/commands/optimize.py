@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from dessin import atomic
-from dessin.arguments import positive_int
+from dessin.arguments import METHOD_HELP, SEED_HELP, positive_int
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, METHODS, PaperSettings, optimize
 from dessin.model.pose import load_pose
@@ -22,9 +22,9 @@ def register(sub) -> None:
 
 
 def add_method_arguments(p) -> None:
-    p.add_argument("--method", choices=METHODS, default="fast", help="fast (default) or the paper's CMA-ES")
+    p.add_argument("--method", choices=METHODS, default="fast", help=METHOD_HELP)
     p.add_argument("--contact-model", choices=CONTACT_MODELS, default="friction", help="friction (default) or paper")
-    p.add_argument("--seed", type=int, default=0, help="random seed (results are deterministic for a seed)")
+    p.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     p.add_argument("--maxiter", type=positive_int, default=None, help="paper method: iteration limit (default 50000)")
 
 

@@ -22,7 +22,8 @@ def register(sub) -> None:
         description="--set, --reach and --mirror are applied in the order given; every --pin holds in every --reach.",
     )
     p.add_argument("pose", metavar="IN", help="a pose file, or a shipped scenario's name")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.json")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.json",
+                   help="where to write the edited pose (a pose file; its folder must exist)")
     p.add_argument("--set", dest="edits", action=_InOrder, type=_set, metavar="JOINT=Z,X,Y",
                    help="a joint's ZXY angles in degrees; later reaches keep them")
     p.add_argument("--reach", dest="edits", action=_InOrder, type=_reach, metavar="BODY=X,Y,Z",
@@ -41,12 +42,15 @@ class _InOrder(argparse.Action):
         namespace.edits = [*(namespace.edits or []), value]
 
 
+PLURAL = {"joint": "joints", "body": "bodies"}
+
+
 def _named(text: str, kind: str, names) -> tuple[str, str]:
     name, eq, rest = text.partition("=")
     if not eq:
         raise argparse.ArgumentTypeError(f"expected {kind.upper()}=A,B,C, got {text!r}")
     if name not in names:
-        raise argparse.ArgumentTypeError(f"unknown {kind} {name!r}; {kind}s are {', '.join(names)}")
+        raise argparse.ArgumentTypeError(f"unknown {kind} {name!r}; {PLURAL[kind]} are {', '.join(names)}")
     return name, rest
 
 

@@ -43,7 +43,7 @@ import dynamixel_sdk as sdk
 
 from dessin.doll import servo_models
 from dessin.doll.description import Doll
-from dessin.doll.servo_models import model_name
+from dessin.doll.servo_models import a_model, model_name
 from dessin.errors import UserError
 
 ALERT_BIT = 0x80
@@ -439,21 +439,27 @@ class Bus:
 
 
 SCAN_RECHECKS = 2  # broadcast pings after the ID-by-ID pass (each waits ~0.8 s for all 253 IDs)
+SCAN_STEP = 64  # IDs pinged between two progress lines of a scan
 
 
-def scan(bus: Bus, ids=range(0, 253)) -> dict[int, int]:
+def scan(bus: Bus, ids=range(0, 253), progress=lambda line: None) -> dict[int, int]:
     """{id: model number} of every device that answers a ping.
 
     Each ID is pinged once; then broadcast pings (one slot per ID, a generous
     timeout) catch a device a loaded bus answered too late, and an ID they
-    find is pinged on its own again (retried) before it counts.
+    find is pinged on its own again (retried) before it counts. ``progress``
+    gets a line every :data:`SCAN_STEP` IDs and before the broadcasts (a scan
+    takes seconds).
     """
     ids = list(ids)
     found = {}
-    for i in ids:
+    for k, i in enumerate(ids):
         model, result, _ = bus.ph.ping(bus.port, i)
         if result == sdk.COMM_SUCCESS:
             found[i] = model
+        if (k + 1) % SCAN_STEP == 0 or k + 1 == len(ids):
+            progress(f"scan: IDs {ids[0]}-{i} pinged at {bus.baud_rate} bps, {len(found)} answered")
+    progress(f"scan: {SCAN_RECHECKS} broadcast pings for late replies")
     for _ in range(SCAN_RECHECKS):
         seen, _result = bus.ph.broadcastPing(bus.port)
         for i in sorted(set(seen) & set(ids) - set(found)):
@@ -485,7 +491,7 @@ def check_devices(bus: Bus, doll: Doll) -> None:
         if got is None:
             problems.append(f"{label} does not answer")
         elif got != want:
-            problems.append(f"{label} is a {model_name(got)}, expected {model_name(want)}")
+            problems.append(f"{label} is {a_model(got)}, expected {model_name(want)}")
     if problems:
         raise UserError(f"{bus.port_name}: " + "; ".join(problems) + "; check its cable and ID (`dessin scan`)")
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from dessin.doll import servo_models
 from dessin.doll.bus import Bus, DollFault, decode_hardware_error, item, model_name, u2d2_ports
+from dessin.doll.servo_models import a_model
 from dessin.doll.description import Doll
 from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
 
@@ -147,7 +148,7 @@ class Doctor:
             if model is None:
                 problems.append(f"{dev.label} does not answer")
             elif model != dev.model_number:
-                problems.append(f"{dev.label} is a {model_name(model)}, the file says {model_name(dev.model_number)}")
+                problems.append(f"{dev.label} is {a_model(model)}, the file says {model_name(dev.model_number)}")
             else:
                 self.present.append(dev.id)
         problems += [f"{self.doll.label(i)} answers garbled: two devices share ID {i}" for i in self.garbled()]

@@ -122,6 +122,17 @@ def model_name(number: int) -> str:
     return f"model {number}"
 
 
+def a_model(number: int) -> str:
+    """The model's name after its article: "an XL430-W250" (said ex-el), "a model 1234"."""
+    return with_article(model_name(number))
+
+
+def with_article(name: str) -> str:
+    """"an" before a vowel sound: a vowel, or a capital letter whose name starts with one (X: ex)."""
+    vowel = name[0] in "aeiouAEIOU" or name[:2].isupper() and name[0] in "FHLMNRSX"
+    return f"{'an' if vowel else 'a'} {name}"
+
+
 def protocol() -> dict:
     """The vendor's facts shared by every model: status errors, hardware error bits, baud codes, ..."""
     return table()["protocol"]

@@ -28,6 +28,7 @@ from importlib import resources
 
 from dessin.doll import servo_models
 from dessin.doll.bus import Bus, DollFault, item, model_name
+from dessin.doll.servo_models import a_model, with_article
 from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll
 from dessin.doll.drive_settings import EepromChange, grouped
@@ -280,6 +281,6 @@ def _refusal(dev: Device, found: list[Found], garbled: list[int]) -> str | None:
         return (f"{len(found)} new devices answer ({'; '.join(map(str, found))}): connect only {dev.label} "
                 f"and press Enter again; nothing was written")
     if found[0].model_number != dev.model_number:
-        return (f"found a {found[0]}, but {dev.label} is a {model_name(dev.model_number)}: connect the right one; "
+        return (f"found {with_article(str(found[0]))}, but {dev.label} is {a_model(dev.model_number)}: connect the right one; "
                 f"nothing was written")
     return None
