@@ -227,8 +227,36 @@ def test_doctor_finds_two_servos_on_one_id(tmp_path, sim):
     p, out, err = run_process(tmp_path, "doctor", "--port", sim.port)
     assert p.wait(timeout=120) == 1
     line = next(x for x in out.rest().splitlines() if x.startswith("FAIL  devices"))
-    assert "servo 10 (elbow_l, Y) does not answer" in line and "two devices share ID 9" in line
+    assert (f"two devices share ID 9: {DOLL.label(9)} and {DOLL.label(10)} (which does not answer at "
+            "its own ID): unplug both, run `dessin setup` and connect each when it asks for it") in line, line
+    assert "power" not in line  # the cause is named: no power advice
     assert "Traceback" not in err.rest()
+
+
+def test_setup_gives_a_servo_on_a_duplicate_id_its_own(tmp_path, sim):
+    """Doctor's way out, followed: servos 9 and 10 share ID 9; both unplugged, setup asks for each."""
+    slot = {s.id: k for k, s in enumerate(DOLL.servos, 1)}
+    sim.send("fault duplicate 9 10")
+    sim.send(f"unplug {slot[9]}")
+    sim.send(f"unplug {slot[10]}")
+    p, out, err = run_process(tmp_path, "setup", "--port", sim.port)
+    assert f"connect {DOLL.label(9)}" in err.wait_for("connect", timeout=120)
+    sim.send(f"plug {slot[9]}")
+    _enter(p)
+    assert f"connect {DOLL.label(10)}" in err.wait_for("connect", timeout=120)
+    sim.send(f"plug {slot[10]}")  # it answers as 9: its replies collide with servo 9's
+    _enter(p)
+    assert f"connect {DOLL.label(10)}" in err.wait_for("connect", timeout=120)  # asked again, with the cure:
+    assert f"answers as ID 9, the ID of {DOLL.label(9)}, set up before: unplug servo 9" in out.wait_for("the ID of")
+    sim.send(f"unplug {slot[9]}")
+    _enter(p)
+    assert f"connect {DOLL.label(9)} again" in err.wait_for("again", timeout=120)
+    sim.send(f"plug {slot[9]}")
+    _enter(p)
+    p.stdin.close()
+    assert p.wait(timeout=120) == 0, err.rest()
+    assert f"{DOLL.label(10)}: set up (ID 10" in out.rest()
+    assert sorted(d["id"] for d in sim.send("state")["servos"]) == sorted([s.id for s in DOLL.servos] + [DOLL.button_id])
 
 
 def test_setup_survives_lost_replies(tmp_path):

@@ -140,26 +140,39 @@ class Doctor:
         devs = devices(self.doll)
         self.bus.set_baud(self.doll.baud_rate)
         seen, garbled = self.bus.broadcast_ping(search_wait_s(self.doll.baud_rate))
-        problems = []
+        problems, silent = [], []
         for dev in devs:
             model = seen.get(dev.id)
             if model is None:
                 model = self.bus.ping(dev.id, tries=3)  # a reply the broadcast lost
             if model is None:
-                problems.append(f"{dev.label} does not answer")
+                silent.append(dev)
             elif model != dev.model_number:
                 problems.append(f"{dev.label} is {a_model(model)}, the file says {model_name(dev.model_number)}")
             else:
                 self.present.append(dev.id)
-        problems += [f"{self.doll.label(i)} answers garbled: two devices share ID {i}" for i in self.garbled()]
+        shared = [self._shared(i, silent) for i in self.garbled()]
+        problems += [f"{dev.label} does not answer" for dev in silent]
         strangers = sorted(set(seen) - {d.id for d in devs})
         problems += [f"ID {i} ({model_name(seen[i])}) answers but is not in the doll file" for i in strangers]
-        if garbled:
+        if garbled and not shared:
             problems.append("garbled replies: two devices share an ID")
-        if problems:
-            return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(problems)
-                         + ": check power and cables; set up new or duplicated servos with `dessin setup`")
+        cure = ": check power and cables; set up new servos with `dessin setup`" if problems else ""
+        if shared or problems:
+            return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(shared + problems) + cure)
         return Check(OK, f"all {len(devs)} devices answer at {self.doll.baud_rate} bps with their IDs and models")
+
+    def _shared(self, dxl_id: int, silent: list) -> str:
+        """Two devices on ``dxl_id``: the one the file gives it and, most likely, a device of the same
+        model that does not answer at its own ID (taken off ``silent``), with the way out."""
+        model = {s.id: s.model for s in self.doll.servos}.get(dxl_id)
+        twins = [d for d in silent if d.model == model][:1]
+        other = twins[0].label if twins else "another device"
+        silent[:] = [d for d in silent if d not in twins]
+        return (f"two devices share ID {dxl_id}: {self.doll.label(dxl_id)} and {other}"
+                + (" (which does not answer at its own ID)" if twins else "")
+                + f": unplug both, run `dessin setup` and connect each when it asks for it, one at a time: "
+                  f"setup gives each its own ID")
 
     def garbled(self) -> list[int]:
         """Present servos whose Present Position comes garbled: identical servos on one ID send

@@ -237,13 +237,17 @@ def set_up(bus: Bus, doll: Doll, ask, say, confirm) -> int:
         if (doll.baud_rate, dev.id) in known:
             say(f"[{k}/{len(devs)}] {dev.label}: already set up (ID {dev.id}, {doll.baud_rate} bps)")
             continue
+        aside = None  # a device set up before that the user took off the bus: the new one has its ID
         while True:
             kind = "" if dev.model == "button" else f" ({dev.model})"
             if not ask(f"[{k}/{len(devs)}] connect {dev.label}{kind} to the bus, "
                        f"powered, as the only device not yet set up; then press Enter"):
                 raise EOFError(f"{dev.label} was not set up")
-            found, garbled = find_new(bus, doll.baud_rate, known)
+            found, garbled = find_new(bus, doll.baud_rate, known - {(doll.baud_rate, aside.id)} if aside else known)
             problem = _refusal(dev, found, garbled)
+            if problem and not found and set(garbled) <= {doll.baud_rate} and aside is None:  # at a taken ID?
+                aside = twin(bus, doll.baud_rate, [d for d in devs if (doll.baud_rate, d.id) in known])
+                problem = _twin_refusal(dev, aside) or problem
             if problem is None:
                 problem = _unproven(dev, found[0], proof(bus, found[0], dev.model))
             if problem is None:
@@ -253,7 +257,41 @@ def set_up(bus: Bus, doll: Doll, ask, say, confirm) -> int:
         known.add((doll.baud_rate, dev.id))
         done_now += 1
         say(f"[{k}/{len(devs)}] {dev.label}: set up (ID {dev.id}, {doll.baud_rate} bps), read back")
+        if aside:
+            _put_back(bus, aside, ask)
     return done_now
+
+
+def twin(bus: Bus, baud: int, set_up_devs: list[Device]) -> Device | None:
+    """The device set up before whose ID a new device has too (its replies now come garbled; a
+    broadcast ping does not show it, the SDK skips the garbage between the other replies): a
+    servo taken from another doll, or re-IDed by hand."""
+    import dynamixel_sdk as sdk
+
+    bus.set_baud(baud)
+    for dev in set_up_devs:
+        for _ in range(PROOF_TRIES):
+            bus.settle()
+            if bus.ph.ping(bus.port, dev.id)[1] == sdk.COMM_RX_CORRUPT:
+                return dev
+    return None
+
+
+def _twin_refusal(dev: Device, aside: Device | None) -> str | None:
+    if aside is None:
+        return None
+    return (f"the device you connected answers as ID {aside.id}, the ID of {aside.label}, set up before: unplug "
+            f"{aside.label} for a moment, leave the new one connected, and press Enter: setup gives the new one "
+            f"ID {dev.id}; nothing was written")
+
+
+def _put_back(bus: Bus, dev: Device, ask) -> None:
+    """Ask for ``dev`` (taken off for its twin's re-ID) until it answers at its ID again."""
+    while True:
+        if not ask(f"connect {dev.label} again (it keeps ID {dev.id}); then press Enter"):
+            raise EOFError(f"{dev.label} was not connected again")
+        if bus.ping(dev.id, tries=3) == dev.model_number:
+            return
 
 
 def _unproven(dev: Device, found: Found, verdict: str | None) -> str | None:
