@@ -109,7 +109,7 @@ class Session:
         self.press_reading = None  # the reading that saw the press (None: the Enter key, or used)
         self.holding: InBackground | None = None  # the bus work that runs while the optimizer thinks
         self.last_suggested: Pose | None = None
-        self.optimizer = Optimizer()  # every press's suggestion: solvers built once, warm starts
+        self.optimizer = Optimizer(progress=self.log)  # every press's suggestion: solvers built once, warm starts
 
     # --- the button ---
 

@@ -45,6 +45,7 @@ from dessin.optimize.search_space import SearchSpace, Space
 METHODS = ("fast", "paper")
 BUDGETS = ("full", "quick")  # the paper method's (optimize(budget=...)); the fast method has one
 QUICK_PAPER_MAXITER = 60  # paper, quick budget: CMA-ES iterations
+PROGRESS_EVERY = 50  # CMA-ES generations between two progress lines
 
 
 @dataclass(frozen=True)
@@ -125,8 +126,11 @@ class Objective:
 # ---------------------------------------------------------------- the methods
 
 
-def _cma(objective: Objective, x0: np.ndarray, seed: int, sigma0: float, options: dict, *, batched: bool):
-    """pycma from ``x0`` within the bounds: the population in one batch call per generation, or one by one."""
+def _cma(objective: Objective, x0: np.ndarray, seed: int, sigma0: float, options: dict, *, batched: bool,
+         progress=None):
+    """pycma from ``x0`` within the bounds: the population in one batch call per generation, or one by one.
+    ``progress`` (a line's callable) hears every :data:`PROGRESS_EVERY` generations: the paper's full
+    budget runs for a minute or more."""
     with warnings.catch_warnings():  # pycma warns at import when matplotlib (plots only) is absent
         warnings.simplefilter("ignore")
         import cma  # here, not at the top: half a second of imports the fast method does not need
@@ -143,16 +147,18 @@ def _cma(objective: Objective, x0: np.ndarray, seed: int, sigma0: float, options
         else:
             values = [float(objective(np.asarray(c))[0]) for c in candidates]
         es.tell(candidates, values)
+        if progress is not None and es.countiter % PROGRESS_EVERY == 0:
+            progress(f"paper method (CMA-ES): generation {es.countiter}, best objective {es.result.fbest:.4g}")
     x = space.clip(np.asarray(es.result.xbest if es.result.xbest is not None else x0))
     return x, float(es.result.fbest), es
 
 
 def run_paper(objective: Objective, x0: np.ndarray, seed: int, settings: PaperSettings = PaperSettings(), *,
-              batched: bool = False):
+              batched: bool = False, progress=None):
     """The paper's CMA-ES, one candidate per evaluation (``batched``: a generation per call). Returns (x, f, info)."""
     options = {"popsize": settings.popsize, "maxiter": settings.maxiter, "tolfun": settings.tolfun,
                "tolfunhist": settings.tolfunhist, "tolx": settings.tolx}
-    x, f, es = _cma(objective, x0, seed, settings.sigma0, options, batched=batched)
+    x, f, es = _cma(objective, x0, seed, settings.sigma0, options, batched=batched, progress=progress)
     return x, f, {"iterations": int(es.result.iterations), "stop": sorted(es.stop())}
 
 
@@ -259,8 +265,9 @@ class Optimizer:
     gives the same result from any Optimizer.
     """
 
-    def __init__(self, program: ProgramSettings = ProgramSettings()):
+    def __init__(self, program: ProgramSettings = ProgramSettings(), progress=None):
         self.program = program
+        self.progress = progress  # a line every PROGRESS_EVERY generations of the paper method (None: quiet)
         self._solvers = nlp.Solvers(program)
         # The loaded pyramid edges of the last input: a warm-started next input's force solve
         # starts there (the live view's inputs follow each other closely). Cold starts never
@@ -378,7 +385,7 @@ class Optimizer:
         objective = Objective(problem, space)
         x0 = space.encode_pose(start)
         if method == "paper":
-            x, _, info = run_paper(objective, x0, seed, settings)
+            x, _, info = run_paper(objective, x0, seed, settings, progress=self.progress)
         elif nlp.applicable(problem):
             x, _, info = run_nlp(self._solvers, problem, space, x0, warm=warm, max_iter=settings.warm_max_iter)
         else:
