@@ -27,6 +27,7 @@ from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
 
 OK, FAIL, SKIP = "ok", "FAIL", "--"
 DUPLICATE_TRIES = 4  # Sync Read rounds before a servo's garbled replies count as two devices on its ID
+GARBLED = "garbled"  # what Doctor._ping gives for an ID two devices answer
 
 
 @dataclass
@@ -140,18 +141,20 @@ class Doctor:
         devs = devices(self.doll)
         self.bus.set_baud(self.doll.baud_rate)
         seen, garbled = self.bus.broadcast_ping(search_wait_s(self.doll.baud_rate))
-        problems, silent = [], []
+        problems, silent, collided = [], [], []
         for dev in devs:
             model = seen.get(dev.id)
             if model is None:
-                model = self.bus.ping(dev.id, tries=3)  # a reply the broadcast lost
-            if model is None:
+                model = self._ping(dev.id)  # a reply the broadcast lost (or garbled: it skips those)
+            if model == GARBLED:
+                collided.append(dev.id)
+            elif model is None:
                 silent.append(dev)
             elif model != dev.model_number:
                 problems.append(f"{dev.label} is {a_model(model)}, the file says {model_name(dev.model_number)}")
             else:
                 self.present.append(dev.id)
-        shared = [self._shared(i, silent) for i in self.garbled()]
+        shared = [self._shared(i, silent) for i in collided + self.garbled()]
         problems += [f"{dev.label} does not answer" for dev in silent]
         strangers = sorted(set(seen) - {d.id for d in devs})
         problems += [f"ID {i} ({model_name(seen[i])}) answers but is not in the doll file" for i in strangers]
@@ -161,6 +164,19 @@ class Doctor:
         if shared or problems:
             return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(shared + problems) + cure)
         return Check(OK, f"all {len(devs)} devices answer at {self.doll.baud_rate} bps with their IDs and models")
+
+    def _ping(self, dxl_id: int, tries: int = 6) -> int | str | None:
+        """The model number of ``dxl_id``, :data:`GARBLED` when its replies collide, or None."""
+        import dynamixel_sdk as sdk
+
+        garbled = False
+        for _ in range(tries):
+            self.bus.settle()
+            model, result, _err = self.bus.ph.ping(self.bus.port, dxl_id)
+            if result == sdk.COMM_SUCCESS:
+                return model
+            garbled |= result == sdk.COMM_RX_CORRUPT
+        return GARBLED if garbled else None
 
     def _shared(self, dxl_id: int, silent: list) -> str:
         """Two devices on ``dxl_id``: the one the file gives it and, most likely, a device of the same
