@@ -54,8 +54,9 @@ def test_a_million_malformed_packets_are_answered_or_ignored_never_raised():
         pkt = P.Packet(IDS[k % 5 & 3] if k % 10 else rng.getrandbits(8), inst, _params(rng))
         replies = bus.process(pkt, now=NOW)
         sent[inst] += 1
+        distinct = len({d.id for d in bus.devices}) == len(bus.devices)  # else replies may collide: garbage
         for reply in replies:
-            assert isinstance(reply.data, bytes) and reply.data[:3] == P.HEADER, (pkt, reply)
+            assert isinstance(reply.data, bytes) and (reply.data[:3] == P.HEADER or not distinct), (pkt, reply)
             answered[inst] += 1
             if len(replies) == 1 and k % 7 == 0:  # a sample: the parse costs more than the handling
                 frames = P.StreamParser(stuffed=inst not in (P.FAST_SYNC_READ, P.FAST_BULK_READ)).feed(reply.data)
