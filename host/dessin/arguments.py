@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 # --method and --seed read the same in every command that suggests a pose.
-METHOD_HELP = "fast (default: the nonlinear program, IPOPT) or paper (the paper's CMA-ES: minutes, not milliseconds)"
+METHOD_HELP = "fast (default: the nonlinear program, IPOPT) or paper (the paper's CMA-ES, hundreds of times slower)"
 SEED_HELP = "random seed (results are deterministic for a seed)"
 
 
