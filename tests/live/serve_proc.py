@@ -55,10 +55,10 @@ class Serve:
 
 
 def blender_python() -> str:
-    """The bpy wheel's interpreter that `make setup` makes (.venv-blender), or DESSIN_BLENDER_PYTHON."""
+    """The bpy wheel's interpreter that `make test`'s set-up makes (.venv-blender), or DESSIN_BLENDER_PYTHON."""
     path = os.environ.get("DESSIN_BLENDER_PYTHON") or str(REPO / ".venv-blender" / "bin" / "python")
     if not Path(path).exists():
-        pytest.fail(f"{path}: no Blender (bpy) environment; run `make setup` (it makes .venv-blender with bpy 5.0)")
+        pytest.fail(f"{path}: no Blender (bpy) environment; run `make setup-test` (it makes .venv-blender with bpy 5.0; `make test` runs it)")
     return path
 
 

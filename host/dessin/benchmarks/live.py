@@ -56,7 +56,7 @@ def _blender_python(given: str | None) -> str:
     repo = Path(__file__).resolve().parents[3]
     path = given or os.environ.get("DESSIN_BLENDER_PYTHON") or str(repo / ".venv-blender" / "bin" / "python")
     if not Path(path).exists():
-        raise UserError(f"{path}: no Blender (bpy) environment; run `make setup` or give --blender-python")
+        raise UserError(f"{path}: no Blender (bpy) environment; run `make setup-test` or give --blender-python")
     return path
 
 
