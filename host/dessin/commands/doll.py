@@ -13,6 +13,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from dessin import atomic
+from dessin.arguments import METHOD_HELP, SEED_HELP, host_port
 from dessin.doll.description import DOLL_HELP, load_doll
 from dessin.errors import UserError
 from dessin.model.scene import resolve
@@ -40,8 +41,8 @@ def register(sub) -> None:
     _doll_args(p)
     p.add_argument("--once", action="store_true", help="one cycle (pose, press, suggestion, press to release), then exit")
     p.add_argument("--scene", help="standing, sitting, desk, or a pose file whose contacts/targets/loads to use (default: detect floor contacts)")
-    p.add_argument("--method", default="fast", choices=METHODS)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--method", default="fast", choices=METHODS, help=METHOD_HELP)
+    p.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     p.add_argument("--history", help="history file (default: $XDG_DATA_HOME/dessin/history.jsonl)")
     p.add_argument("--yes", action="store_true", help=YES_HELP)
     p.set_defaults(func=run)
@@ -50,6 +51,8 @@ def register(sub) -> None:
     _doll_args(p)
     p.add_argument("--scene", help="as for `dessin run`")
     p.add_argument("-o", "--output", help="write the pose file here instead of stdout")
+    p.add_argument("--serve", type=host_port, metavar="HOST:PORT", help="read the pose `dessin serve` serves there instead of a bus")
+    p.add_argument("--token", help="with --serve: the token `dessin serve` printed (a non-loopback address)")
     p.set_defaults(func=read)
 
     p = sub.add_parser("scan", help="list the devices that answer on a bus")
@@ -78,9 +81,10 @@ def confirm(question: str) -> bool:
     return sys.stdin.readline().strip().lower() in ("y", "yes")
 
 
-def confirm_eeprom(yes: bool):
-    """``confirm`` for drive_settings.configure: --yes, else a [y/N] prompt when stdin is a
-    terminal; otherwise no (a script never blocks, and configure's error line says what to do)."""
+def confirm_eeprom(yes: bool, against: str = "what dessin drives with"):
+    """``confirm`` for drive_settings.configure (and setup, ``against`` the doll file): --yes, else
+    a [y/N] prompt when stdin is a terminal; otherwise no (a script never blocks, and the
+    caller's error line says what to do)."""
 
     def ask(changes) -> bool:
         from dessin.doll.drive_settings import per_servo
@@ -92,7 +96,7 @@ def confirm_eeprom(yes: bool):
             return True
         if not sys.stdin.isatty():
             return False
-        print("these EEPROM settings differ from what dessin drives with:", file=sys.stderr)
+        print(f"these EEPROM settings differ from {against}:", file=sys.stderr)
         for line in lines:
             print(f"  {line}", file=sys.stderr)
         return confirm(f"write them to the {len(lines)} servo(s)' EEPROM (torque off)?")
@@ -129,23 +133,14 @@ def run(args) -> int:
 
 
 def read(args) -> int:
-    from dessin.doll.bus import DollFault, open_doll_bus
-    from dessin.doll.link import DollLink
-    from dessin.model.scene import place
-
-    doll = load_doll(args.doll)
     if args.output:
         atomic.check_writable(args.output)
-    bus = open_doll_bus(args.port, doll)
+    from dessin.doll.bus import DollFault
+
     try:
-        link = DollLink(bus, doll)
-        try:
-            reading = link.read()
-        except DollFault as e:
-            return fault_exit(e)
-        pose = place(link.joints(reading.angles), resolve(args.scene), doll.model, name="read from the doll")
-    finally:
-        bus.close()
+        pose = _read_served(args) if args.serve else _read_bus(args)
+    except DollFault as e:
+        return fault_exit(e)
     if args.output:
         pose.save(args.output)
     else:
@@ -154,12 +149,37 @@ def read(args) -> int:
     return 0
 
 
+def _read_served(args):
+    from dessin.live.client import Client
+    from dessin.model.pose import pose_from_dict
+
+    if args.port or args.doll or args.scene:
+        raise UserError("--serve reads what `dessin serve` serves: its own --port, --doll and --scene apply, not these")
+    with Client(*args.serve, token=args.token) as client:
+        return pose_from_dict(client.request("pose")["pose"], where=f"dessin serve at {client.where}")
+
+
+def _read_bus(args):
+    from dessin.doll.bus import open_doll_bus
+    from dessin.doll.link import DollLink
+    from dessin.model.scene import place
+
+    doll = load_doll(args.doll)
+    bus = open_doll_bus(args.port, doll)
+    try:
+        link = DollLink(bus, doll)
+        reading = link.read()
+        return place(link.joints(reading.angles), resolve(args.scene), doll.model, name="read from the doll")
+    finally:
+        bus.close()
+
+
 def scan_cmd(args) -> int:
     from dessin.doll.bus import Bus, find_port, model_name, scan
 
     port = find_port(args.port)
     with Bus(port, args.baud, retries=2) as bus:
-        found = scan(bus, range(0, args.max_id + 1))
+        found = scan(bus, range(0, args.max_id + 1), progress=lambda line: print(line, file=sys.stderr, flush=True))
     if not found:
         raise UserError(
             f"nothing answers at {args.baud} baud (IDs 0-{args.max_id}); check power and cables, or try --baud 57600",

@@ -14,17 +14,20 @@ Present, the Goal Current cap, then torque on for a moment) is RAM only.
 from __future__ import annotations
 
 import os
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from dessin.doll import servo_models
 from dessin.doll.bus import Bus, DollFault, decode_hardware_error, item, model_name, u2d2_ports
+from dessin.doll.servo_models import a_model
 from dessin.doll.description import Doll
 from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
 
 OK, FAIL, SKIP = "ok", "FAIL", "--"
 DUPLICATE_TRIES = 4  # Sync Read rounds before a servo's garbled replies count as two devices on its ID
+GARBLED = "garbled"  # what Doctor._ping gives for an ID two devices answer
 
 
 @dataclass
@@ -56,7 +59,33 @@ def check_port(port: str | None) -> tuple[Check, str | None]:
         return Check(FAIL, f"port {port}: no such device: plug the U2D2 in, or leave --port out to find it"), None
     if not os.access(port, os.R_OK | os.W_OK):
         return Check(FAIL, f"port {port}: you may not open it: `sudo usermod -aG dialout $USER`, then log in again"), None
+    kind = _not_serial(port)
+    if kind:
+        return Check(FAIL, f"port {port}: {kind}, not a serial device: pass the U2D2's (e.g. /dev/ttyUSB0), "
+                           "or leave --port out to find it"), None
     return Check(OK, f"port {port} ({how}), readable and writable"), port
+
+
+def _not_serial(port: str) -> str | None:
+    """What ``port`` is when it is not a serial device (None: it is one): a terminal's settings
+    can be read only from a terminal."""
+    import termios
+
+    if Path(port).is_dir():
+        return "a folder"
+    if not stat.S_ISCHR(os.stat(port).st_mode):
+        return "a regular file" if Path(port).is_file() else "not a device"
+    try:
+        fd = os.open(port, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError as e:
+        return f"cannot be opened ({e.strerror})"
+    try:
+        termios.tcgetattr(fd)
+        return None
+    except termios.error:
+        return "a device that is no terminal"
+    finally:
+        os.close(fd)
 
 
 def latency_knob(port: str) -> Path:
@@ -86,6 +115,7 @@ class Doctor:
         self.bus = bus
         self.doll = doll
         self.present: list[int] = []
+        self.latched: list[int] = []  # servos with a hardware error: torque stays off until a reboot
 
     def servos_present(self) -> list:
         return [s for s in self.doll.servos if s.id in self.present]
@@ -111,26 +141,54 @@ class Doctor:
         devs = devices(self.doll)
         self.bus.set_baud(self.doll.baud_rate)
         seen, garbled = self.bus.broadcast_ping(search_wait_s(self.doll.baud_rate))
-        problems = []
+        problems, silent, collided = [], [], []
         for dev in devs:
             model = seen.get(dev.id)
             if model is None:
-                model = self.bus.ping(dev.id, tries=3)  # a reply the broadcast lost
-            if model is None:
-                problems.append(f"{dev.label} does not answer")
+                model = self._ping(dev.id)  # a reply the broadcast lost (or garbled: it skips those)
+            if model == GARBLED:
+                collided.append(dev.id)
+            elif model is None:
+                silent.append(dev)
             elif model != dev.model_number:
-                problems.append(f"{dev.label} is a {model_name(model)}, the file says {model_name(dev.model_number)}")
+                problems.append(f"{dev.label} is {a_model(model)}, the file says {model_name(dev.model_number)}")
             else:
                 self.present.append(dev.id)
-        problems += [f"{self.doll.label(i)} answers garbled: two devices share ID {i}" for i in self.garbled()]
+        shared = [self._shared(i, silent) for i in collided + self.garbled()]
+        problems += [f"{dev.label} does not answer" for dev in silent]
         strangers = sorted(set(seen) - {d.id for d in devs})
         problems += [f"ID {i} ({model_name(seen[i])}) answers but is not in the doll file" for i in strangers]
-        if garbled:
+        if garbled and not shared:
             problems.append("garbled replies: two devices share an ID")
-        if problems:
-            return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(problems)
-                         + ": check power and cables; set up new or duplicated servos with `dessin setup`")
+        cure = ": check power and cables; set up new servos with `dessin setup`" if problems else ""
+        if shared or problems:
+            return Check(FAIL, f"devices at {self.doll.baud_rate} bps: " + "; ".join(shared + problems) + cure)
         return Check(OK, f"all {len(devs)} devices answer at {self.doll.baud_rate} bps with their IDs and models")
+
+    def _ping(self, dxl_id: int, tries: int = 6) -> int | str | None:
+        """The model number of ``dxl_id``, :data:`GARBLED` when its replies collide, or None."""
+        import dynamixel_sdk as sdk
+
+        garbled = False
+        for _ in range(tries):
+            self.bus.settle()
+            model, result, _err = self.bus.ph.ping(self.bus.port, dxl_id)
+            if result == sdk.COMM_SUCCESS:
+                return model
+            garbled |= result == sdk.COMM_RX_CORRUPT
+        return GARBLED if garbled else None
+
+    def _shared(self, dxl_id: int, silent: list) -> str:
+        """Two devices on ``dxl_id``: the one the file gives it and, most likely, a device of the same
+        model that does not answer at its own ID (taken off ``silent``), with the way out."""
+        model = {s.id: s.model for s in self.doll.servos}.get(dxl_id)
+        twins = [d for d in silent if d.model == model][:1]
+        other = twins[0].label if twins else "another device"
+        silent[:] = [d for d in silent if d not in twins]
+        return (f"two devices share ID {dxl_id}: {self.doll.label(dxl_id)} and {other}"
+                + (" (which does not answer at its own ID)" if twins else "")
+                + f": unplug both, run `dessin setup` and connect each when it asks for it, one at a time: "
+                  f"setup gives each its own ID")
 
     def garbled(self) -> list[int]:
         """Present servos whose Present Position comes garbled: identical servos on one ID send
@@ -171,9 +229,15 @@ class Doctor:
             errors = {i: v for i, v in self.read("hardware_error_status").items() if v}
         if not errors:
             return Check(OK, "no hardware error latched" + (" (after a reboot)" if reboot else ""))
-        parts = [f"{' and '.join(decode_hardware_error(bits))} on {self.doll.label(i)}" for i, bits in errors.items()]
-        return Check(FAIL, "hardware error: " + "; ".join(parts) + ": find the cause (a blocked joint, the supply), "
-                     "then clear it by rebooting the servo: `dessin doctor --reboot` (or power the doll off and on)")
+        self.latched = sorted(errors)
+        causes = rules()["doctor"]["hardware_error_cause"]
+        parts = []
+        for i, bits in errors.items():
+            why = [causes[str(b)] for b in range(8) if bits >> b & 1 and str(b) in causes]
+            parts.append(f"{' and '.join(decode_hardware_error(bits))} on {self.doll.label(i)} "
+                         f"(Hardware Error Status {bits:#04x}{': ' + '; '.join(why) if why else ''})")
+        return Check(FAIL, "hardware error: " + "; ".join(parts) + "; torque stays off until the servo reboots: "
+                     "`dessin doctor --reboot` (or power the doll off and on)")
 
     def check_return_delay(self) -> Check:
         want = int(rules()["setup"]["return_delay_time"])
@@ -208,7 +272,8 @@ class Doctor:
     def hold(self) -> tuple[dict[int, float], dict[int, int], list[int]]:
         """Hold the present pose for a moment (RAM only); (volts, currents, ids held)."""
         modes = self.read("operating_mode")
-        servos = [s for s in self.servos_present() if modes.get(s.id) == s.spec.drive["operating_mode"]]
+        servos = [s for s in self.servos_present()
+                  if modes.get(s.id) == s.spec.drive["operating_mode"] and s.id not in self.latched]
         ids = [s.id for s in servos]
         if not ids:
             return {}, {}, []
@@ -259,6 +324,8 @@ class Doctor:
 
         if len(self.present) < len(devices(self.doll)):
             return Check(SKIP, "calibration: not checked while devices are missing")
+        if self.latched:  # its reads fail with the hardware error, which is named above
+            return Check(SKIP, f"calibration: not checked while {self.named(self.latched)} holds a hardware error")
         problems = check(DollLink(self.bus, self.doll))
         if problems:
             more = f" (and {len(problems) - 3} more)" if len(problems) > 3 else ""

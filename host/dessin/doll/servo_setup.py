@@ -13,8 +13,10 @@ Then its EEPROM gets the doll's settings (Return Delay Time, and for a servo
 the operating mode, drive mode, Homing Offset and the Position Limits the
 doll file implies), its ID and last its baud rate; every item is read back
 at the new ID and rate before the walk goes on. Each write is announced
-before it is made: running setup is the user's request for these EEPROM
-writes, the line says which.
+before it is made: a new device's, after the Enter that says it is
+connected; a device already set up whose settings differ, only after a
+[y/N] or --yes, as before driving (with no terminal nothing is written).
+Before any write, a new device proves it is alone on its ID (:func:`proof`).
 """
 
 from __future__ import annotations
@@ -26,11 +28,15 @@ from importlib import resources
 
 from dessin.doll import servo_models
 from dessin.doll.bus import Bus, DollFault, item, model_name
+from dessin.doll.servo_models import a_model, with_article
 from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll
+from dessin.doll.drive_settings import EepromChange, grouped
+from dessin.errors import UserError
 
 
 MOVE_TRIES = 5  # writes of the ID or the baud rate, each followed by a look where the device should be
+PROOF_TRIES = 6  # pings (and reads) of a new device before any write: two colliding ones pass all 6 once in 10^9
 
 
 @functools.cache
@@ -119,23 +125,32 @@ def find_new(bus: Bus, doll_baud: int, known: set[tuple[int, int]]) -> tuple[lis
     return found, garbled
 
 
-def answers_alone(bus: Bus, found: Found, model: str, tries: int = 3) -> bool:
-    """Whether one device answers as ``found``: two identical servos on one ID send identical
-    ping replies, which merge into one valid packet, but their Present Positions differ, and
-    two different replies at once arrive garbled."""
-    if not servo_models.model(model).has("present_position"):
-        return True
+def proof(bus: Bus, found: Found, model: str) -> str | None:
+    """Whether exactly one device answers as ``found``, before anything is written: None if so,
+    else "several" or "gone". Two devices on one ID start their replies apart (each on its own
+    clock) and their bytes collide; only when they start within half a bit do two identical
+    replies merge into one that passes its CRC, so :data:`PROOF_TRIES` pings and as many reads of
+    Present Position (where they differ, the replies do) must each come back clean or not at
+    all, and at least one clean. A lost reply is only lost; garbage or another model number is
+    a second device; nothing at all, the device left the bus."""
     import dynamixel_sdk as sdk
 
-    address, size = item(model, "present_position")
     bus.set_baud(found.baud)
-    for _ in range(tries):
+    position = item(model, "present_position") if servo_models.model(model).has("present_position") else None
+    clean = 0
+    for _ in range(PROOF_TRIES):
         bus.settle()
-        _data, result, _err = bus.ph.readTxRx(bus.port, found.id, address, size)
-        if result == sdk.COMM_SUCCESS:
-            return True
-        bus.recover()
-    return False
+        number, result, _err = bus.ph.ping(bus.port, found.id)
+        if result == sdk.COMM_RX_CORRUPT or result == sdk.COMM_SUCCESS and number != found.model_number:
+            return "several"
+        clean += result == sdk.COMM_SUCCESS
+        if position is not None:
+            _data, result, _err = bus.ph.readTxRx(bus.port, found.id, *position)
+            if result == sdk.COMM_RX_CORRUPT:
+                return "several"
+        if result != sdk.COMM_SUCCESS:
+            bus.recover()
+    return None if clean else "gone"
 
 
 def describe(changes: list[tuple[str, int, int]]) -> str:
@@ -190,39 +205,51 @@ def _write_then_find(bus: Bus, dev: Device, dxl_id: int, name: str, value: int, 
     raise DollFault(f"{dev.label}: writing its {name.replace('_', ' ')} did not take; run `dessin setup` again")
 
 
-def recognise(bus: Bus, doll: Doll, devs: list[Device], say) -> set[tuple[int, int]]:
+def recognise(bus: Bus, doll: Doll, devs: list[Device], say, confirm) -> set[tuple[int, int]]:
     """(baud, id) of the devices already at their ID and the doll's rate with their model
-    (one broadcast Ping); their settings are put right where they differ."""
+    (one broadcast Ping). Where their settings differ from the doll file's they are put right
+    only if ``confirm(changes)`` (a list of :class:`EepromChange`) says yes, as before driving
+    (``drive_settings``); otherwise a :class:`UserError` names them and nothing is written."""
     bus.set_baud(doll.baud_rate)
     seen, _garbled = bus.broadcast_ping(search_wait_s(doll.baud_rate))
-    known = set()
-    for dev in devs:
-        if seen.get(dev.id) == dev.model_number:
-            known.add((doll.baud_rate, dev.id))
-            configure(bus, Found(doll.baud_rate, dev.id, dev.model_number), dev, doll.baud_rate, say)
-    return known
+    present = [dev for dev in devs if seen.get(dev.id) == dev.model_number]
+    changes = [EepromChange(dev.id, dev.label, name, now, want)
+               for dev in present for name, now, want in differences(bus, dev.id, dev)]
+    if changes and not confirm(changes):
+        raise UserError(f"EEPROM settings of servos already set up differ from the doll file: {grouped(changes)}. "
+                        "Nothing was written; run `dessin setup` at a terminal to confirm them, or pass --yes")
+    for dev in present:
+        known_at = Found(doll.baud_rate, dev.id, dev.model_number)
+        configure(bus, known_at, dev, doll.baud_rate, say)
+    return {(doll.baud_rate, dev.id) for dev in present}
 
 
-def set_up(bus: Bus, doll: Doll, ask, say) -> int:
+def set_up(bus: Bus, doll: Doll, ask, say, confirm) -> int:
     """The walk; ``ask(line)`` shows a request and returns False when the user is gone
-    (end of input), ``say(line)`` reports. Returns how many devices were set up now."""
+    (end of input), ``say(line)`` reports, ``confirm(changes)`` answers for the EEPROM changes
+    of devices already set up (see :func:`recognise`); a new device's are confirmed by the Enter
+    that says it is connected, and shown before they are written. Returns how many devices were
+    set up now."""
     devs = devices(doll)
-    known = recognise(bus, doll, devs, say)
+    known = recognise(bus, doll, devs, say, confirm)
     done_now = 0
     for k, dev in enumerate(devs, 1):
         if (doll.baud_rate, dev.id) in known:
             say(f"[{k}/{len(devs)}] {dev.label}: already set up (ID {dev.id}, {doll.baud_rate} bps)")
             continue
+        aside = None  # a device set up before that the user took off the bus: the new one has its ID
         while True:
             kind = "" if dev.model == "button" else f" ({dev.model})"
             if not ask(f"[{k}/{len(devs)}] connect {dev.label}{kind} to the bus, "
                        f"powered, as the only device not yet set up; then press Enter"):
                 raise EOFError(f"{dev.label} was not set up")
-            found, garbled = find_new(bus, doll.baud_rate, known)
+            found, garbled = find_new(bus, doll.baud_rate, known - {(doll.baud_rate, aside.id)} if aside else known)
             problem = _refusal(dev, found, garbled)
-            if problem is None and not answers_alone(bus, found[0], dev.model):
-                problem = (f"its replies come garbled: more than one device answers as ID {found[0].id} at "
-                           f"{found[0].baud} bps; connect {dev.label} alone and press Enter again; nothing was written")
+            if problem and not found and set(garbled) <= {doll.baud_rate} and aside is None:  # at a taken ID?
+                aside = twin(bus, doll.baud_rate, [d for d in devs if (doll.baud_rate, d.id) in known])
+                problem = _twin_refusal(dev, aside) or problem
+            if problem is None:
+                problem = _unproven(dev, found[0], proof(bus, found[0], dev.model))
             if problem is None:
                 break
             say(problem)
@@ -230,14 +257,61 @@ def set_up(bus: Bus, doll: Doll, ask, say) -> int:
         known.add((doll.baud_rate, dev.id))
         done_now += 1
         say(f"[{k}/{len(devs)}] {dev.label}: set up (ID {dev.id}, {doll.baud_rate} bps), read back")
+        if aside:
+            _put_back(bus, aside, ask)
     return done_now
+
+
+def twin(bus: Bus, baud: int, set_up_devs: list[Device]) -> Device | None:
+    """The device set up before whose ID a new device has too (its replies now come garbled; a
+    broadcast ping does not show it, the SDK skips the garbage between the other replies): a
+    servo taken from another doll, or re-IDed by hand."""
+    import dynamixel_sdk as sdk
+
+    bus.set_baud(baud)
+    for dev in set_up_devs:
+        for _ in range(PROOF_TRIES):
+            bus.settle()
+            if bus.ph.ping(bus.port, dev.id)[1] == sdk.COMM_RX_CORRUPT:
+                return dev
+    return None
+
+
+def _twin_refusal(dev: Device, aside: Device | None) -> str | None:
+    if aside is None:
+        return None
+    return (f"the device you connected answers as ID {aside.id}, the ID of {aside.label}, set up before: unplug "
+            f"{aside.label} for a moment, leave the new one connected, and press Enter: setup gives the new one "
+            f"ID {dev.id}; nothing was written")
+
+
+def _put_back(bus: Bus, dev: Device, ask) -> None:
+    """Ask for ``dev`` (taken off for its twin's re-ID) until it answers at its ID again."""
+    while True:
+        if not ask(f"connect {dev.label} again (it keeps ID {dev.id}); then press Enter"):
+            raise EOFError(f"{dev.label} was not connected again")
+        if bus.ping(dev.id, tries=3) == dev.model_number:
+            return
+
+
+def _unproven(dev: Device, found: Found, verdict: str | None) -> str | None:
+    """What to do when :func:`proof` finds other than one device (None: it found one)."""
+    if verdict == "several":
+        return (f"more than one device answers as ID {found.id} at {found.baud} bps (their replies collide): "
+                f"unplug one of the servos you just connected, leave {dev.label} alone on the bus among the "
+                f"new ones, and press Enter again; nothing was written")
+    if verdict == "gone":
+        return (f"{dev.label} answered as ID {found.id} at {found.baud} bps, then stopped answering: it was "
+                f"unplugged or lost its power; connect it again and press Enter; nothing was written")
+    return None
 
 
 def _refusal(dev: Device, found: list[Found], garbled: list[int]) -> str | None:
     """Why the search result cannot be set up as ``dev`` (None: it can)."""
     if garbled:
         return (f"garbled replies at {', '.join(map(str, garbled))} bps: two devices share an ID there; "
-                f"connect {dev.label} alone and press Enter again")
+                f"unplug one of the servos you just connected, leave {dev.label} alone among the new ones, "
+                f"and press Enter again; nothing was written")
     if not found:
         return (f"nothing new answers at any baud rate: check {dev.label}'s cable and the power, "
                 f"then press Enter again")
@@ -245,6 +319,6 @@ def _refusal(dev: Device, found: list[Found], garbled: list[int]) -> str | None:
         return (f"{len(found)} new devices answer ({'; '.join(map(str, found))}): connect only {dev.label} "
                 f"and press Enter again; nothing was written")
     if found[0].model_number != dev.model_number:
-        return (f"found a {found[0]}, but {dev.label} is a {model_name(dev.model_number)}: connect the right one; "
+        return (f"found {with_article(str(found[0]))}, but {dev.label} is {a_model(dev.model_number)}: connect the right one; "
                 f"nothing was written")
     return None
