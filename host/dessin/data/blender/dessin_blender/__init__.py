@@ -286,15 +286,21 @@ class DESSIN_OT_suggest(_Op, bpy.types.Operator):
         return reply["summary"]
 
 
+def _armature():
+    """The live armature, which Connect makes."""
+    arm = bpy.data.objects.get(ARMATURE)
+    if arm is None:
+        raise LinkError("no armature 'dessin' yet: press Connect")
+    return arm
+
+
 class DESSIN_OT_keyframe(_Op, bpy.types.Operator):
     """Record the armature's pose as a keyframe of its action, then step the frame"""
     bl_idname = "dessin.keyframe"
     bl_label = "Keyframe"
 
     def run(self, context):
-        arm = bpy.data.objects.get(ARMATURE)
-        if arm is None:
-            raise LinkError("no armature 'dessin' yet: press Connect")
+        arm = _armature()
         scene = context.scene
         frame = scene.frame_current
         for pb in arm.pose.bones:
@@ -311,9 +317,7 @@ class DESSIN_OT_send(_Op, bpy.types.Operator):
     bl_label = "Send to doll"
 
     def run(self, context):
-        arm = bpy.data.objects.get(ARMATURE)
-        if arm is None:
-            raise LinkError("no armature 'dessin' yet: press Connect")
+        arm = _armature()
         _conn().request("send", figure=read_figure(arm))
         return "sent: the doll is moving"
 
