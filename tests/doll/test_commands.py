@@ -3,6 +3,7 @@
 import json
 import os
 import signal
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ from dessin.doll.link import DollLink
 from dessin.model.pose import load_pose
 from dessin.doll.simulated import SimDoll
 
-from procs import Sim, history_path, run_process
+from procs import DESSIN, Sim, env, history_path, run_process
 from waiting import wait_for
 
 DOLL = load_doll()
@@ -44,7 +45,28 @@ def test_scan_lists_every_device(tmp_path, sim):
     assert p.wait(timeout=120) == 0, err.rest()
     lines = out.rest().splitlines()
     assert len(lines) == 27 and "XL330-M288" in lines[0] and lines[-1].split()[:2] == ["100", "button"]
-    assert err.rest().splitlines() == [  # not silent for the seconds it takes
+    assert err.rest() == ""  # no terminal: nothing but results (and an error would be its one line)
+
+
+def test_scan_on_a_terminal_is_not_silent_for_the_seconds_it_takes(tmp_path, sim):
+    import pty
+
+    leader, follower = pty.openpty()  # stderr a terminal, as a person running it has
+    p = subprocess.Popen(DESSIN + ["scan", "--port", sim.port, "--max-id", "110"], stdin=subprocess.DEVNULL,
+                         stdout=subprocess.PIPE, stderr=follower, env=env(tmp_path))
+    os.close(follower)
+    assert p.wait(timeout=120) == 0
+    text = b""
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # the terminal's other side is closed: everything is read
+            break
+        if not chunk:
+            break
+        text += chunk
+    os.close(leader)
+    assert text.decode().splitlines() == [
         "scan: IDs 0-63 pinged at 1000000 bps, 26 answered", "scan: IDs 0-110 pinged at 1000000 bps, 27 answered",
         "scan: 2 broadcast pings for late replies"]
 

@@ -62,7 +62,7 @@ def test_missing_servo_at_start_is_named_before_any_motion(tmp_path, sim):
     msg = err.rest()
     assert msg.count("\n") == 1 and "Traceback" not in msg
     assert "servo 7 (shoulder_l, Y) does not answer" in msg and "servo 18 (knee_l, Y) does not answer" in msg
-    assert "servo 21 (hip_r, Y) is a XL430-W250, expected XL330-M288" in msg
+    assert "servo 21 (hip_r, Y) is an XL430-W250, expected XL330-M288" in msg
     assert read_history(tmp_path) == []
 
 

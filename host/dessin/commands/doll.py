@@ -179,7 +179,9 @@ def scan_cmd(args) -> int:
 
     port = find_port(args.port)
     with Bus(port, args.baud, retries=2) as bus:
-        found = scan(bus, range(0, args.max_id + 1), progress=lambda line: print(line, file=sys.stderr, flush=True))
+        # Progress for a person watching (a scan takes seconds); a script's stderr keeps the one error line.
+        shown = (lambda line: print(line, file=sys.stderr, flush=True)) if sys.stderr.isatty() else (lambda line: None)
+        found = scan(bus, range(0, args.max_id + 1), progress=shown)
     if not found:
         raise UserError(
             f"nothing answers at {args.baud} baud (IDs 0-{args.max_id}); check power and cables, or try --baud 57600",
