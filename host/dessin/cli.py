@@ -4,7 +4,7 @@ Each subcommand lives in its own module under :mod:`dessin.commands` and
 exposes ``register(subparsers)``, which adds its parser and sets ``func``.
 A :class:`~dessin.errors.UserError` anywhere becomes one line on stderr and
 exit code 2 (3 for :class:`~dessin.errors.NoValidSuggestion`); Ctrl-C exits 130, SIGTERM/SIGHUP 143/129 (the modules that drive hardware make the doll
-safe in their own ``finally`` blocks first).
+safe in their own ``finally`` blocks first; a second signal only hurries them: dessin.stopping).
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ import signal
 import sys
 import warnings
 
-from dessin import __version__
+from dessin import __version__, stopping
 from dessin.errors import EXIT_USAGE, UserError
+from dessin.stopping import Stopped
 
 # Modules under dessin.commands (or, named with their package, dessin.benchmarks), one per command family, in help order, with the commands each
 # registers: a run of one command imports only its own module (the others' imports cost a
@@ -87,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
-    previous = {sig: signal.signal(sig, _stop) for sig in STOP_SIGNALS}
+    previous = stopping.install()
     try:
         return int(args.func(args) or 0)
     except UserError as e:
@@ -102,21 +103,4 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         return 0
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-
-# kill, a closed terminal: stop like Ctrl-C does, so the doll's torque goes off too.
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-
-
-class Stopped(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, raised where Ctrl-C would be (every ``finally`` runs)."""
-
-    def __init__(self, signum: int):
-        super().__init__(signum)
-        self.signum = signum
-
-
-def _stop(signum, frame):
-    raise Stopped(signum)
+        stopping.uninstall(previous)

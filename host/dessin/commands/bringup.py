@@ -59,6 +59,7 @@ def setup_cmd(args) -> int:
     from dessin.commands.doll import EXIT_FAULT
     from dessin.doll.bus import Bus, DollFault, check_devices, find_port
     from dessin.doll.servo_setup import devices, set_up
+    from dessin.stopping import uninterrupted
 
     doll = load_doll(args.doll)
     port = find_port(args.port)
@@ -68,6 +69,12 @@ def setup_cmd(args) -> int:
     with Bus(port, doll.baud_rate) as bus:
         try:
             set_up(bus, doll, _ask, _say, confirm_eeprom(args.yes, against="the doll file"))
+        except KeyboardInterrupt:  # Ctrl-C, kill: whatever is on the bus ends torque-off
+            with uninterrupted():
+                bus.broadcast_torque_off()
+                bus.set_baud(doll.baud_rate)
+                bus.broadcast_torque_off()
+            raise
         except EOFError as e:
             raise UserError(f"input ended: {e}; run `dessin setup` again to go on where it stopped", where=port) from None
         except DollFault as e:
@@ -122,6 +129,7 @@ def _calibrate(link, args, out) -> int:
     import threading
 
     from dessin.doll import calibration
+    from dessin.stopping import uninterrupted
 
     doll = link.doll
     if args.action == "check":
@@ -159,7 +167,7 @@ def _calibrate(link, args, out) -> int:
     if not args.yes and not confirm(f"write these to {out} and the servos' EEPROM Position Limits?"):
         _say("Nothing was written: the file and the servos keep their old limits.")
         return 1
-    with _signals_held():  # Ctrl-C here would leave the servos and the file disagreeing
+    with uninterrupted():  # Ctrl-C here would leave the servos and the file disagreeing
         skipped = calibration.write_position_limits(link, cal, args.margin)
         backup = calibration.save(out, calibration.render(doll, cal, args.margin))
     if skipped:
@@ -169,18 +177,3 @@ def _calibrate(link, args, out) -> int:
         _say("not swept far enough, old limits kept: " + ", ".join(redo) + "; run `dessin calibrate` again and sweep them")
         return 1
     return 0
-
-
-class _signals_held:
-    """Ctrl-C, kill and a closed terminal wait until the block is done (then act as usual)."""
-
-    def __enter__(self):
-        import signal
-
-        self.signals = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-        signal.pthread_sigmask(signal.SIG_BLOCK, self.signals)
-
-    def __exit__(self, *exc):
-        import signal
-
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, self.signals)

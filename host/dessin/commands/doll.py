@@ -237,6 +237,8 @@ def _drive(args, action) -> int:
     from dessin.doll.bus import DollFault, open_doll_bus
     from dessin.doll.link import DollLink
 
+    from dessin.stopping import uninterrupted
+
     doll = load_doll(args.doll)
     bus = open_doll_bus(args.port, doll)
     link = DollLink(bus, doll)
@@ -246,5 +248,6 @@ def _drive(args, action) -> int:
     except DollFault as e:
         return fault_exit(e)
     finally:
-        link.torque_off_best_effort()
-        bus.close()
+        with uninterrupted():  # a second Ctrl-C only hurries it (dessin.stopping)
+            link.torque_off_best_effort()
+            bus.close()

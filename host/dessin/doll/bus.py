@@ -341,7 +341,7 @@ class Bus:
             elif time.monotonic() - quiet_since >= LATE_REPLY_GRACE_S:
                 return
 
-    def sync_read(self, address: int, size: int, ids: list[int]) -> dict[int, Reply]:
+    def sync_read(self, address: int, size: int, ids: list[int], *, retries: int | None = None) -> dict[int, Reply]:
         """Fresh replies of every ID, or :class:`DollFault` naming who did not answer.
 
         IDs that fail are asked again, in halving groups, at most ``retries``
@@ -354,7 +354,8 @@ class Bus:
         got: dict[int, Reply] = {}
         pending = list(ids)
         group = len(pending)
-        for attempt in range(self.retries):
+        retries = retries or self.retries
+        for attempt in range(retries):
             for start in range(0, len(pending), group):
                 self._sync_read_once(address, size, pending[start:start + group], got, MAX_ROUND_STRETCH if 0 < attempt <= 2 else 1)
             pending = [i for i in pending if i not in got]
@@ -365,7 +366,7 @@ class Bus:
             self._in_doubt = True
             self.stats["retries"] += 1
             group = max(1, group // 2)
-        raise LostDevices(f"no reply from {', '.join(map(str, pending))} at address {address} after {self.retries} tries", pending)
+        raise LostDevices(f"no reply from {', '.join(map(str, pending))} at address {address} after {retries} tries", pending)
 
     def broadcast_ping(self, wait_s: float) -> tuple[dict[int, int], bool]:
         """``({id: model number}, garbled)`` of every device that answers a broadcast
@@ -394,6 +395,14 @@ class Bus:
                 break
         self._in_doubt = True  # a slow device may answer after the window
         return dict(sorted(found.items())), garbled
+
+    def broadcast_torque_off(self) -> None:
+        """Torque Enable 0 to every servo at this baud rate, whatever its ID (a broadcast Write:
+        no reply), for a stop when the bus holds servos the doll file does not name yet."""
+        self.recover()
+        for address, size in {tuple(items["torque_enable"]) for items in table()["item"].values() if "torque_enable" in items}:
+            for _ in range(3):  # a corrupted one is dropped silently
+                self.ph.writeTxOnly(self.port, sdk.BROADCAST_ID, address, size, [0] * size)
 
     def sync_write(self, address: int, size: int, values: dict[int, int]) -> None:
         """One Sync Write (no reply); callers that need certainty read back."""
@@ -429,9 +438,10 @@ class Bus:
         v = int.from_bytes(bytes(reply.data[:size]), "little")
         return to_signed(v, size) if signed else v
 
-    def read_values(self, address: int, size: int, ids: list[int], *, signed: bool = False) -> tuple[dict[int, int], dict[int, int]]:
-        """``({id: value}, {id: error byte})`` from one fresh sync read."""
-        replies = self.sync_read(address, size, ids)
+    def read_values(self, address: int, size: int, ids: list[int], *, signed: bool = False,
+                    retries: int | None = None) -> tuple[dict[int, int], dict[int, int]]:
+        """``({id: value}, {id: error byte})`` from one fresh sync read (``retries``: the bus's by default)."""
+        replies = self.sync_read(address, size, ids, retries=retries)
         return (
             {i: self._value(r, size, signed) for i, r in replies.items()},
             {i: r.error for i, r in replies.items()},

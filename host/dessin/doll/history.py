@@ -22,6 +22,7 @@ from pathlib import Path
 
 from dessin.errors import UserError
 from dessin.model.pose import Pose, pose_from_dict
+from dessin.stopping import uninterrupted
 
 KINDS = ("captured", "suggested")
 
@@ -59,7 +60,7 @@ class History:
         }
         record.update(extra)
         line = json.dumps(record, separators=(",", ":")) + "\n"
-        with self._open() as f:
+        with uninterrupted(), self._open() as f:  # a Ctrl-C does not tear the record
             if _ends_torn(f):
                 line = "\n" + line  # glued onto a torn line, this record would be lost with it
             f.write(line.encode("utf-8"))

@@ -21,8 +21,10 @@ from dessin.doll import servo_models
 from dessin.doll.description import Doll
 from dessin.doll.servo_angles import ServoMap
 from dessin.doll.ticks import Ticks
+from dessin.stopping import hurried
 
 LED_OFF, LED_IDLE, LED_BUSY, LED_DONE, LED_ERROR = 0, 1, 2, 3, 4
+HURRIED_TRIES = 2  # rounds a hurried shutdown waits for a reply (the bus's own retries: 40)
 
 
 @dataclass
@@ -143,7 +145,8 @@ class DollLink:
         """Torque off every servo, whatever state the bus is in (cleanup path).
 
         Sends the Sync Write a few times (a corrupted one is dropped silently)
-        and then tries to confirm; returns whether it was confirmed.
+        and then tries to confirm; returns whether it was confirmed. A second
+        Ctrl-C (dessin.stopping) shortens the confirmation, never the writes.
         """
         self.bus.recover()
         address, size = item(self.doll.servos[0].model, "torque_enable")
@@ -153,7 +156,7 @@ class DollLink:
             except Exception:
                 pass
         try:
-            values, _ = self.bus.read_values(address, size, self.servo_ids)
+            values, _ = self.bus.read_values(address, size, self.servo_ids, retries=HURRIED_TRIES if hurried() else None)
             left = [i for i, v in values.items() if v]
             if left:
                 self.write_item("torque_enable", {i: 0 for i in left})
@@ -167,6 +170,6 @@ class DollLink:
             return
         address, size = item("button", "led_mode")
         try:
-            self.bus.write(self.doll.button_id, address, size, mode)
+            self.bus.write(self.doll.button_id, address, size, mode, tries=HURRIED_TRIES if hurried() else None)
         except DollFault:
             pass  # the LED is a courtesy: never fail a move over it

@@ -25,6 +25,7 @@ from dessin.doll.link import DollLink
 from dessin.doll.drive_settings import configure
 from dessin.doll.motion import move
 from dessin.model.pose import Pose
+from dessin.stopping import uninterrupted
 
 READ_PERIOD_S = 0.02
 
@@ -77,8 +78,8 @@ class LiveLink:
             with self.lock:
                 present = self.link.read().angles
                 target = self.link.map.servos_from_joints(pose.joints, reference=present)
-                result = move(self.link, target)
-            if not result.ok:
+                result = move(self.link, target, stop=self._stop.is_set)
+            if not result.ok and not self._stop.is_set():  # closing cut the watch short: no fault
                 raise DollFault("did not arrive (blocked?): " + "; ".join(result.not_arrived))
         except DollFault as e:
             self._fail(e)
@@ -92,14 +93,16 @@ class LiveLink:
         return not self.moving
 
     def close(self) -> None:
-        self._stop.set()
-        self._reader.join(timeout=2)
-        self.wait_idle(10)
-        with self.lock:
-            self.link.torque_off_best_effort()
-        self.bus.close()
-        if self.sim is not None:
-            self.sim.close()
+        """Torque off and the port closed; a Ctrl-C during it only hurries it (dessin.stopping)."""
+        with uninterrupted():
+            self._stop.set()  # a move under way ends its watch at the next reading
+            self._reader.join(timeout=2)
+            self.wait_idle(10)
+            with self.lock:
+                self.link.torque_off_best_effort()
+            self.bus.close()
+            if self.sim is not None:
+                self.sim.close()
 
 
 def connect(port: str, doll: str | None, confirm_eeprom=None) -> LiveLink:

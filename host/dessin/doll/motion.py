@@ -87,10 +87,11 @@ def hold_still(link: DollLink):
     return start
 
 
-def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None) -> MoveResult:
+def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None, stop=None) -> MoveResult:
     """Move every servo to ``target_angles`` (rad, bus order) and verify. ``held``: the reading
     :func:`hold_still` returned (torque is on already): the profile and the goal then go out
-    together in one Sync Write."""
+    together in one Sync Write. ``stop()`` true ends the watch early (the window closing: its
+    torque off should not wait for the arrival)."""
     doll, ids = link.doll, link.servo_ids
     m = doll.motion
     target = np.asarray(target_angles, dtype=float)
@@ -123,7 +124,7 @@ def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None) ->
         # Arrived: the profile is over and every servo is within the tolerance
         # (before the profile's end a servo can pass within it and go on).
         arrived = np.all(np.abs(now.ticks - goal_ticks) <= tol_ticks) and t_now >= t_sent + duration
-        if arrived or t_now > deadline:
+        if arrived or t_now > deadline or (stop is not None and stop()):
             break
         time.sleep(POLL_S)
         now = link.read()

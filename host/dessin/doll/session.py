@@ -35,6 +35,7 @@ from dessin.doll.motion import MoveResult, NotArrived, hold_still, move
 from dessin.model.pose import Pose
 from dessin.optimize.methods import Optimizer
 from dessin.optimize.suggestion import headline
+from dessin.stopping import uninterrupted
 
 PRESS_POLL_S = 0.005
 WARM_START_DEG = 10.0
@@ -230,8 +231,9 @@ class Session:
                 if once:
                     return reports
         except BaseException:  # a fault, Ctrl-C or a bug: never leave torque on
-            if self.holding is not None:
-                self.holding.join()  # the bus is one thread's at a time
-            link.torque_off_best_effort()
-            link.led(LED_ERROR)
+            with uninterrupted():  # a second Ctrl-C only hurries it (dessin.stopping)
+                if self.holding is not None:
+                    self.holding.join()  # the bus is one thread's at a time
+                link.torque_off_best_effort()
+                link.led(LED_ERROR)
             raise

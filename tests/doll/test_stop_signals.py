@@ -1,0 +1,77 @@
+"""Two stop signals in quick succession, in every phase of `dessin run --once`, behind a U2D2's
+16 ms USB latency: the run exits 128 + the first signal's number with every servo torque-off,
+the LED at error and the history intact (dessin.stopping: the second signal only hurries)."""
+
+import signal
+import time
+
+import pytest
+
+from dessin.doll.description import load_doll
+
+from procs import Sim, read_history, run_process
+
+DOLL = load_doll()
+LED_ERROR = 4
+
+
+@pytest.fixture(scope="module")
+def slow_sim(tmp_path_factory):
+    s = Sim(tmp_path_factory.mktemp("sim"), "--usb-latency-ms", "16")
+    yield s
+    s.close()
+
+
+def _servos(sim) -> list[dict]:
+    return [s for s in sim.send("state")["servos"] if s["id"] in DOLL.ids]
+
+
+def _until(condition, what: str, timeout: float = 60.0) -> None:
+    end = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < end, f"never saw {what}"
+        time.sleep(0.005)
+
+
+def _moving(sim) -> bool:
+    """Goals sent that the servos have not reached: the move, not the hold before it."""
+    return any(s["torque"] and abs(s["goal"] - s["present"]) > 20 for s in _servos(sim))
+
+
+def _two_signals_in(tmp_path, sim, phase: str, first, second, gap_s: float):
+    sim.send("pose pose5")  # torque is off between runs: the hand can pose the doll
+    p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--scene", "pose5")
+    err.wait_for("press the button", timeout=120)
+    sim.send("press")
+    if phase == "optimize":  # the press was captured: the solve and the hold (6 round trips, 100+ ms) follow
+        _until(lambda: read_history(tmp_path), "the capture")
+    elif phase == "move":
+        _until(lambda: _moving(sim), "the move")
+    else:
+        err.wait_for("holding the suggested pose", timeout=120)
+    p.send_signal(first)
+    time.sleep(gap_s)
+    p.send_signal(second)
+    assert p.wait(timeout=60) == 128 + first, err.rest()
+    # The last torque-off Sync Write gets no reply: the simulator may not have read it yet.
+    _until(lambda: not any(s["torque"] for s in _servos(sim)), "torque off on every servo", timeout=10)
+    board = next(s for s in sim.send("state")["servos"] if s["id"] == DOLL.button_id)
+    assert board["led_mode"] == LED_ERROR
+    kinds = [h["kind"] for h in read_history(tmp_path)]  # every line parses
+    assert kinds in (["captured"], ["captured", "suggested"])
+    text = err.rest()
+    assert "Traceback" not in text
+    assert text.strip().splitlines()[-1] == ("dessin: interrupted" if first == signal.SIGINT
+                                             else f"dessin: stopped by {signal.Signals(first).name}")
+
+
+@pytest.mark.parametrize("phase", ["optimize", "move", "hold"])
+@pytest.mark.parametrize("first, second, gap_ms", [(signal.SIGINT, signal.SIGINT, 0), (signal.SIGINT, signal.SIGTERM, 20),
+                                                   (signal.SIGTERM, signal.SIGINT, 50)])
+def test_two_signals_in_every_phase_leave_torque_off(tmp_path, slow_sim, phase, first, second, gap_ms):
+    _two_signals_in(tmp_path, slow_sim, phase, first, second, gap_ms / 1000)
+
+
+@pytest.mark.parametrize("attempt", range(20))
+def test_two_ctrl_c_2_ms_apart_during_the_move_leave_every_servo_torque_off(tmp_path, slow_sim, attempt):
+    _two_signals_in(tmp_path, slow_sim, "move", signal.SIGINT, signal.SIGINT, 0.002)
