@@ -159,7 +159,7 @@ def test_the_optimize_command_does_import_it(tmp_path):
 
 def test_ctrl_c_during_a_solve_reaches_the_caller(capfd):
     """CasADi catches a Ctrl-C inside IPOPT, prints a warning and only ends that solve early:
-    without nlp's _signals_kept the doll loop went on and moved the doll (seen under load in
+    without the uninterrupted section around the solve (dessin.stopping) the doll loop went on and moved the doll (seen under load in
     tests/doll/test_commands.py), and a Ctrl-C'd batch printed CasADi's warning beside its one
     line. Most of a solve is IPOPT, so a SIGINT sent while solving in a loop lands there."""
     import os

@@ -57,7 +57,10 @@ def uninstall(previous: dict) -> None:
 
 
 def hurried() -> bool:
-    """Whether a second stop signal came while stopping: the shutdown skips what it can wait without."""
+    """Whether a second stop signal came while stopping: the shutdown skips what it can wait without.
+    One an uninterrupted section holds blocked (pending) counts at once."""
+    if _state["stopping"] is not None and not _state["hurry"] and signal.sigpending() & set(SIGNALS):
+        _state["hurry"] = True
     return _state["hurry"]
 
 
@@ -78,12 +81,14 @@ def uninterrupted():
     main = threading.current_thread() is threading.main_thread()
     came: list[int] = []
     previous = {}
-    if main:
-        previous = {s: h for s in SIGNALS if (h := signal.getsignal(s)) is not None}
-        for s in previous:
-            signal.signal(s, lambda signum, frame: _note(came, signum))
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
     try:
+        # A signal the kernel gave another thread just before may still raise here: each
+        # handler is recorded before it is replaced, so the ``finally`` puts back what it changed.
+        for s in SIGNALS if main else ():
+            if (h := signal.getsignal(s)) is not None:
+                previous[s] = h
+                signal.signal(s, lambda signum, frame: _note(came, signum))
         yield
     finally:
         while main and (got := signal.sigtimedwait(SIGNALS, 0)) is not None:  # pending while blocked

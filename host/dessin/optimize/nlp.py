@@ -32,10 +32,8 @@ Outcomes: IPOPT's return status goes into the report; whatever the status,
 
 from __future__ import annotations
 
-import signal
 import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -44,6 +42,7 @@ from dessin.model.body import BodyModel
 from dessin.model.rotation import matrix_from_euler_zxy, rot_axis
 from dessin.optimize.symbolic import Layout, build_expressions, decision_size
 from dessin.physics.constraints import body_points, load_point
+from dessin.stopping import uninterrupted
 
 # IPOPT settings. No time limit: the result must not depend on the machine's load.
 MAX_ITER = 500
@@ -237,39 +236,6 @@ def lifted_start(built: Built, zq: np.ndarray, p: np.ndarray) -> np.ndarray:
             break
         y = nxt
     return y
-
-
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
-@contextmanager
-def _signals_kept():
-    """CasADi catches the exception a signal handler raises inside IPOPT (Ctrl-C's
-    KeyboardInterrupt, the CLI's stop on kill or a closed terminal), prints a warning of its
-    own and only ends the solve early (status NonIpopt_Exception_Thrown): the caller would go
-    on, and the doll loop would move the doll after a Ctrl-C. So the signals that come during
-    the solve are only noted, and raised again once the solver is back (a solve takes tens of
-    milliseconds; about a second at IPOPT's iteration limit), for their usual handlers and
-    their usual one line. Handlers are the main
-    thread's: a solve on another thread is left as it is."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    came: list[int] = []
-
-    def note(signum, frame):
-        came.append(signum)
-
-    previous = {s: h for s in STOP_SIGNALS if (h := signal.getsignal(s)) is not None}
-    for s in previous:
-        signal.signal(s, note)
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-    if came:
-        signal.raise_signal(came[0])
 
 
 def _warm_solver(built: Built, max_iter: int = MAX_ITER):
@@ -486,7 +452,10 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         zq = np.concatenate([q0, lam0])
         args["x0"] = np.concatenate([zq, r0, lifted_start(built, zq, p)])
         solver = built.cold
-    with _signals_kept():
+    # CasADi catches the exception a signal handler raises inside IPOPT, prints a warning of
+    # its own and only ends the solve early: the doll loop would go on and move the doll after
+    # a Ctrl-C. The signals that come during the solve (tens of milliseconds) are raised after it.
+    with uninterrupted():
         result = solver(**args)
     stats = solver.stats()
     w = np.asarray(result["x"]).ravel()
