@@ -426,6 +426,8 @@ class Bus:
             self.device(integer(0)).powered = False
         elif kind == "model":
             self.servo(integer(0)).model_number_override = integer(1)
+        elif kind == "position":
+            self.servo(integer(0)).wrong_position = [integer(1), integer(2, 1)]
         elif kind == "duplicate":
             self.servo(integer(1)).mem.set("ID", integer(0))
         elif kind == "hwerror":
@@ -439,12 +441,12 @@ class Bus:
                 if isinstance(dev, Servo):
                     if not dev.powered:
                         dev.power_on(self.clock())
-                    dev.model_number_override = None
+                    dev.model_number_override = dev.wrong_position = None
                 elif hasattr(dev, "powered"):
                     dev.powered = True
         else:
-            raise ValueError(f"unknown fault {kind!r}; known: corrupt, drop, delay, missing, model, duplicate, hwerror, "
-                             "supply, clear")
+            raise ValueError(f"unknown fault {kind!r}; known: corrupt, drop, delay, missing, model, position, duplicate, "
+                             "hwerror, supply, clear")
         return {"event": "fault", "kind": kind, "args": a}
 
 

@@ -109,7 +109,7 @@ class ControlChannel:
 
     def _fault(self, args: list[str]) -> dict:
         if not args:
-            raise ValueError("usage: fault KIND [ARGS] (kinds: corrupt, drop, delay, missing, model, duplicate, hwerror, supply, clear)")
+            raise ValueError("usage: fault KIND [ARGS] (kinds: corrupt, drop, delay, missing, model, position, duplicate, hwerror, supply, clear)")
         return self.bus.fault(args[0], *args[1:])
 
     def _plug(self, args: list[str]) -> dict:

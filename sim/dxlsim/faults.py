@@ -14,13 +14,15 @@ channel's ``fault KIND ARGS`` uses them):
   arrives during the host's next exchange, ahead of that exchange's own reply.
 - ``missing ID``: that servo is unpowered: silent, ignores everything.
 - ``model ID NUMBER``: that servo reports Model Number NUMBER (ping and reads).
+- ``position ID TICKS [COUNT]``: that servo's next COUNT (default 1) replies carrying Present
+  Position report TICKS, with a valid CRC: position bytes gone wrong where no check sees it.
 - ``duplicate ID OTHER``: servo OTHER's ID is set to ID, so two servos answer as ID.
 - ``hwerror ID [BITS]``: hardware error BITS (default 0x20, overload) on that servo:
   alert bit, torque off, held until reboot.
 - ``supply VOLTS [OHMS]``: the shared supply gives VOLTS through OHMS (default: as
   before; ``dxlsim/data/supply.toml``): Present Input Voltage follows.
 - ``clear``: the random faults off (the supply as in its data file, missing servos are powered again,
-  model numbers restored; IDs and latched hardware errors stay as the bus made them).
+  model numbers and positions restored; IDs and latched hardware errors stay as the bus made them).
 """
 
 from __future__ import annotations

@@ -102,6 +102,7 @@ class Servo:
         self._obstacle_side = 0.0
         self.powered = True  # False: the "missing servo" fault
         self.model_number_override: int | None = None  # the "wrong model number" fault
+        self.wrong_position: list[int] | None = None  # the "position" fault: [ticks, replies left]
         self.supply = None  # () -> volts at the connector (the bus sets it); None: the table's default
         self.kt_nm_per_ma = self.table.physics["stall_torque_nm"] / self.table.physics["stall_current_ma"]
         self._power_up(clock())
@@ -608,6 +609,7 @@ class Servo:
             self._refresh_volatile(now, address, length)
         out = bytearray(self.mem.bytes[address:address + length])
         self._patch_model_number(out, address)
+        self._patch_position(out, address)
         for i, target in self._indirect_targets(address, length):
             if _VOLATILE[0] <= target < _VOLATILE[1]:
                 self._refresh_volatile(now, target, 1)
@@ -623,6 +625,17 @@ class Servo:
         fake = self.model_number_override.to_bytes(2, "little")
         for a in range(address, min(2, address + len(out))):
             out[a - address] = fake[a]
+
+    def _patch_position(self, out: bytearray, address: int) -> None:
+        """The wrong-position fault: a read that carries the whole Present Position carries the
+        chosen ticks instead (a reply whose position bytes went wrong and still pass CRC-16)."""
+        item = self.table.item("Present Position")
+        if self.wrong_position is None or not (address <= item.address and item.address + item.size <= address + len(out)):
+            return
+        ticks, left = self.wrong_position
+        at = item.address - address
+        out[at:at + item.size] = item.encode(ticks)
+        self.wrong_position = [ticks, left - 1] if left > 1 else None
 
     def _indirect_targets(self, address: int, length: int) -> list[tuple[int, int]]:
         """[(Indirect Data address, the address it maps to)] within a range."""

@@ -11,6 +11,7 @@ servo and its joint ("overload on servo 7 (shoulder_l, X)").
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,7 @@ from dessin.doll.bus import (ALERT_BIT, Bus, DollFault, LostDevices, decode_hard
                              to_bytes, to_signed)
 from dessin.doll import servo_models
 from dessin.doll.description import Doll
+from dessin.doll.plausible import ReadingCheck
 from dessin.doll.servo_angles import ServoMap
 from dessin.doll.ticks import Ticks
 from dessin.stopping import hurried
@@ -44,11 +46,30 @@ class DollLink:
         self.servo_ids = doll.ids
         self.read_ids = self.servo_ids + ([doll.button_id] if doll.button_id is not None else [])
         self.position_item = item(doll.servos[0].model, "present_position")
+        self.check = ReadingCheck(doll, self.ticks.limits)
+        self.clock = time.monotonic  # when each reading came, for the check's speed rule (tests: a manual clock)
 
     # --- reading ---
 
     def read(self) -> Reading:
-        """A fresh reading of every servo (and the button) in one Sync Read."""
+        """A fresh reading of every servo (and the button) in one Sync Read, plausible or not (a
+        plausible one is what the next :meth:`read_trusted` is compared with)."""
+        reading = self._read()
+        self.check.problems(reading.angles, self.clock())
+        return reading
+
+    def read_trusted(self) -> Reading:
+        """A reading to build goals from: one past the calibrated limits or further from the
+        previous than the servo can turn (doll/plausible.py) is read again, and never returned."""
+        for _ in range(self.check.tries):
+            reading = self._read()
+            problems = self.check.problems(reading.angles, self.clock())
+            if not problems:
+                return reading
+        raise DollFault(f"{'; '.join(problems)} ({self.check.tries} readings): no goal is taken from it; "
+                        f"check the cable, or the calibration (`dessin calibrate check`)")
+
+    def _read(self) -> Reading:
         address, size = self.position_item
         try:
             replies = self.bus.sync_read(address, size, self.read_ids)

@@ -6,7 +6,8 @@ The sequence of :func:`move`:
    mode (XL330; extended position for XL430) and the time-based profile bit of Drive
    Mode; in RAM a stiffer Position P Gain (XL330: less sag under load) and a Goal
    Current cap (doll file, [motion]);
-2. Goal Position = Present Position, read back, *then* torque on: no jump;
+2. Goal Position = Present Position (a trusted reading, doll/plausible.py, clamped to the
+   limits), read back, *then* torque on: no jump;
 3. goals are the target servo angles clamped to the calibrated limits, in
    each servo's present turn (ticks.py);
 4. one duration for all (Profile Velocity in ms: the largest move at the
@@ -78,11 +79,13 @@ def joint_errors(link: DollLink, goal, final) -> dict[str, float]:
 
 
 def hold_still(link: DollLink):
-    """Goal = Present, read back, then torque on: the doll holds the pose it stands in.
-    Returns the reading: :func:`move` ``held=`` it starts from (the loop does this while it
-    optimizes, so these round trips are not between the press and the first motion)."""
-    start = link.read()
-    link.write_item("goal_position", dict(zip(link.servo_ids, start.ticks.tolist())), signed=True)
+    """Goal = Present (a trusted reading, clamped to the limits), read back, then torque on: the
+    doll holds the pose it stands in. Returns the reading: :func:`move` ``held=`` it starts from
+    (the loop does this while it optimizes, so these round trips are not between the press and
+    the first motion)."""
+    start = link.read_trusted()
+    goal = link.ticks.goal_ticks(start.angles, start.ticks)
+    link.write_item("goal_position", dict(zip(link.servo_ids, goal.tolist())), signed=True)
     link.torque(True)
     return start
 
@@ -101,12 +104,12 @@ def move(link: DollLink, target_angles, *, torque_on: bool = True, held=None, st
     # Round trips are what a U2D2's latency timer makes slow (16 ms each by
     # default): the profile and Goal = Present go out in one Sync Write of the
     # three consecutive items, verified by one Sync Read, before torque on.
-    start = held if held is not None else link.read()
+    start = held if held is not None else link.read_trusted()
     goal_ticks = link.ticks.goal_ticks(target, start.ticks)
     goal = link.ticks.angles(goal_ticks)
     duration = plan_duration(link, start.angles, goal)
     ms = int(round(duration * 1000))
-    first = start.ticks if torque_on and held is None else goal_ticks
+    first = link.ticks.goal_ticks(start.angles, start.ticks) if torque_on and held is None else goal_ticks
     link.write_block(PROFILE_AND_GOAL, {i: [ms // 4, ms, int(t)] for i, t in zip(ids, first)})
     if torque_on and held is None:
         link.torque(True)

@@ -64,6 +64,7 @@ class Model:
     ticks_per_turn: int | None  # None: not a servo (the button board)
     current_unit_ma: float | None  # None: no current control
     drive: dict
+    no_load_speed_rpm: float | None = None  # the datasheet's (physics): how fast a reading can change
 
     @property
     def current_control(self) -> bool:
@@ -107,6 +108,7 @@ def _model(name: str, path: str | None) -> Model:
         ticks_per_turn=spec.get("ticks_per_turn"),
         current_unit_ma=spec.get("current_unit_ma"),
         drive=dict(spec.get("drive", {})),
+        no_load_speed_rpm=spec.get("physics", {}).get("no_load_speed_rpm"),
     )
 
 

@@ -3,9 +3,10 @@
 One cycle of :meth:`Session.cycle`:
     torque off -> wait for a press (the board's Press Count; Enter without a
     board; the reading that saw it is the pose) -> record "captured" ->
+    refuse a pose no body takes (doll/plausible.py: a calibration gone wrong) ->
     optimize, while a thread sets LED busy and holds the doll still (Goal =
-    Present, torque on) -> record "suggested" -> move (safe motion) ->
-    verify -> LED done.
+    Present, torque on) -> refuse a suggestion no better than the capture ->
+    record "suggested" -> move (safe motion) -> verify -> LED done.
 Then the doll holds the suggestion until the next press, which releases
 torque so the user can pose again; ``once`` ends there. A suggestion that is
 not valid (:mod:`dessin.optimize.feasibility`) is not taken: the doll holds the
@@ -32,6 +33,7 @@ from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.drive_settings import configure
 from dessin.doll.motion import MoveResult, NotArrived, hold_still, move
+from dessin.doll.plausible import pose_problem, refuse, suggestion_problem
 from dessin.model.pose import Pose
 from dessin.optimize.methods import Optimizer
 from dessin.optimize.suggestion import headline
@@ -167,6 +169,8 @@ class Session:
         self.history.append("captured", captured)
         report.scene = scenes.describe(captured, self.scene)
         report.stages_s["read"] = time.perf_counter() - t
+        if (problem := pose_problem(captured, link.doll.model)) is not None:
+            raise refuse(problem)  # before torque on: a doll calibrated wrong does not even hold
 
         # The bus work before a move (LED busy, Goal = Present, torque on) runs while the
         # optimizer thinks: behind a U2D2's latency timer each round trip costs up to 16 ms.
@@ -177,6 +181,8 @@ class Session:
                              warm_start=warm)
         suggested, target = suggestion.pose, suggestion.servo_angles
         held = holding.result()
+        if (problem := suggestion_problem(suggestion.report)) is not None:
+            raise refuse(problem)  # no body pose: torque off, not held (an invalid suggestion of a body pose is)
         suggested.name = "suggested for the doll"
         report.suggested = suggested
         report.stages_s["optimize"] = time.perf_counter() - t
