@@ -34,6 +34,7 @@ torque off.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import time
 from dataclasses import dataclass
@@ -129,6 +130,48 @@ def find_port(port: str | None) -> str:
     return found[0]
 
 
+def _hold(port: str) -> int:
+    """An flock on the device, one process's at a time; its own descriptor, since the SDK closes
+    and reopens the port at every baud rate change. Returns the descriptor (closing frees it)."""
+    try:
+        fd = os.open(port, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    except OSError as e:
+        raise UserError(f"cannot open ({e.strerror}); is it the U2D2's serial device?", where=port) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise UserError(f"in use by {port_holder(port)}; one process drives a bus at a time: stop that one first",
+                        where=port) from None
+    return fd
+
+
+def port_holder(port: str) -> str:
+    """Who holds ``port``'s lock (every :class:`Bus` holds its port's: an flock on the device),
+    from /proc/locks: "process 1234 (dessin run --once)", or "another process"."""
+    try:
+        st = os.stat(port)
+        locks = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return "another process"
+    for line in locks:
+        fields = line.split()
+        if len(fields) > 5 and fields[1] == "FLOCK" and fields[5].endswith(f":{st.st_ino}"):
+            pid = fields[4]
+            try:
+                args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+                command = " ".join(a.decode(errors="replace") for a in args if a)
+            except OSError:
+                command = ""
+            return f"process {pid}" + (f" ({_short(command)})" if command else "")
+    return "another process"
+
+
+def _short(command: str) -> str:
+    """A command line as a person typed it: `python -m dessin run` is `dessin run`."""
+    return command.split(" -m ", 1)[1] if " -m dessin" in command else command
+
+
 def _set_low_latency(port: str) -> None:
     """FTDI adapters buffer 16 ms by default; 1 ms makes reads fast (best effort)."""
     name = Path(os.path.realpath(port)).name
@@ -162,12 +205,15 @@ class Bus:
         self._in_doubt = False  # a reply may still be on its way: settle before the next transaction
         self._marker_id: int | None = None  # a device that answered: the settling marker asks it
         self._markers_sent = 0
+        self._lock = _hold(port)
         try:
             ok = self.port.openPort()
         except Exception as e:  # pyserial raises SerialException / OSError
             why = getattr(e, "strerror", None) or str(e)
+            self.close()
             raise UserError(f"cannot open ({why}); is it the U2D2's serial device?", where=port) from None
         if not ok:
+            self.close()
             raise UserError(f"cannot open {port}")
         _set_low_latency(port)
         self.set_baud(baud_rate)
@@ -187,6 +233,9 @@ class Bus:
             self.port.closePort()
         except Exception:
             pass
+        if self._lock is not None:
+            os.close(self._lock)  # the lock goes with it
+            self._lock = None
 
     def __enter__(self):
         return self
