@@ -216,12 +216,15 @@ def history_cmd(args) -> int:
 
         configure(link, confirm_eeprom(args.yes))
         reading = link.read()
-        target = link.map.servos_from_joints(pose.joints, reference=reading.angles)
+        # Unclamped: move() clamps, and names what it clamped.
+        target = link.map.servos_from_joints(pose.joints, reference=reading.angles, clamp=False)
         result = move(link, target)
         print(f"moved to history entry {args.send}; arrival error, degrees from the goal:")
         print(f"  {'joint':<14} {'error':>6}")
         for j, err in result.joint_error_deg.items():
             print(f"  {j:<14} {err:6.2f} deg")
+        if result.clamped:  # the errors above are from the clamped goals: say the entry was not reached there
+            print(result.clamped_line())
         if not result.ok:
             raise DollFault("did not arrive (blocked?): " + "; ".join(result.not_arrived))
         print(f"the doll holds history entry {args.send}; press Enter to release", file=sys.stderr)

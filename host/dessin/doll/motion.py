@@ -59,6 +59,10 @@ class MoveResult:
     def ok(self) -> bool:
         return not self.not_arrived
 
+    def clamped_line(self) -> str | None:
+        """The servos held at a calibrated limit short of their target, in one line (None: none)."""
+        return "clamped to the limits, short of the target: " + ", ".join(self.clamped) if self.clamped else None
+
 
 def plan_duration(link: DollLink, start, goal) -> float:
     m = link.doll.motion

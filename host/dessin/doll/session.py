@@ -68,7 +68,7 @@ class CycleReport:
             if worst:
                 out.append(f"worst joint: {worst} {errs[worst]:.2f} deg")
             if self.move.clamped:
-                out.append("clamped to limits: " + ", ".join(self.move.clamped))
+                out.append(self.move.clamped_line())
             if self.move.not_arrived:
                 out.append("did not arrive (blocked?): " + "; ".join(self.move.not_arrived))
             held = self.move.hold_current_ma
