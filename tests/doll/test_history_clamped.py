@@ -23,4 +23,4 @@ def test_history_send_names_the_clamped_joints(tmp_path, sim):
     p.stdin.flush()
     assert p.wait(timeout=30) == 0, err.rest()
     clamped = [line for line in out.rest().splitlines() if line.startswith("clamped to the limits")]
-    assert len(clamped) == 1 and servo.label in clamped[0].split(": ", 1)[1].split(", ")
+    assert len(clamped) == 1 and servo.label in clamped[0].split(": ", 1)[1].split("; ")

@@ -61,7 +61,7 @@ class MoveResult:
 
     def clamped_line(self) -> str | None:
         """The servos held at a calibrated limit short of their target, in one line (None: none)."""
-        return "clamped to the limits, short of the target: " + ", ".join(self.clamped) if self.clamped else None
+        return "clamped to the limits, short of the target: " + "; ".join(self.clamped) if self.clamped else None
 
 
 def plan_duration(link: DollLink, start, goal) -> float:
