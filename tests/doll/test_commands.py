@@ -93,7 +93,7 @@ def test_history_lists_and_sends_back(tmp_path, sim):
     lines = out.rest().splitlines()
     assert lines[0] == "moved to history entry 1; arrival error, degrees from the goal:"
     assert lines[1].split() == ["joint", "error"]
-    rows = [line.split() for line in lines[2:]]
+    rows = [line.split() for line in lines[2:2 + len(DOLL.chains)]]  # then what was clamped (test_history_clamped)
     assert [r[0] for r in rows] == list(DOLL.chains) and all(r[2] == "deg" and float(r[1]) < 2.0 for r in rows)
 
 
