@@ -217,16 +217,19 @@ def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path,
     # Even named explicitly, the shipped reference is not written: the user's doll is.
     shipped = doll.path.read_text()
     p, out, err = run_process(tmp_path, "calibrate", "--port", sim.port, "--doll", str(doll.path))
+    questions = []
     while True:
         line = err.wait_for("[", timeout=60)
-        if "[y/N]" in line:
+        if "[y/N]" in line:  # the limits; then the ranges past the body's (the knees' -30)
+            questions.append(line)
             p.stdin.write("y\n")
             p.stdin.flush()
-            break
+            if len(questions) == 2:
+                break
+            continue
         if line.startswith("now move every joint"):
-            p.stdin.write("\n")
-            p.stdin.flush()
-            for target in (lo, hi):  # the sweep: each end held until calibrate has read it
+            # The sweep before the Enter its request asks for: the recording started with the request.
+            for target in (lo, hi):  # each end held until calibrate has read it
                 hand(target)
                 read_again(sim)
         else:
@@ -241,6 +244,9 @@ def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path,
     assert p.wait(timeout=60) == 0, out.rest() + err.rest()
     written = tmp_path / "config" / "dessin" / "doll.toml"
     assert f"wrote {written}" in out.rest()
+    assert "past what a body can do" in questions[1]
+    knee = next(s for s in doll.servos if s.joint == "knee_l")
+    assert f"{knee.label}: [-30, 35] goes 30 deg past the body's range of motion [0, 130] for knee_l Y" in out.rest()
     new = load_doll(written)
     assert np.allclose(np.rad2deg(new.limits), [[-30.0, 35.0]] * len(doll.servos), atol=0.2)
     assert "# Cable order" in written.read_text()

@@ -153,11 +153,13 @@ def _calibrate(link, args, out) -> int:
     def prompt(message):
         if not _ask(message):
             raise calibration.Aborted("input ended")
-        if message.startswith("now move every joint"):
-            threading.Thread(target=wait_enter, daemon=True).start()
+
+    def ask_sweep(message):  # the table and the recording start now: the sweep comes before the Enter
+        print(f"{message} [Enter]", file=sys.stderr, flush=True)
+        threading.Thread(target=wait_enter, daemon=True).start()
 
     try:
-        cal = calibration.calibrate(link, prompt, show, finished.is_set, tell=_say)
+        cal = calibration.calibrate(link, prompt, show, finished.is_set, tell=_say, ask_sweep=ask_sweep)
     except calibration.Aborted as e:
         _say(f"calibration stopped: {e}. Nothing was written: the file and the servos keep their old limits.")
         return 1
@@ -167,9 +169,15 @@ def _calibrate(link, args, out) -> int:
     if not args.yes and not confirm(f"write these to {out} and the servos' EEPROM Position Limits?"):
         _say("Nothing was written: the file and the servos keep their old limits.")
         return 1
-    with uninterrupted():  # Ctrl-C here would leave the servos and the file disagreeing
-        skipped = calibration.write_position_limits(link, cal, args.margin)
-        backup = calibration.save(out, calibration.render(doll, cal, args.margin))
+    beyond = calibration.beyond_body(doll, cal)
+    for line in beyond:
+        print(line)
+    if beyond and not confirm(f"{len(beyond)} range(s) go past what a body can do (a joint bent the wrong way, "
+                              f"or a servo reversed?): write them anyway?"):  # asked even with --yes
+        _say("nothing was written: the file and the servos keep their old limits.")
+        return 1
+    with uninterrupted():  # Ctrl-C here would leave the servos and the file disagreeing (kill -9: the journal)
+        skipped, backup = calibration.commit(link, cal, out, args.margin)
     if skipped:
         print("range wraps past 0/4095 ticks, EEPROM limits left alone (the host still clamps): " + ", ".join(skipped))
     print(f"wrote {out}" + (f" (previous file kept as {backup})" if backup else ""))

@@ -19,11 +19,16 @@ again, at most ``attempts`` times, before the run stops with
    shows each servo's angle, minimum and maximum; a servo that swept at
    least the minimum span gets these as ``limits_deg``, the others keep
    their old limits and are named to be redone.
-Only then, after the user saw the table of new limits and confirmed, are
-Min/Max Position Limit (EEPROM, used in position mode) written with
-``margin_deg`` outside the limits (so the servo's own limit never clips a
-goal the host allows) and the file saved (:func:`save`: atomically, the
-previous file kept as FILE.bak, its comments and unknown tables kept).
+Only then, after the user saw the table of new limits and confirmed (and
+confirmed again any range more than ``beyond_body_deg`` past the body model's
+range of motion for its joint axis: a sweep that bent a knee backwards), is the
+calibration committed (:func:`commit`): a journal FILE.journal, then the file
+(atomically, the previous file kept as FILE.bak, written atomically too, its
+comments and unknown tables kept), then Min/Max Position Limit (EEPROM, used
+in position mode) with ``margin_deg`` outside the limits (so the servo's own
+limit never clips a goal the host allows), then the journal removed. A kill
+at any moment leaves the servos agreeing with the file, or :func:`check`
+naming each servo whose EEPROM is behind the file and the interrupted commit.
 
 Every step talks to the user only through callbacks (``prompt``, ``show``,
 ``done``, ``tell``), so the tests drive the same code with a simulated hand.
@@ -33,7 +38,7 @@ from __future__ import annotations
 
 import functools
 import math
-import shutil
+import os
 import time
 import tomllib
 from dataclasses import dataclass
@@ -48,9 +53,11 @@ from dessin.doll.bus import item
 from dessin.doll.description import Doll
 from dessin.doll.link import DollLink
 from dessin.doll.ticks import Ticks
+from dessin.model.body import AXES
 
 MARGIN_DEG = 5.0
 SWEEP_POLL_S = 0.05
+SWEEP_REQUEST = "now move every joint slowly through its whole range; confirm when done"
 
 
 class Aborted(Exception):
@@ -237,11 +244,13 @@ def write_position_limits(link: DollLink, cal: Calibration, margin_deg: float = 
     return skipped
 
 
-def calibrate(link: DollLink, prompt, show, done, tell=print) -> Calibration:
-    """The three checked steps; raises :class:`Aborted` (nothing written) when one does not pass."""
+def calibrate(link: DollLink, prompt, show, done, tell=print, ask_sweep=None) -> Calibration:
+    """The three checked steps; raises :class:`Aborted` (nothing written) when one does not pass.
+    ``ask_sweep(request)`` shows the range step's request without waiting (default ``tell``):
+    the table and the recording start with it, and ``done()`` ends them."""
     zero = capture_zero(link, prompt, tell)
     direction = check_directions(link, zero, prompt, tell)
-    prompt("now move every joint slowly through its whole range; confirm when done")
+    (ask_sweep or tell)(SWEEP_REQUEST)
     swept = np.round(sweep_ranges(link, zero, direction, show, done), 1)
     ok = swept[:, 1] - swept[:, 0] >= min_spans(link.doll) - 1e-9
     if not ok.any():
@@ -249,6 +258,21 @@ def calibrate(link: DollLink, prompt, show, done, tell=print) -> Calibration:
     old = np.round(np.rad2deg(link.doll.limits), 1)
     limits = np.where(ok[:, None], swept, old)
     return Calibration(zero.astype(int), direction.astype(int), limits, ok)
+
+
+def beyond_body(doll: Doll, cal: Calibration) -> list[str]:
+    """One line per swept servo whose new range goes more than the rule's degrees past the body
+    model's range of motion for its joint axis (a knee swept backwards, a reversed servo)."""
+    allowed = float(rules()["ranges"]["beyond_body_deg"])
+    model = doll.model
+    out = []
+    for s, (lo, hi), ok in zip(doll.servos, cal.limits_deg, cal.swept):
+        rlo, rhi = np.round(np.rad2deg(model.joint_range[model.joint_index(s.joint), AXES.index(s.axis)]), 1)
+        past = max(rlo - lo, hi - rhi)
+        if ok and past > allowed:
+            out.append(f"{s.label}: [{lo:g}, {hi:g}] goes {past:.0f} deg past the body's range of motion "
+                       f"[{rlo:g}, {rhi:g}] for {s.joint} {s.axis.upper()}")
+    return out
 
 
 # ---------------------------------------------------------------- the file
@@ -282,15 +306,53 @@ def _number(v: float):
 
 
 def save(path: Path, text: str) -> Path | None:
-    """Atomic replace, the previous file kept as PATH.bak; returns the backup's path."""
+    """Atomic replace, the previous file kept as PATH.bak (written atomically too: a link at
+    PATH.bak is replaced, never followed); returns the backup's path."""
     path = Path(path)
     backup = None
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.exists():
         backup = path.with_name(path.name + ".bak")
-        shutil.copy2(path, backup)
+        atomic.write_bytes(backup, path.read_bytes())
     atomic.write_text(path, text)
     return backup
+
+
+def journal_path(path: Path) -> Path:
+    return Path(path).with_name(Path(path).name + ".journal")
+
+
+def commit(link: DollLink, cal: Calibration, path: Path, margin_deg: float = MARGIN_DEG) -> tuple[list[str], Path | None]:
+    """The file, then the EEPROM, under a journal: a kill at any moment leaves the servos agreeing
+    with the file, or :func:`check` naming each servo whose EEPROM limits are behind it and the
+    interrupted commit. Returns (the servos whose range wraps, the backup's path)."""
+    path = Path(path)
+    _remove_leftovers(path)  # a write killed mid-way leaves its temporary file
+    journal = journal_path(path)
+    atomic.write_json(journal, {"format": "dessin.calibration-commit/1", "file": str(path),
+                                "started": datetime.now(timezone.utc).isoformat(timespec="seconds")})
+    backup = save(path, render(link.doll, cal, margin_deg))
+    commit_step("file written")
+    skipped = write_position_limits(link, cal, margin_deg)
+    commit_step("eeprom written")
+    journal.unlink()
+    atomic.fsync_folder(path.parent)
+    return skipped, backup
+
+
+def commit_step(name: str) -> None:
+    """Where a commit stands; with DESSIN_TEST_COMMIT_PAUSE_S set, it waits there that long, so a
+    test can kill it at each step (the kill -9 test of the journal)."""
+    pause = os.environ.get("DESSIN_TEST_COMMIT_PAUSE_S")
+    if pause:
+        print(f"commit: {name}", flush=True)
+        time.sleep(float(pause))
+
+
+def _remove_leftovers(path: Path) -> None:
+    for name in (path.name, path.name + ".bak", path.name + ".journal"):
+        for tmp in path.parent.glob(f".{name}.*.tmp"):  # dessin.atomic's temporary names
+            tmp.unlink(missing_ok=True)
 
 
 # ---------------------------------------------------------------- checking
@@ -325,4 +387,15 @@ def check(link: DollLink, margin_deg: float | None = None) -> list[str]:
             for i, v in values.items():
                 if v != want:
                     problems.append(f"{doll.label(i)}: Homing Offset is {v}; the calibration assumes {want} (recalibrate)")
-    return problems
+    return problems + interrupted(doll, problems)
+
+
+def interrupted(doll: Doll, problems: list[str]) -> list[str]:
+    """The line that names an interrupted commit (its journal left behind) as the cause of
+    ``problems``; none when all agree (the commit had finished, or had not changed anything)."""
+    journal = journal_path(doll.path) if doll.path else None
+    if not problems or journal is None or not journal.exists():
+        return []
+    return [f"{journal}: the calibration written to {doll.path.name} was interrupted before every servo's EEPROM "
+            f"Position Limits were: run `dessin calibrate` again (the file keeps the new calibration; "
+            f"{doll.path.name}.bak the one before)"]
