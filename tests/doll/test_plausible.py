@@ -1,6 +1,8 @@
 """No goal from an implausible reading: the simulator replies a chosen wrong Present Position
 (valid CRC, the `position` fault) and the link reads again instead of holding the doll there."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -56,14 +58,26 @@ def test_a_reading_past_the_limits_is_read_again(rig):
     assert abs(_goal(sim, k) - reading.ticks[k]) <= 2
 
 
-def test_a_reading_that_stays_wrong_is_a_fault_before_torque_on(rig):
+def test_a_reading_that_stays_past_the_limits_is_a_fault_before_torque_on(rig):
+    sim, link = rig
+    k = 0
+    reading = link.read_trusted()
+    past = DOLL.servos[k].limits[1] + np.deg2rad(40)
+    _wrong(sim, k, int(reading.ticks[k] + DOLL.servos[k].direction * np.rint((past - reading.angles[k]) / (2 * np.pi / 4096))), 1000)
+    with pytest.raises(DollFault, match=re.escape(f"{DOLL.servos[k].label} reads")):
+        hold_still(link)
+    assert not any(sim.servo(s.id).torque_on for s in DOLL.servos)
+
+
+def test_a_jump_read_twice_alike_is_the_doll_moved_by_hand(rig):
+    """The speed rule drops a reply that comes once; the same far reading twice is the doll itself
+    (bent by hand with torque off), and it is held where it now stands."""
     sim, link = rig
     link.clock = lambda: 100.0
     wrong, _true = _far_within_limits(link, WIDE)
-    _wrong(sim, WIDE, wrong, 1000)
-    with pytest.raises(DollFault, match=DOLL.servos[WIDE].label.replace("(", r"\(").replace(")", r"\)")):
-        hold_still(link)
-    assert not any(sim.servo(s.id).torque_on for s in DOLL.servos)
+    sim.servo(DOLL.servos[WIDE].id).set_present_ticks(wrong)
+    hold_still(link)
+    assert abs(_goal(sim, WIDE) - wrong) <= 2
 
 
 def test_hold_still_clamps_to_the_limits(rig):

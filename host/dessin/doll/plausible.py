@@ -5,8 +5,9 @@ the turn a move's goals are taken in). One with a corrupted position that still
 passed CRC-16, or from a doll calibrated wrong, must not: :class:`ReadingCheck`
 names a servo whose reading lies past its calibrated limits (beyond a small
 margin), or further from its previous reading than the servo can turn in the
-time between (its no-load speed, data/dynamixel.toml's physics, plus a margin).
-The link reads again; the rules are data/plausible.toml.
+time between (its no-load speed, data/dynamixel.toml's physics, plus a margin)
+unless the next reading confirms the jump. The link reads again; the rules
+are data/plausible.toml.
 
 A captured pose is acted on only if it is a body pose: :func:`pose_problem`
 (joints far past the body model's ranges of motion) before the optimizer,
@@ -52,23 +53,32 @@ class ReadingCheck:
         self.speed = r["speed_margin"] * rpm * 2 * np.pi / 60  # rad/s
         self.slack = np.deg2rad(r["speed_slack_deg"])
         self.tries = int(r["tries"])
-        self.previous: tuple[np.ndarray, float] | None = None
+        self.previous: tuple[np.ndarray, float] | None = None  # the last reading believed
+        self.jumped: tuple[np.ndarray, float] | None = None  # the last one that was too far from it
 
     def problems(self, angles, t: float) -> list[str]:
         """One line per servo not to believe (empty: all plausible). A believed reading becomes the
-        one the next is compared with."""
+        one the next is compared with. A jump read twice alike is believed: the doll was moved (by
+        hand, torque off, or the simulator's hand), where a corrupted reply comes once."""
         a = np.asarray(angles, dtype=float)
         out = [f"{self.labels[k]} reads {np.rad2deg(a[k]):.1f} deg, past its limits "
                f"[{np.rad2deg(self.limits[k, 0]):.1f}, {np.rad2deg(self.limits[k, 1]):.1f}]"
                for k in np.flatnonzero((a < self.limits[:, 0] - self.margin) | (a > self.limits[:, 1] + self.margin))]
         if self.previous is not None:
+            far = self._too_far(a, t, self.previous)
+            if self.jumped is not None and not self._too_far(a, t, self.jumped).any():
+                far[:] = False
+            self.jumped = (a, t) if far.any() else None
             before, t0 = self.previous
-            reach = self.speed * max(t - t0, 0.0) + self.slack
             out += [f"{self.labels[k]} reads {np.rad2deg(a[k] - before[k]):+.1f} deg from its reading {t - t0:.3f} s "
-                    f"before, faster than it can turn" for k in np.flatnonzero(np.abs(a - before) > reach)]
+                    f"before, faster than it can turn" for k in np.flatnonzero(far)]
         if not out:
             self.previous = (a, t)
         return out
+
+    def _too_far(self, a: np.ndarray, t: float, then: tuple[np.ndarray, float]) -> np.ndarray:
+        before, t0 = then
+        return np.abs(a - before) > self.speed * max(t - t0, 0.0) + self.slack
 
 
 def _beyond_range(joints, model) -> np.ndarray:
