@@ -1,6 +1,7 @@
 """Two stop signals in quick succession, in every phase of `dessin run --once`, behind a U2D2's
 16 ms USB latency: the run exits 128 + the first signal's number with every servo torque-off,
-the LED at error and the history intact (dessin.stopping: the second signal only hurries)."""
+the LED at error and the history intact (dessin.stopping: the second signal only hurries). Then
+`history --send` (in the move and in the hold) and `setup` (at its prompt)."""
 
 import signal
 import time
@@ -75,3 +76,45 @@ def test_two_signals_in_every_phase_leave_torque_off(tmp_path, slow_sim, phase, 
 @pytest.mark.parametrize("attempt", range(20))
 def test_two_ctrl_c_2_ms_apart_during_the_move_leave_every_servo_torque_off(tmp_path, slow_sim, attempt):
     _two_signals_in(tmp_path, slow_sim, "move", signal.SIGINT, signal.SIGINT, 0.002)
+
+
+def _last_line_interrupted(p, err) -> None:
+    assert p.wait(timeout=60) == 130, err.rest()
+    text = err.rest()
+    assert "Traceback" not in text and text.strip().splitlines()[-1] == "dessin: interrupted", text
+
+
+@pytest.mark.parametrize("phase", ["move", "hold"])
+def test_history_send_stops_torque_off_on_two_ctrl_c(tmp_path, slow_sim, phase):
+    from dessin.doll.history import History
+    from dessin.model.pose import load_pose
+
+    from procs import history_path
+
+    slow_sim.send("pose pose5")
+    History(history_path(tmp_path)).append("captured", load_pose("pose3"))
+    p, out, err = run_process(tmp_path, "history", "--send", "1", "--port", slow_sim.port)
+    if phase == "move":
+        _until(lambda: _moving(slow_sim), "the move")
+    else:
+        err.wait_for("press Enter to release", timeout=120)
+    p.send_signal(signal.SIGINT)
+    time.sleep(0.002)
+    p.send_signal(signal.SIGINT)
+    _last_line_interrupted(p, err)
+    _until(lambda: not any(s["torque"] for s in _servos(slow_sim)), "torque off on every servo", timeout=10)
+
+
+def test_setup_stops_in_one_line_on_two_ctrl_c(tmp_path):
+    s = Sim(tmp_path, "--factory")
+    try:
+        s.send("plug")
+        p, out, err = run_process(tmp_path, "setup", "--port", s.port)
+        err.wait_for("connect", timeout=120)
+        p.send_signal(signal.SIGINT)
+        time.sleep(0.002)
+        p.send_signal(signal.SIGINT)
+        _last_line_interrupted(p, err)
+        assert not any(d.get("torque") for d in s.send("state")["servos"])
+    finally:
+        s.close()
