@@ -255,3 +255,21 @@ def test_calibrate_end_to_end_writes_the_users_doll_after_confirmation(tmp_path,
     p, out, err = run_process(tmp_path, "calibrate", "check", "--port", sim.port)
     assert p.wait(timeout=60) == 0, out.rest() + err.rest()
     assert f"{written}: the doll agrees with its file" in out.rest()
+
+
+def test_a_range_past_the_body_is_named_only_beyond_the_rule():
+    """The issue's sweep of +-25 degrees: the knee's [-25, 24.9] (25 degrees of hyperextension)
+    and a shoulder's [-25, 25] against [0, 170] are named; 10 degrees past is still allowed."""
+    doll = load_doll()
+    n = len(doll.servos)
+    body = np.rad2deg([doll.model.joint_range[doll.model.joint_index(s.joint), "zxy".index(s.axis)] for s in doll.servos])
+    allowed = calibration.rules()["ranges"]["beyond_body_deg"]
+    knee = next(k for k, s in enumerate(doll.servos) if s.joint == "knee_l")
+    limits = body + [-allowed, allowed]  # everyone at the rule's edge: nothing named
+    limits[knee] = [-25.0, 24.9]
+    swept = np.ones(n, bool)
+    cal = calibration.Calibration(np.full(n, 2048), np.ones(n, int), limits, swept)
+    lines = calibration.beyond_body(doll, cal)
+    assert lines == [f"{doll.servos[knee].label}: [-25, 24.9] goes 25 deg past the body's range of motion [0, 130] for knee_l Y"]
+    swept[knee] = False  # not swept: its old limits stay, nothing to confirm
+    assert calibration.beyond_body(doll, cal) == []

@@ -16,6 +16,11 @@ DOLL = load_doll()
 WIDE = int(np.argmax([np.ptp(s.limits) for s in DOLL.servos]))
 
 
+def _ticks_at(reading, k: int, angle: float) -> int:
+    """The Present Position servo k would read at ``angle`` (rad), in the turn of ``reading``."""
+    return int(reading.ticks[k] + DOLL.servos[k].direction * np.rint((angle - reading.angles[k]) / (2 * np.pi / 4096)))
+
+
 def _goal(sim, k: int) -> int:
     return sim.servo(DOLL.servos[k].id).mem.get("Goal Position")
 
@@ -49,11 +54,7 @@ def test_a_reading_past_the_limits_is_read_again(rig):
     sim, link = rig
     k = 0
     reading = link.read_trusted()
-    lo, hi = DOLL.servos[k].limits
-    angles = reading.angles.copy()
-    angles[k] = hi + np.deg2rad(40)
-    wrong = int(reading.ticks[k] + DOLL.servos[k].direction * np.rint((angles[k] - reading.angles[k]) / (2 * np.pi / 4096)))
-    _wrong(sim, k, wrong, 2)
+    _wrong(sim, k, _ticks_at(reading, k, DOLL.servos[k].limits[1] + np.deg2rad(40)), 2)
     hold_still(link)
     assert abs(_goal(sim, k) - reading.ticks[k]) <= 2
 
@@ -62,8 +63,7 @@ def test_a_reading_that_stays_past_the_limits_is_a_fault_before_torque_on(rig):
     sim, link = rig
     k = 0
     reading = link.read_trusted()
-    past = DOLL.servos[k].limits[1] + np.deg2rad(40)
-    _wrong(sim, k, int(reading.ticks[k] + DOLL.servos[k].direction * np.rint((past - reading.angles[k]) / (2 * np.pi / 4096))), 1000)
+    _wrong(sim, k, _ticks_at(reading, k, DOLL.servos[k].limits[1] + np.deg2rad(40)), 1000)
     with pytest.raises(DollFault, match=re.escape(f"{DOLL.servos[k].label} reads")):
         hold_still(link)
     assert not any(sim.servo(s.id).torque_on for s in DOLL.servos)
@@ -88,8 +88,7 @@ def test_hold_still_clamps_to_the_limits(rig):
     s = DOLL.servos[k]
     margin = rules()["reading"]["limit_margin_deg"]
     reading = link.read_trusted()
-    past = s.limits[1] + np.deg2rad(margin / 2)
-    sim.servo(s.id).set_present_ticks(int(reading.ticks[k] + s.direction * np.rint((past - reading.angles[k]) / (2 * np.pi / 4096))))
+    sim.servo(s.id).set_present_ticks(_ticks_at(reading, k, s.limits[1] + np.deg2rad(margin / 2)))
     hold_still(link)
     held = link.ticks.angles(np.array([_goal(sim, i) for i in range(len(DOLL.servos))]))[k]
     assert abs(np.rad2deg(held - s.limits[1])) < 0.1
