@@ -449,7 +449,7 @@ class Bus:
         """Torque Enable 0 to every servo at this baud rate, whatever its ID (a broadcast Write:
         no reply), for a stop when the bus holds servos the doll file does not name yet."""
         self.recover()
-        for address, size in {tuple(items["torque_enable"]) for items in table()["item"].values() if "torque_enable" in items}:
+        for address, size in {servo_models.model(name).item("torque_enable") for name in servo_models.servo_names()}:
             for _ in range(3):  # a corrupted one is dropped silently
                 self.ph.writeTxOnly(self.port, sdk.BROADCAST_ID, address, size, [0] * size)
 

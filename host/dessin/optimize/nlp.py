@@ -32,7 +32,6 @@ Outcomes: IPOPT's return status goes into the report; whatever the status,
 
 from __future__ import annotations
 
-import threading
 import time
 from dataclasses import dataclass, field, replace
 
