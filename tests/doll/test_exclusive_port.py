@@ -2,7 +2,6 @@
 process that holds it (its pid), exit 2, and the first goes on undisturbed."""
 
 import signal
-import time
 
 import pytest
 
@@ -10,6 +9,7 @@ from dessin.doll.bus import Bus
 from dessin.errors import UserError
 
 from procs import run_process
+from waiting import wait_for
 
 
 def test_a_second_run_on_the_port_names_the_first_and_exits_2(tmp_path, sim):
@@ -26,10 +26,8 @@ def test_a_second_run_on_the_port_names_the_first_and_exits_2(tmp_path, sim):
     first_err.wait_for("holding the suggested pose", timeout=120)
     first.send_signal(signal.SIGINT)
     assert first.wait(timeout=30) == 130
-    end = time.monotonic() + 10  # its last torque-off Sync Write gets no reply: the simulator may be reading it
-    while any(s["torque"] for s in sim.send("state")["servos"] if "present" in s):
-        assert time.monotonic() < end, "torque still on 10 s after the run exited"
-        time.sleep(0.05)
+    # Its last torque-off Sync Write gets no reply: the simulator may still be reading it.
+    wait_for(lambda: not any(s["torque"] for s in sim.send("state")["servos"] if "present" in s), "torque off")
     with Bus(sim.port):  # and once it is gone, the port is free
         pass
 

@@ -11,6 +11,7 @@ import pytest
 from dessin.doll.description import load_doll
 
 from procs import Sim, read_history, run_process
+from waiting import wait_for
 
 DOLL = load_doll()
 LED_ERROR = 4
@@ -27,13 +28,6 @@ def _servos(sim) -> list[dict]:
     return [s for s in sim.send("state")["servos"] if s["id"] in DOLL.ids]
 
 
-def _until(condition, what: str, timeout: float = 60.0) -> None:
-    end = time.monotonic() + timeout
-    while not condition():
-        assert time.monotonic() < end, f"never saw {what}"
-        time.sleep(0.005)
-
-
 def _moving(sim) -> bool:
     """Goals sent that the servos have not reached: the move, not the hold before it."""
     return any(s["torque"] and abs(s["goal"] - s["present"]) > 20 for s in _servos(sim))
@@ -45,17 +39,17 @@ def _two_signals_in(tmp_path, sim, phase: str, first, second, gap_s: float):
     err.wait_for("press the button", timeout=120)
     sim.send("press")
     if phase == "optimize":  # the press was captured: the solve and the hold (6 round trips, 100+ ms) follow
-        _until(lambda: read_history(tmp_path), "the capture")
+        wait_for(lambda: read_history(tmp_path), "the capture")
     elif phase == "move":
-        _until(lambda: _moving(sim), "the move")
+        wait_for(lambda: _moving(sim), "the move")
     else:
         err.wait_for("holding the suggested pose", timeout=120)
     p.send_signal(first)
     time.sleep(gap_s)
     p.send_signal(second)
     assert p.wait(timeout=60) == 128 + first, err.rest()
-    # The last torque-off Sync Write gets no reply: the simulator may not have read it yet.
-    _until(lambda: not any(s["torque"] for s in _servos(sim)), "torque off on every servo", timeout=10)
+    # The last torque-off Sync Write gets no reply: the simulator may not have read it yet (it must, from bytes sent).
+    wait_for(lambda: not any(s["torque"] for s in _servos(sim)), "torque off on every servo")
     board = next(s for s in sim.send("state")["servos"] if s["id"] == DOLL.button_id)
     assert board["led_mode"] == LED_ERROR
     kinds = [h["kind"] for h in read_history(tmp_path)]  # every line parses
@@ -95,14 +89,14 @@ def test_history_send_stops_torque_off_on_two_ctrl_c(tmp_path, slow_sim, phase):
     History(history_path(tmp_path)).append("captured", load_pose("pose3"))
     p, out, err = run_process(tmp_path, "history", "--send", "1", "--port", slow_sim.port)
     if phase == "move":
-        _until(lambda: _moving(slow_sim), "the move")
+        wait_for(lambda: _moving(slow_sim), "the move")
     else:
         err.wait_for("press Enter to release", timeout=120)
     p.send_signal(signal.SIGINT)
     time.sleep(0.002)
     p.send_signal(signal.SIGINT)
     _last_line_interrupted(p, err)
-    _until(lambda: not any(s["torque"] for s in _servos(slow_sim)), "torque off on every servo", timeout=10)
+    wait_for(lambda: not any(s["torque"] for s in _servos(slow_sim)), "torque off on every servo")
 
 
 def test_setup_stops_in_one_line_on_two_ctrl_c(tmp_path):
