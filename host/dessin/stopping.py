@@ -50,10 +50,13 @@ def restore(previous: dict) -> None:
 
 
 def uninstall(previous: dict) -> None:
-    """The handlers :func:`install` replaced, back, unless a stop came: then a later signal,
-    while the interpreter exits, must not kill it with another status than the one it reports."""
+    """The handlers :func:`install` replaced, back; after a stop, stop signals ignored instead: the
+    interpreter's exit puts the default action back on a handler of Python's own (not on an
+    ignored signal), and a second Ctrl-C landing there killed the process (status -2 for 130)."""
     if _state["stopping"] is None:
         restore(previous)
+    else:
+        restore({sig: signal.SIG_IGN for sig in SIGNALS})
 
 
 def hurried() -> bool:
