@@ -47,11 +47,10 @@ def test_a_reversed_calibration_moves_nothing_and_says_so(tmp_path, sim, scenari
     assert [h["kind"] for h in read_history(tmp_path)] == ["captured"]  # no suggestion was made to move to
 
 
-def test_a_suggestion_worse_than_the_capture_is_never_moved_to():
-    """The rule on the optimizer's report: the objective after above the one before is refused,
-    as is an objective no body pose has; a real improvement passes."""
+def test_an_objective_no_body_pose_has_is_refused():
+    """The rule on the optimizer's report: above the cap it is no body pose (a suggestion worse than
+    a body pose is the optimizer's own verdict, test_refused_suggestion); below, it passes."""
     cap = rules()["pose"]["objective_max"]
-    assert suggestion_problem({"objective_before": 3.0e3, "objective_after": 1.0e3}) is None
-    assert "higher than the captured pose's" in suggestion_problem({"objective_before": 3.0e3, "objective_after": 3.1e3})
+    assert suggestion_problem({"objective_before": 1.4e9, "objective_after": 1.0e3}) is None  # pose5's own
     assert "no body pose" in suggestion_problem({"objective_before": cap * 10, "objective_after": 1.0})
     assert isinstance(refuse("x"), ImplausiblePose) and "`dessin calibrate check`" in str(refuse("x"))
