@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from dessin.view import png
@@ -67,3 +68,19 @@ def test_view_of_a_port_defaults_to_the_reference_doll():
         r = xvfb(DESSIN, "view", "--port", sim.port, "--no-suggest", "--frames", "3", "--size", "320x240")
     assert r.returncode == 0, r.stderr
     assert "3 frames in" in r.stderr
+
+
+def test_the_a_key_steps_to_the_second_alternative_and_back():
+    r = xvfb(sys.executable, HERE / "alternatives_script.py", timeout=400)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["error"] is None
+    first, second = (np.array(a) for a in out["alternatives"])
+    assert out["objectives"] == sorted(out["objectives"])
+    assert np.rad2deg(np.abs(first - second)).max() >= 15.0, "two distinct minima of pose2"
+    drawn = {k: np.array(v) for k, v in out["drawn"].items()}
+    assert np.allclose(drawn["second"], second) and np.allclose(drawn["back"], first)
+    assert out["titles"]["live"] == "finding alternatives..." or out["titles"]["live"] is None
+    assert out["titles"]["second"].startswith("alternative 2 of 2, objective ")
+    assert out["titles"]["back"].startswith("alternative 1 of 2, objective ")
+    assert len(out["sent"]) == 1 and np.allclose(out["sent"][0], second), "S sent the alternative shown"

@@ -10,6 +10,7 @@ from dessin.commands.doll import YES_HELP, confirm_eeprom
 from dessin.commands.render import parse_size, png_path
 from dessin.doll.description import DOLL_HELP
 from dessin.errors import UserError
+from dessin.arguments import positive_int
 
 
 def register(sub) -> None:
@@ -28,6 +29,8 @@ def register(sub) -> None:
     p.add_argument("--screenshot", metavar="FILE.png", help="save the last frame (with --frames)")
     p.add_argument("--settle", type=float, default=0.0, metavar="S", help="with --frames: first wait up to S seconds for the suggestion")
     p.add_argument("-o", "--output", metavar="FILE.json", help="where Ctrl+S saves the edited pose (default: the pose file itself; else dessin-pose.json)")
+    p.add_argument("--alternatives", type=positive_int, default=3, metavar="K",
+                   help="the A key steps through up to K distinct valid suggestions of the pose shown (default 3)")
     p.add_argument("--no-vsync", action="store_true", help="do not wait for the display between frames")
     p.set_defaults(func=run)
 
@@ -78,7 +81,7 @@ def run(args) -> int:
         if suggester is not None and args.settle > 0:
             suggester.submit(source())
             suggester.wait_idle(args.settle)
-        viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames), save_path=save_path)
+        viewer = Viewer(source, suggester=suggester, on_send=send, size=size, style=args.style, view=args.camera, vsync=not (args.no_vsync or args.frames), save_path=save_path, alternatives=args.alternatives)
         if link is not None:
             from dessin.view.posing import doll_frozen_axes
 

@@ -57,8 +57,9 @@ def default_optimize(optimizer, pose: Pose, warm_start: Pose | None):
 
 
 class Solver:
-    """Suggestions in the calling thread from an Optimizer of its own: ``(pose, warm_start)``
-    -> (the Suggestion, the statics of its pose)."""
+    """Suggestions in the calling thread from an Optimizer of its own: ``suggest(pose, warm_start)``
+    -> (the Suggestion, the statics of its pose); ``alternatives(pose, k)`` -> ``(pose, statics)``
+    of each of up to ``k`` distinct valid suggestions, best first."""
 
     def __init__(self, optimize):
         from dessin.optimize.methods import Optimizer  # not at import: the window's start-up
@@ -66,9 +67,15 @@ class Solver:
         self.optimize = optimize
         self.optimizer = Optimizer()
 
-    def __call__(self, pose: Pose, warm: Pose | None):
+    def suggest(self, pose: Pose, warm: Pose | None):
         result = self.optimize(self.optimizer, pose, warm)
         return result, _safe_statics(self.optimizer.statics, pose, result.pose)
+
+    def alternatives(self, pose: Pose, k: int):
+        from dessin.optimize.alternatives import alternatives
+
+        return [(alt, _safe_statics(self.optimizer.statics, pose, alt))
+                for alt in alternatives(pose, k, optimizer=self.optimizer)]
 
     def close(self) -> None:
         """Nothing to stop: it solves in the caller's thread."""
@@ -76,7 +83,7 @@ class Solver:
 
 class SolverProcess:
     """A :class:`Solver` in a process of its own for the whole session (one Optimizer: its
-    solvers built once, its warm state kept), called the same way."""
+    solvers built once, its warm state kept), with the same methods."""
 
     def __init__(self, optimize):
         context = multiprocessing.get_context("spawn")
@@ -85,9 +92,15 @@ class SolverProcess:
         self._process.start()
         child.close()
 
-    def __call__(self, pose: Pose, warm: Pose | None):
+    def suggest(self, pose: Pose, warm: Pose | None):
+        return self._ask("suggest", pose, warm)
+
+    def alternatives(self, pose: Pose, k: int):
+        return self._ask("alternatives", pose, k)
+
+    def _ask(self, method: str, *args):
         try:
-            self._conn.send((pose, warm))
+            self._conn.send((method, args))
             ok, value = self._conn.recv()
         except (EOFError, OSError):
             raise RuntimeError("the solver process ended") from None
@@ -109,11 +122,11 @@ def _serve(conn, optimize) -> None:
     solve = Solver(optimize)
     while True:
         try:
-            pose, warm = conn.recv()
+            method, args = conn.recv()
         except EOFError:
             return
         try:
-            reply = (True, solve(pose, warm))
+            reply = (True, getattr(solve, method)(*args))
         except Exception as e:  # noqa: BLE001 - the window shows it and goes on
             reply = (False, e)
         conn.send(reply)
@@ -129,6 +142,8 @@ class Snapshot:
     seconds: float | None  # the last solve's duration
     solves: int
     error: str | None
+    alternatives: tuple = ()  # ((pose, statics), ...) of alternatives_input, best first
+    alternatives_input: Pose | None = None
 
 
 def changed(a: Pose | None, b: Pose | None, tolerance: float) -> bool:
@@ -158,6 +173,7 @@ class LiveSuggester:
         self._wake = threading.Condition(self._lock)
         self._latest: Pose | None = None
         self._fresh = False
+        self._alternatives_k = 0  # alternatives asked for (0: none)
         self._stop = False
         self._snap = Snapshot(None, None, None, None, False, None, 0, None)
         self._steps = 0  # unfinished warm steps in a row on the same input
@@ -184,6 +200,13 @@ class LiveSuggester:
             self._fresh = True
             self._wake.notify()
 
+    def ask_alternatives(self, k: int) -> None:
+        """Find up to ``k`` distinct valid suggestions of the latest pose (the window's A key);
+        they come in the snapshot's ``alternatives``."""
+        with self._wake:
+            self._alternatives_k = k
+            self._wake.notify()
+
     def snapshot(self) -> Snapshot:
         with self._lock:
             return self._snap
@@ -193,7 +216,7 @@ class LiveSuggester:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             with self._lock:
-                pending = self._fresh or (self.auto and (changed(self._snap.input, self._latest, self.tolerance)
+                pending = self._fresh or self._alternatives_k or (self.auto and (changed(self._snap.input, self._latest, self.tolerance)
                                                          or self._unfinished(self._snap)))
                 if not pending and not self._snap.busy:
                     return True
@@ -219,16 +242,19 @@ class LiveSuggester:
         still_since, previous = time.monotonic(), None  # when the input last moved
         while True:
             with self._wake:
-                while not self._stop and not self._fresh and self._latest is handled:
+                while not self._stop and not self._fresh and not self._alternatives_k and self._latest is handled:
                     self._wake.wait(timeout=max(self.settle, 0.05))  # wake up to notice the pose has settled
                     if self._latest is handled and self._due(self._snap.input, handled, still_since):
                         break
                 if self._stop:
                     return
                 pose, fresh, self._fresh = self._latest, self._fresh, False
+                k, self._alternatives_k = self._alternatives_k, 0
             handled = pose
             if pose is None:
                 continue
+            if k:
+                self._find_alternatives(pose, k)
             now = time.monotonic()
             if changed(previous, pose, self.tolerance):
                 still_since, previous = now, pose
@@ -266,7 +292,7 @@ class LiveSuggester:
         self._set(busy=True)
         t0 = time.perf_counter()
         try:
-            result, statics = self._solver(pose, warm)
+            result, statics = self._solver.suggest(pose, warm)
         except Exception as e:  # noqa: BLE001 - shown in the window title, the loop goes on
             self._set(busy=False, error=f"{type(e).__name__}: {e}", input=pose)
             return
@@ -284,6 +310,16 @@ class LiveSuggester:
             solves=self.snapshot().solves + 1,
             error=None,
         )
+
+
+    def _find_alternatives(self, pose: Pose, k: int) -> None:
+        self._set(busy=True)
+        try:
+            found = self._solver.alternatives(pose, k)
+        except Exception as e:  # noqa: BLE001 - shown in the window title, the loop goes on
+            self._set(busy=False, error=f"{type(e).__name__}: {e}")
+            return
+        self._set(busy=False, alternatives=tuple(found), alternatives_input=pose, error=None)
 
 
 def _safe_statics(statics, pose: Pose, shown: Pose) -> PoseStatics | None:

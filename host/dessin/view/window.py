@@ -6,8 +6,11 @@ suggestion, contact forces, balance, effort colours), draw it. Nothing in
 the frame loop waits for the optimizer or the bus.
 
 Mouse: left drag orbits, right (or middle, or shift + left) drag pans, the
-wheel zooms. Keys: O optimize now (from scratch), S send the suggestion to the
-doll (the ``on_send`` callable), G toggle the ghost, P screenshot (PNG in the
+wheel zooms. Keys: O optimize now (from scratch), A the next of K alternative
+suggestions of the current input (found at the first press, in the solver
+process; the second is shown first, the first being the live suggestion's
+minimum), S send the suggestion shown to the doll (the ``on_send`` callable),
+G toggle the ghost, P screenshot (PNG in the
 current folder), T toggle shaded / outline, C next camera view, F re-frame,
 Esc or Q quit. Posing (select, drag with IK, turn, pin, mirror, undo, save,
 send the edited pose): :mod:`dessin.view.posing`, which gets the input first.
@@ -91,6 +94,7 @@ class Viewer:
         adaptive: bool = True,
         fps: float = 30.0,
         save_path: str = "dessin-pose.json",
+        alternatives: int = 3,
     ):
         self.source = source
         self.suggester = suggester
@@ -121,6 +125,9 @@ class Viewer:
         self._last_cursor = (0.0, 0.0)
         self._want_screenshot: str | None = None
         self.posing = Posing(save_path, self.mannequin)
+        self.alternatives_k = alternatives
+        self.alternative: int | None = None  # the alternative the A key last chose (0 = the best)
+        self._input: Pose | None = None  # the input pose of the last frame
 
     # ------------------------------------------------------------ scene
 
@@ -132,8 +139,12 @@ class Viewer:
             snap = self.suggester.snapshot()
             if self.posing.editing and snap.input is not pose:
                 snap = None  # a suggestion of an earlier pose: the edited one is shown alone
+        self._input = pose
         suggestion = snap.suggestion if snap is not None else None
         statics = snap.statics if snap is not None else None
+        shown = self.shown_alternative(snap)
+        if shown is not None:
+            suggestion, statics = snap.alternatives[shown]
         if snap is not None and suggestion is None and snap.statics_of_input is not pose:
             statics = None if snap.statics_of_input is None else statics  # the input's own, maybe a frame old
         key = (id(pose), id(suggestion), id(statics), self.ghost, self.posing.version)
@@ -171,6 +182,8 @@ class Viewer:
             self.ghost = not self.ghost
         elif key == glfw.KEY_O and self.suggester is not None:
             self.suggester.request()
+        elif key == glfw.KEY_A and self.suggester is not None:
+            self.step_alternative()
         elif key == glfw.KEY_S:
             self.send()
         elif key == glfw.KEY_P:
@@ -189,10 +202,39 @@ class Viewer:
 
         self._on_key(self.window, getattr(glfw, f"KEY_{key_name}"), 0, glfw.PRESS, 0)
 
-    def send(self) -> None:
-        """The S key: hand the suggestion (or, without one, the pose) to ``on_send``."""
+    def shown_alternative(self, snap) -> int | None:
+        """The index of the alternative shown, if the A key chose one and the alternatives
+        found are of the current input (a moved input goes back to the live suggestion)."""
+        if snap is None or self.alternative is None or not snap.alternatives:
+            return None
+        from dessin.view.live_suggestion import changed
+
+        if changed(snap.alternatives_input, self._input, self.suggester.tolerance):
+            return None
+        return min(self.alternative, len(snap.alternatives) - 1)
+
+    def step_alternative(self) -> None:
+        """The A key: the next alternative of the current input, found at the first press."""
+        snap = self.suggester.snapshot()
+        shown = self.shown_alternative(snap)
+        if shown is None:
+            self.suggester.ask_alternatives(self.alternatives_k)
+            self.alternative = 1  # the best is the live suggestion's minimum: show the next
+        else:
+            self.alternative = (shown + 1) % len(snap.alternatives)
+
+    def suggestion_shown(self) -> Pose | None:
+        """The suggestion drawn: the alternative the A key chose, else the live one."""
         snap = self.suggester.snapshot() if self.suggester is not None else None
-        pose = snap.suggestion if snap is not None and snap.suggestion is not None else self.source()
+        shown = self.shown_alternative(snap)
+        if shown is not None:
+            return snap.alternatives[shown][0]
+        return snap.suggestion if snap is not None else None
+
+    def send(self) -> None:
+        """The S key: hand the suggestion shown (or, without one, the pose) to ``on_send``."""
+        suggestion = self.suggestion_shown()
+        pose = suggestion if suggestion is not None else self.source()
         if self.on_send is None:
             self.messages.append("no doll connected: nothing to send to")
             return
@@ -336,12 +378,25 @@ class Viewer:
                 parts.append(f"suggestion in {snap.seconds:.1f} s")
             if snap.error:
                 parts.append(snap.error)
+            alternative = self.alternative_status(snap)
+            if alternative:
+                parts.append(alternative)
         status = self.posing.status()
         if status:
             parts.append(status)
         if self.messages:
             parts.append(self.messages[-1])
-        return " | ".join([*parts, HELP])
+        return " | ".join([*parts, HELP, "A next alternative | S send suggestion"])
+
+    def alternative_status(self, snap) -> str | None:
+        """The title's words for the A key: which alternative is shown, or that they are being found."""
+        if self.alternative is None:
+            return None
+        shown = self.shown_alternative(snap)
+        if shown is None:
+            return "finding alternatives..." if snap.busy else None
+        pose = snap.alternatives[shown][0]
+        return f"alternative {shown + 1} of {len(snap.alternatives)}, objective {pose.report['objective_after']:.1f}"
 
     def _save(self, ctx, fb, path: str, required: bool = False) -> None:
         raw = ctx.screen.read(viewport=(0, 0, fb[0], fb[1]), components=3, alignment=1)
