@@ -98,3 +98,30 @@ def test_run_once_lands_within_2_degrees_behind_a_16_ms_usb_latency(tmp_path):
     for joint in doll.chains:
         r = matrix_from_euler_zxy(np.deg2rad(state["pose"]["joints"][joint])).T @ matrix_from_euler_zxy(np.deg2rad(suggested[joint]))
         assert np.rad2deg(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1))) < 2.0, joint
+
+
+def test_a_double_press_takes_the_next_alternative_and_a_single_press_releases(tmp_path, sim):
+    doll = load_doll()
+    sim.send("pose pose2")
+    p, out, err = run_process(tmp_path, "run", "--once", "--port", sim.port, "--scene", "pose2")
+    err.wait_for("press the button")
+    sim.send("press")
+    err.wait_for("twice quickly for the next alternative", timeout=120)
+    sim.send("press")
+    sim.send("press")  # the second within 0.6 s of the first: a double press
+    err.wait_for("alternative 2 of", timeout=180)
+    state = sim.send("state")
+    assert all(s["torque"] == 1 for s in state["servos"] if s["id"] in doll.ids)
+    hist = read_history(tmp_path)
+    assert [h["kind"] for h in hist] == ["captured", "suggested", "suggested"]
+    assert hist[2]["alternative"] == 2
+    smap, ticks, names = ServoMap(doll), Ticks(doll), doll.model.joint_names
+    goals = [smap.servos_from_joints(np.deg2rad([h["pose"]["joints"].get(n, [0, 0, 0]) for n in names])) for h in hist[1:]]
+    assert np.rad2deg(np.abs(goals[0] - goals[1])).max() >= 15.0, "the alternative is another pose"
+    q_now = ticks.angles([{s["id"]: s for s in state["servos"]}[i]["present"] for i in doll.ids])
+    assert np.rad2deg(np.abs(q_now - goals[1])).max() < 2.0, "the doll stands in the second alternative"
+
+    sim.send("press")  # a single press releases
+    assert p.wait(timeout=60) == 0, err.rest()
+    assert all(s["torque"] == 0 for s in sim.send("state")["servos"] if s["id"] in doll.ids)
+    assert len(read_history(tmp_path)) == 3

@@ -88,6 +88,16 @@ def suggest(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles, 
                              model=smap.doll.model)
 
 
+def alternatives_for(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles, k: int, *,
+                     seed: int = 0) -> list[Pose]:
+    """Up to ``k`` distinct valid suggestions for ``pose`` in the doll's own degrees of freedom, best
+    first (:func:`dessin.optimize.alternatives.alternatives`); each report has ``servo_angles_rad``."""
+    from dessin.optimize.alternatives import alternatives
+
+    return alternatives(pose, k, seed=seed, model=smap.doll.model, optimizer=optimizer,
+                        search_space=DollSearchSpace(pose, smap, reference_angles))
+
+
 def prepare_for(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles) -> None:
     """Build ``optimizer``'s solvers for poses like ``pose`` in the doll's space (:meth:`Optimizer.prepare`)."""
     optimizer.prepare(pose, search_space=DollSearchSpace(pose, smap, reference_angles), model=smap.doll.model)

@@ -8,7 +8,12 @@ One cycle of :meth:`Session.cycle`:
     Present, torque on) -> refuse a suggestion no better than the capture ->
     record "suggested" -> move (safe motion) -> verify -> LED done.
 Then the doll holds the suggestion until the next press, which releases
-torque so the user can pose again; ``once`` ends there. A suggestion that is
+torque so the user can pose again; ``once`` ends there. A double press (a
+second press within DOUBLE_PRESS_S) instead moves it, by the same safe motion,
+to the next of up to ALTERNATIVES distinct valid suggestions of the captured
+pose (:mod:`dessin.optimize.alternatives`, found in the background from the
+moment the doll holds the suggestion), wrapping round; each one reached is
+recorded as "suggested" with its ``alternative`` rank. A suggestion that is
 not valid (:mod:`dessin.optimize.feasibility`) is not taken: the doll holds the
 captured pose, the loop says why, and the next press releases it.
 
@@ -28,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.model import scene as scenes
-from dessin.doll.search import prepare_for, suggest
+from dessin.doll.search import alternatives_for, prepare_for, suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.drive_settings import configure
@@ -40,6 +45,9 @@ from dessin.optimize.suggestion import headline
 from dessin.stopping import uninterrupted
 
 PRESS_POLL_S = 0.005
+DOUBLE_PRESS_S = 0.6  # a second press this soon after the first is a double press
+PRESS_COUNT_MODULUS = 1 << 16  # the board's Press Count is two bytes
+ALTERNATIVES = 3  # how many suggestions a double press steps through
 WARM_START_DEG = 10.0
 
 
@@ -48,6 +56,7 @@ class CycleReport:
     stages_s: dict[str, float] = field(default_factory=dict)  # read, optimize, move, ...
     press_to_first_motion_s: float | None = None
     captured: Pose | None = None
+    captured_angles: np.ndarray | None = None  # the servo angles (rad, bus order) at the capture
     suggested: Pose | None = None
     move: MoveResult | None = None
     scene: str = ""
@@ -136,6 +145,18 @@ class Session:
                 return time.perf_counter()
             time.sleep(PRESS_POLL_S)
 
+    def wait_presses(self) -> int:
+        """Block until a new press, then count it and the presses within DOUBLE_PRESS_S
+        after it (the Enter key, without a board: 1)."""
+        before = self.last_press
+        t = self.wait_press()
+        if before is None:
+            return 1
+        while time.perf_counter() - t < DOUBLE_PRESS_S:
+            time.sleep(PRESS_POLL_S)
+            self.last_press = self.link.read().press_count
+        return (self.last_press - before) % PRESS_COUNT_MODULUS
+
     # --- one cycle ---
 
     def warm_start(self, captured: Pose) -> Pose | None:
@@ -165,7 +186,7 @@ class Session:
         report.scene = self.scene.source
         t = time.perf_counter()
         captured, angles = self.capture()
-        report.captured = captured
+        report.captured, report.captured_angles = captured, angles
         self.history.append("captured", captured)
         report.scene = scenes.describe(captured, self.scene)
         report.stages_s["read"] = time.perf_counter() - t
@@ -206,6 +227,41 @@ class Session:
         link.led(LED_DONE)
         return report
 
+    def hold(self, report: CycleReport) -> InBackground | None:
+        """Hold the suggestion until a single press; each double press moves to the next alternative.
+        Returns the search for them (the caller releases the doll, then waits for it to end: the
+        optimizer is one thread's at a time)."""
+        finding = None
+        if self.method == "fast" and self.link.doll.button_id is not None:
+            finding = InBackground(lambda: alternatives_for(self.optimizer, report.captured, self.link.map,
+                                                            report.captured_angles, ALTERNATIVES, seed=self.seed))
+        self.log("holding the suggested pose; press again to release"
+                 + (", twice quickly for the next alternative" if finding else ""))
+        shown = 0
+        while self.wait_presses() >= 2 and finding is not None:
+            found = finding.result()
+            if len(found) < 2:
+                self.log("no other valid suggestion of this pose; press again to release")
+                continue
+            shown = (shown + 1) % len(found)
+            self.take_alternative(found[shown], len(found))
+        return finding
+
+    def take_alternative(self, alternative: Pose, count: int) -> None:
+        """Move to ``alternative`` by the safe motion; recorded once the doll stands in it."""
+        rank, objective = alternative.report["alternative"], alternative.report["objective_after"]
+        self.link.led(LED_BUSY)
+        result = move(self.link, np.asarray(alternative.report["servo_angles_rad"]))
+        if not result.ok:
+            raise NotArrived("did not arrive (blocked?): " + "; ".join(result.not_arrived))
+        alternative.name = "suggested for the doll"
+        self.history.append("suggested", alternative, alternative=rank)
+        self.last_suggested = alternative
+        self.link.led(LED_DONE)
+        worst = max(result.joint_error_deg.values(), default=0.0)
+        self.log(f"alternative {rank} of {count}, objective {objective:.1f} (worst arrival error {worst:.2f} deg): "
+                 "holding it; press again to release, twice quickly for the next")
+
     def run(self, *, once: bool = False, on_report=None) -> list[CycleReport]:
         """The loop; returns the cycle reports (raises on faults, torque off first)."""
         link = self.link
@@ -229,11 +285,14 @@ class Session:
                         on_report(report)
                 if report.refused:
                     self.log(f"no valid suggestion: {report.refused}; holding the captured pose, press again to release")
+                    self.wait_press()
+                    finding = None
                 else:
-                    self.log("holding the suggested pose; press again to release")
-                self.wait_press()
+                    finding = self.hold(report)
                 link.torque(False)
                 link.led(LED_IDLE)
+                if finding is not None:
+                    finding.join()
                 if once:
                     return reports
         except BaseException:  # a fault, Ctrl-C or a bug: never leave torque on
