@@ -6,7 +6,9 @@ One cycle of :meth:`Session.cycle`:
     refuse a pose no body takes (doll/plausible.py: a calibration gone wrong) ->
     optimize, while a thread sets LED busy and holds the doll still (Goal =
     Present, torque on) -> refuse a suggestion no better than the capture ->
-    record "suggested" -> move (safe motion) -> verify -> LED done.
+    record "suggested" -> move (safe motion, by way of intermediate goals where
+    the straight path would pass a limb through the body: doll/path.py) ->
+    verify -> LED done.
 Then the doll holds the suggestion until the next press, which releases
 torque so the user can pose again; ``once`` ends there. A double press (a
 second press within DOUBLE_PRESS_S) instead moves it, by the same safe motion,
@@ -33,11 +35,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dessin.model import scene as scenes
+from dessin.model.volume import body_volume
 from dessin.doll.search import alternatives_for, prepare_for, suggest
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.drive_settings import configure
-from dessin.doll.motion import MoveResult, NotArrived, hold_still, move
+from dessin.doll.motion import MoveResult, NotArrived, hold_still
+from dessin.doll.path import Plan, move_clear
 from dessin.doll.plausible import pose_problem, refuse, suggestion_problem
 from dessin.model.pose import Pose
 from dessin.optimize.methods import Optimizer
@@ -59,6 +63,7 @@ class CycleReport:
     captured_angles: np.ndarray | None = None  # the servo angles (rad, bus order) at the capture
     suggested: Pose | None = None
     move: MoveResult | None = None
+    route: Plan | None = None  # the path's check against the body's volume (doll/path.py)
     scene: str = ""
     refused: str | None = None  # why the suggestion was not valid: the doll held the captured pose
 
@@ -76,6 +81,10 @@ class CycleReport:
             out.append("arrival error (deg): " + ", ".join(f"{j} {e:.2f}" for j, e in errs.items()))
             if worst:
                 out.append(f"worst joint: {worst} {errs[worst]:.2f} deg")
+            if self.route is not None and len(self.route.goals) > 1:
+                out.append(f"by way of {len(self.route.goals) - 1} intermediate goal(s), "
+                           f"{', '.join(self.route.moved)} out of the way: the straight path passed "
+                           + "; ".join(self.route.through))
             if self.move.clamped:
                 out.append(self.move.clamped_line())
             if self.move.not_arrived:
@@ -180,6 +189,7 @@ class Session:
         touching), before the first prompt: the press then waits only for the solve."""
         pose, angles = self.capture()
         prepare_for(self.optimizer, pose, self.link.map, angles)
+        body_volume(self.link.doll.model)  # the path check's spheres: made now, not after the press
 
     def cycle(self, report: CycleReport, t_press: float) -> CycleReport:
         link = self.link
@@ -217,7 +227,7 @@ class Session:
         self.history.append("suggested", suggested)
 
         t = time.perf_counter()
-        result = move(link, target, held=held)
+        result, report.route = move_clear(link, target, held=held)
         report.move = result
         report.stages_s["move"] = result.t_done - t
         if result.t_first_motion is not None:
@@ -251,7 +261,7 @@ class Session:
         """Move to ``alternative`` by the safe motion; recorded once the doll stands in it."""
         rank, objective = alternative.report["alternative"], alternative.report["objective_after"]
         self.link.led(LED_BUSY)
-        result = move(self.link, np.asarray(alternative.report["servo_angles_rad"]))
+        result, _ = move_clear(self.link, np.asarray(alternative.report["servo_angles_rad"]))
         if not result.ok:
             raise NotArrived("did not arrive (blocked?): " + "; ".join(result.not_arrived))
         alternative.name = "suggested for the doll"
