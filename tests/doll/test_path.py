@@ -1,11 +1,12 @@
 """The doll's straight path checked against the body's volume (doll/path.py): a hand swept
-through the thigh goes round it, the arm out to the side; a clear path goes straight."""
+through the thigh goes round it, the arm out to the side; a clear path goes straight, and so
+does one to a goal that overlaps by itself."""
 
 import numpy as np
 import pytest
 
 from dessin.doll.description import load_doll
-from dessin.doll.path import PASS_THROUGH_M, growth, plan
+from dessin.doll.path import PASS_THROUGH_M, _overlaps, growth, plan
 from dessin.doll.servo_angles import ServoMap
 
 RIGHT_ARM = {"shoulder_r": ("y", "x", "z"), "elbow_r": ("y",)}
@@ -48,3 +49,10 @@ def test_a_clear_path_goes_straight(smap):
     start, goal = arm_pose(smap, 12.0), arm_pose(smap, 40.0)  # the hand stays in front of the thigh
     route = plan(smap, start, goal)
     assert len(route.goals) == 1 and np.allclose(route.goals[0], goal) and not route.through
+
+
+def test_a_goal_that_itself_overlaps_is_not_a_path_through_the_body(smap):
+    """The overlap the goal has at its end is the goal's (the optimizer's to avoid), not the path's."""
+    start, goal = arm_pose(smap, 12.0), arm_pose(smap, 0.0)  # the hand ends inside the thigh
+    assert _overlaps(smap, goal[None]).max() > 3 * PASS_THROUGH_M, "the goal overlaps"
+    assert len(plan(smap, start, goal).goals) == 1
