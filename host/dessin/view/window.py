@@ -202,26 +202,28 @@ class Viewer:
 
         self._on_key(self.window, getattr(glfw, f"KEY_{key_name}"), 0, glfw.PRESS, 0)
 
+    def _alternatives_current(self, snap) -> bool:
+        """Whether the snapshot's alternatives (maybe none) were found for the current input."""
+        from dessin.view.live_suggestion import changed
+
+        return snap is not None and snap.alternatives_input is not None and not changed(
+            snap.alternatives_input, self._input, self.suggester.tolerance)
+
     def shown_alternative(self, snap) -> int | None:
         """The index of the alternative shown, if the A key chose one and the alternatives
         found are of the current input (a moved input goes back to the live suggestion)."""
-        if snap is None or self.alternative is None or not snap.alternatives:
-            return None
-        from dessin.view.live_suggestion import changed
-
-        if changed(snap.alternatives_input, self._input, self.suggester.tolerance):
+        if self.alternative is None or not self._alternatives_current(snap) or not snap.alternatives:
             return None
         return min(self.alternative, len(snap.alternatives) - 1)
 
     def step_alternative(self) -> None:
         """The A key: the next alternative of the current input, found at the first press."""
         snap = self.suggester.snapshot()
-        shown = self.shown_alternative(snap)
-        if shown is None:
+        if not self._alternatives_current(snap):
             self.suggester.ask_alternatives(self.alternatives_k)
             self.alternative = 1  # the best is the live suggestion's minimum: show the next
-        else:
-            self.alternative = (shown + 1) % len(snap.alternatives)
+        elif snap.alternatives:
+            self.alternative = ((self.shown_alternative(snap) or 0) + 1) % len(snap.alternatives)
 
     def suggestion_shown(self) -> Pose | None:
         """The suggestion drawn: the alternative the A key chose, else the live one."""
@@ -394,6 +396,8 @@ class Viewer:
             return None
         shown = self.shown_alternative(snap)
         if shown is None:
+            if self._alternatives_current(snap) and not snap.busy:
+                return "no valid alternative of this pose"
             return "finding alternatives..." if snap.busy else None
         pose = snap.alternatives[shown][0]
         return f"alternative {shown + 1} of {len(snap.alternatives)}, objective {pose.report['objective_after']:.1f}"
