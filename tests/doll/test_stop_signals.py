@@ -53,7 +53,8 @@ def _two_signals_in(tmp_path, sim, phase: str, first, second, gap_s: float):
     board = next(s for s in sim.send("state")["servos"] if s["id"] == DOLL.button_id)
     assert board["led_mode"] == LED_ERROR
     kinds = [h["kind"] for h in read_history(tmp_path)]  # every line parses
-    assert kinds in (["captured"], ["captured", "suggested"])
+    # a suggestion is recorded once the doll stands in it: a move cut short is a step that did not happen
+    assert kinds == (["captured", "suggested"] if phase == "hold" else ["captured"])
     text = err.rest()
     assert "Traceback" not in text
     assert text.strip().splitlines()[-1] == ("dessin: interrupted" if first == signal.SIGINT

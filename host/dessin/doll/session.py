@@ -6,9 +6,9 @@ One cycle of :meth:`Session.cycle`:
     refuse a pose no body takes (doll/plausible.py: a calibration gone wrong) ->
     optimize, while a thread sets LED busy and holds the doll still (Goal =
     Present, torque on) -> refuse a suggestion no better than the capture ->
-    record "suggested" -> move (safe motion, by way of intermediate goals where
-    the straight path would pass a limb through the body: doll/path.py) ->
-    verify -> LED done.
+    move (safe motion, by way of intermediate goals where the straight path
+    would pass a limb through the body: doll/path.py) -> verify -> record
+    "suggested" (only a pose the doll reached) -> LED done.
 Then the doll holds the suggestion until the next press, which releases
 torque so the user can pose again; ``once`` ends there. A double press (a
 second press within DOUBLE_PRESS_S) instead moves it, by the same safe motion,
@@ -223,9 +223,6 @@ class Session:
             report.refused = suggested.report["invalid_reason"]
             link.led(LED_DONE)
             return report
-        self.last_suggested = suggested
-        self.history.append("suggested", suggested)
-
         t = time.perf_counter()
         result, report.route = move_clear(link, target, held=held)
         report.move = result
@@ -234,6 +231,9 @@ class Session:
             report.press_to_first_motion_s = result.t_first_motion - t_press
         if not result.ok:
             raise NotArrived("did not arrive (blocked?): " + "; ".join(result.not_arrived))
+        # recorded once the doll stands in it: a move cut short (a fault, Ctrl-C) is a step that did not happen
+        self.last_suggested = suggested
+        self.history.append("suggested", suggested)
         link.led(LED_DONE)
         return report
 
