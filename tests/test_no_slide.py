@@ -4,7 +4,6 @@ centre within 1 cm), where by default it slides (pose5's feet: 21 cm)."""
 import json
 
 import numpy as np
-import pytest
 
 from dessin.cli import main
 from dessin.model.body import default_model

@@ -4,7 +4,6 @@ evaluation (pose bone matrices, the evaluated mesh, Blender's BVH importer), not
 
 import json
 import sys
-import time
 import traceback
 
 import bpy

@@ -9,7 +9,6 @@ step (the scene's), the title's words, the sent pose's joints and the alternativ
 from __future__ import annotations
 
 import json
-import sys
 import time
 
 from dessin.model.pose import load_pose

@@ -187,8 +187,8 @@ class Doctor:
         silent[:] = [d for d in silent if d not in twins]
         return (f"two devices share ID {dxl_id}: {self.doll.label(dxl_id)} and {other}"
                 + (" (which does not answer at its own ID)" if twins else "")
-                + f": unplug both, run `dessin setup` and connect each when it asks for it, one at a time: "
-                  f"setup gives each its own ID")
+                + ": unplug both, run `dessin setup` and connect each when it asks for it, one at a time: "
+                  "setup gives each its own ID")
 
     def garbled(self) -> list[int]:
         """Present servos whose Present Position comes garbled: identical servos on one ID send

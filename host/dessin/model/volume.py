@@ -16,7 +16,6 @@ upper arm against the chest) may overlap as much as it does there, no more.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
