@@ -103,7 +103,7 @@ def test_an_unknown_body_names_the_bodies(capsys):
 
 
 def test_a_model_takes_its_article():
-    from dessin.doll.servo_models import a_model, with_article
+    from dessin.servo_models import a_model, with_article
 
     assert a_model(1060) == "an XL430-W250" and a_model(1200) == "an XL330-M288"
     assert with_article("model 5") == "a model 5" and with_article("button") == "a button"

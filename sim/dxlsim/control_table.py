@@ -1,7 +1,7 @@
 """Control tables as data: the servo models' table the host reads too (``dessin/data/dynamixel.toml``).
 
 The facts of a servo model live in one file, read through
-:func:`dessin.doll.servo_models.table` (which honours ``$DESSIN_SERVO_MODELS``).
+:func:`dessin.servo_models.table` (which honours ``$DESSIN_SERVO_MODELS``).
 A :class:`ControlTable` is the definition of a model's table (items with
 address, size, area, access, default and range; the area is EEPROM below the
 model's ``ram_start``, Model Number's default is its ``number``); :class:`Memory` is one servo's
@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dxlsim import packet as P
 
 TORQUE_ENABLE_ADDRESS = 64

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-from dessin.doll import servo_models
+from dessin import servo_models
 
 
 @dataclass(frozen=True)

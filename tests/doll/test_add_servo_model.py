@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import tomlkit
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.bus import open_doll_bus
 from dessin.doll.description import load_doll, reference_doll_path
 from dessin.doll.drive_settings import configure, settings

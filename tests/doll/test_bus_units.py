@@ -51,7 +51,7 @@ def test_the_host_and_the_simulator_split_eeprom_and_ram_where_the_e_manual_does
     split is the e-manual's (EEPROM 0-63, RAM from Torque Enable at 64)."""
     from dxlsim.control_table import ControlTable
 
-    from dessin.doll import servo_models
+    from dessin import servo_models
     from dessin.doll.bus import in_eeprom
 
     sim = ControlTable.load(model)

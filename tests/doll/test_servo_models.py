@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.description import load_doll
 from dessin.errors import UserError
 

@@ -5,7 +5,7 @@ address, size and access of every item the host uses."""
 import re
 from pathlib import Path
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dxlsim import button_board as bb
 
 HEADER = Path(__file__).resolve().parents[2] / "firmware" / "core" / "board.h"

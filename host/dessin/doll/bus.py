@@ -3,7 +3,7 @@
 One :class:`Bus` owns one serial port (a U2D2, or the simulator's pty) and
 speaks Protocol 2.0 through the real SDK (``PortHandler`` and
 ``Protocol2PacketHandler``). Control-table addresses come from the servo
-models' table (:mod:`dessin.doll.servo_models`).
+models' table (:mod:`dessin.servo_models`).
 
 Reading is careful about freshness. The SDK's ``GroupSyncRead`` keeps the
 data of a previous round for the IDs after the first one that failed and
@@ -42,9 +42,9 @@ from pathlib import Path
 
 import dynamixel_sdk as sdk
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.description import Doll
-from dessin.doll.servo_models import a_model, model_name
+from dessin.servo_models import a_model, model_name
 from dessin.errors import UserError
 
 ALERT_BIT = 0x80

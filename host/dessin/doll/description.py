@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.model.body import AXES, BodyModel, default_model
 from dessin.errors import UserError, cannot_read
 from dessin.fields import FieldReader

@@ -19,9 +19,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.bus import Bus, DollFault, decode_hardware_error, item, model_name, u2d2_ports
-from dessin.doll.servo_models import a_model
+from dessin.servo_models import a_model
 from dessin.doll.description import Doll
 from dessin.doll.servo_setup import baud_rates, devices, rules, search_wait_s
 

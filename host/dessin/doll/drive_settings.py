@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.bus import in_eeprom, item
 from dessin.doll.link import DollLink
 from dessin.errors import UserError

@@ -18,7 +18,7 @@ import numpy as np
 
 from dessin.doll.bus import (ALERT_BIT, Bus, DollFault, LostDevices, decode_hardware_error, decode_status_error, item,
                              to_bytes, to_signed)
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.description import Doll
 from dessin.doll.plausible import ReadingCheck
 from dessin.doll.servo_angles import ServoMap

@@ -23,7 +23,7 @@ from importlib import resources
 
 import numpy as np
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.bus import DollFault
 from dessin.doll.description import Doll
 from dessin.model.body import AXES

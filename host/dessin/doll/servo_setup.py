@@ -26,9 +26,9 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 
-from dessin.doll import servo_models
+from dessin import servo_models
 from dessin.doll.bus import Bus, DollFault, item, model_name
-from dessin.doll.servo_models import a_model, with_article
+from dessin.servo_models import a_model, with_article
 from dessin.doll.calibration import file_position_limits
 from dessin.doll.description import Doll
 from dessin.doll.drive_settings import EepromChange, grouped
