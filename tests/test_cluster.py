@@ -76,7 +76,9 @@ def _loopback(address) -> bool:
 def inputs(tmp_path):
     folder = tmp_path / "in"
     folder.mkdir()
-    return [str(p) for p in write_inputs(folder, 40)]
+    # Work for far longer than the look at Ray's sockets takes on a loaded machine: the SIGTERM must
+    # land mid-batch (with 40 poses a loaded run finished before the signal was sent)
+    return [str(p) for p in write_inputs(folder, 400)]
 
 
 @pytest.fixture

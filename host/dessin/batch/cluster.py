@@ -24,7 +24,7 @@ from dessin.batch.worker import Options, Outcome, solve
 from dessin.errors import UserError
 
 INSTALL_HINT = "pip install 'dessin[cluster]'"
-# How long one wait for a result lasts before a noted signal is handled (see _next_done).
+# How long one wait for a result lasts before a noted signal is handled (see _signals_noted).
 WAIT_S = 0.2
 _NOTED = (signal.SIGTERM, signal.SIGHUP)
 # Off, Ray binds "127.0.0.1" as given; on (its default on Linux) it swaps in the machine's network address
@@ -97,30 +97,37 @@ def run(tasks: list[Task], options: Options, workers: int, address: str | None =
                 done = _next_done(ray, list(pending))
                 task = pending.pop(done)
                 try:
-                    yield ray.get(done)
+                    outcome = _signals_noted(lambda: ray.get(done))
                 except ray.exceptions.RayError as e:  # the worker died, the node was lost
-                    yield Outcome(task, None, f"{task.label}: Ray could not run it ({type(e).__name__}); run again to retry")
+                    outcome = Outcome(task, None, f"{task.label}: Ray could not run it ({type(e).__name__}); run again to retry")
+                yield outcome
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
 
 
 def _next_done(ray, refs: list):
-    """The first of ``refs`` to finish. A SIGTERM or SIGHUP while Ray waits is only noted, and handled
-    as it would have been once the wait is over: Ray turns whatever a handler raises inside its wait
-    into a bare KeyboardInterrupt (exit 130, not 143)."""
+    """The first of ``refs`` to finish (waits of WAIT_S, so a noted signal is handled soon)."""
+    while True:
+        done, _ = _signals_noted(lambda: ray.wait(refs, num_returns=1, timeout=WAIT_S))
+        if done:
+            return done[0]
+
+
+def _signals_noted(call):
+    """``call()`` (a call into Ray) with SIGTERM and SIGHUP only noted while it runs, then handled as
+    they would have been: Ray turns whatever a handler raises inside its calls into a bare
+    KeyboardInterrupt (exit 130, not 143), and a signal landing in ``ray.get`` was lost (the batch
+    went on to exit 0)."""
     noted = []
     previous = {sig: signal.signal(sig, lambda signum, _: noted.append(signum)) for sig in _NOTED}
     try:
-        while not noted:
-            done, _ = ray.wait(refs, num_returns=1, timeout=WAIT_S)
-            if done:
-                return done[0]
+        return call()
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    signal.raise_signal(noted[0])
-    return _next_done(ray, refs)  # the signal was ignored
+        if noted:
+            signal.raise_signal(noted[0])
 
 
 def _own_token() -> str | None:
