@@ -65,9 +65,11 @@ def test_both_methods_are_deterministic_for_a_seed(fast2):
 
 
 def test_warm_start_after_a_small_edit_is_cheaper(fast2):
+    # the paper's objective: with the volume the cold start from the edited input finds the arms
+    # hanging (1311), 11 % below the box above the head the warm start stays with (1477)
     changed = edited(load_pose("pose2"))
-    cold = optimize(changed, "fast", "friction", seed=0)
-    warm = optimize(changed, "fast", "friction", seed=0, warm_start=fast2)
+    cold = optimize(changed, "fast", "friction", seed=0, objective="paper")
+    warm = optimize(changed, "fast", "friction", seed=0, warm_start=fast2, objective="paper")
     assert warm.report["warm_start"] and not cold.report["warm_start"]
     assert warm.report["evaluations"] < cold.report["evaluations"]
     assert warm.report["objective_after"] < warm.report["objective_before"]

@@ -47,14 +47,30 @@ def test_every_sphere_lies_inside_its_body_in_the_glb(zero_pose):
         assert depth >= r - 0.002, (model.body_names[b], s, depth, r)
 
 
-def test_pairs_are_never_parent_and_child_and_mirror_each_other():
+def test_pairs_are_every_pair_of_bodies_not_parent_and_child():
     model, vol = default_model(), body_volume(default_model())
     ba, bb = vol.spheres.body[vol.pairs.a], vol.spheres.body[vol.pairs.b]
     assert not np.any(ba == bb)
     assert not np.any((model.parent[bb] == ba) | (model.parent[ba] == bb))
-    names = {tuple(sorted((model.body_names[x], model.body_names[y]))) for x, y in zip(ba, bb)}
-    assert ("hand_l", "thorax") in names and ("foot_l", "foot_r") in names  # they can meet
-    assert ("head", "shank_l") not in names  # they cannot
+    joined = {(int(x), int(y)) for x, y in zip(ba, bb)}
+    n = model.n_bodies
+    assert len(joined) == n * (n - 1) // 2 - (n - 1)  # every pair of bodies but the 18 joints'
+    # a forearm and its own side's thigh meet in a crouch (400 random poses never brought them together)
+    assert (model.body_index("forearm_r"), model.body_index("thigh_r")) in joined
+
+
+def test_distances_worked_out_only_near_are_the_brute_force_ones():
+    model, vol = default_model(), body_volume(default_model())
+    joints = np.random.default_rng(3).uniform(model.joint_range[..., 0], model.joint_range[..., 1], size=(6, 18, 3))
+    centres = vol.spheres.world(forward(model, np.zeros((6, 3)), np.zeros(3), joints))
+    p = vol.pairs
+    brute = np.linalg.norm(centres[:, p.a] - centres[:, p.b], axis=2) - p.gap  # (B, M), every pair
+    assert np.array_equal(vol.overlaps(centres), np.maximum(0.0, -brute))
+    assert (brute < 0).any()  # the random poses do put limbs through the body
+    slack = vol.slack(centres, within=0.05)
+    near = brute.min(axis=0) < 0.05
+    assert np.array_equal(slack[near], brute.min(axis=0)[near])
+    assert np.all(slack[~near] >= 0.05)  # worked out, or +inf: never a false "near"
 
 
 def test_the_volume_keeps_crossing_feet_apart_where_the_paper_does_not(zero_overlaps):

@@ -80,21 +80,23 @@ VARIANTS = {
 }
 
 
-def _variant(optimizer: Optimizer, pose: Pose, contact_model: str) -> dict:
+def _variant(optimizer: Optimizer, pose: Pose, contact_model: str, objective: str) -> dict:
     """The fast method with another program (``optimizer``'s), side by side with the shipped
     one: the build, the cold solve and the warm re-solve after the edit."""
     t = time.perf_counter()
-    optimizer.prepare(pose, contact_model)
+    optimizer.prepare(pose, contact_model, objective=objective)
     build = time.perf_counter() - t
-    cold = optimizer.suggest(pose, "fast", contact_model).pose
-    warm = optimizer.suggest(edited(pose), "fast", contact_model, warm_start=cold).pose
+    cold = optimizer.suggest(pose, "fast", contact_model, objective=objective).pose
+    warm = optimizer.suggest(edited(pose), "fast", contact_model, warm_start=cold, objective=objective).pose
     return {"seconds": cold.report["seconds"], "iterations": cold.report["iterations"], "build_s": build,
             "objective": cold.report["objective_after"], "warm_seconds": warm.report["seconds"],
             "warm_iterations": warm.report["iterations"], "warm_objective": warm.report["objective_after"]}
 
 
-def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, progress=None) -> dict:
-    """Run the benchmark; returns the JSON-able results (see ``table``)."""
+def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, progress=None,
+        objective: str | None = None) -> dict:
+    """Run the benchmark, both methods on ``objective`` (None: the default); returns the JSON-able
+    results (see ``table``)."""
     names = list(scenarios or scenario_names())
     paper_budget = "quick" if quick else "full"
     paper = settings_for("paper", paper_budget)
@@ -106,13 +108,13 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         pose = load_pose(name)
         rec = {"scenario": name, "title": pose.name}
         say(f"{name}: paper, seeds {', '.join(map(str, seeds))} ...")
-        rec["paper"] = [_row(pose, shipped.suggest(pose, "paper", contact_model, s, budget=paper_budget).pose)
-                        for s in seeds]
+        rec["paper"] = [_row(pose, shipped.suggest(pose, "paper", contact_model, s, budget=paper_budget,
+                                                   objective=objective).pose) for s in seeds]
         say(f"{name}: fast ...")
         t = time.perf_counter()
-        shipped.prepare(pose, contact_model)
+        shipped.prepare(pose, contact_model, objective=objective)
         build = time.perf_counter() - t
-        runs = [shipped.suggest(pose, "fast", contact_model, s).pose for s in seeds]
+        runs = [shipped.suggest(pose, "fast", contact_model, s, objective=objective).pose for s in seeds]
         fast = runs[0]
         rec["fast"] = _row(pose, fast)
         rec["fast"]["build_s"] = build
@@ -121,13 +123,13 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         rec["fast_identical_for_seeds"] = all(
             np.array_equal(r.joints, fast.joints) and np.array_equal(r.root_position, fast.root_position) for r in runs)
         changed = edited(pose)
-        rec["warm"] = _row(changed, shipped.suggest(changed, "fast", contact_model, warm_start=fast).pose)
+        rec["warm"] = _row(changed, shipped.suggest(changed, "fast", contact_model, warm_start=fast, objective=objective).pose)
         if contact_model == "friction":
             for key, optimizer in variants.items():
-                rec[key] = _variant(optimizer, pose, contact_model)
+                rec[key] = _variant(optimizer, pose, contact_model, objective)
             from dessin.optimize.methods import make_problem
 
-            rec["physical"] = physical_checks(make_problem(pose, default_model(), contact_model), fast)
+            rec["physical"] = physical_checks(make_problem(pose, default_model(), contact_model, objective=objective), fast)
             rec["physical_ok"] = physically_ok(rec["physical"])
         paper_s = statistics.median(p["seconds"] for p in rec["paper"])
         fast_s = statistics.median(rec["fast_seconds"])
@@ -138,6 +140,7 @@ def run(scenarios=None, *, contact_model="friction", seeds=SEEDS, quick=False, p
         say(table_one(rec))
     return {
         "contact_model": contact_model,
+        "objective": fast.report["objective"],
         "seeds": list(seeds),
         "quick": quick,
         "paper_maxiter": paper.maxiter,

@@ -10,6 +10,7 @@ from dessin import atomic
 from dessin.benchmarks import optimizer as benchmark
 from dessin.errors import UserError
 from dessin.optimize.methods import CONTACT_MODELS, QUICK_PAPER_MAXITER
+from dessin.optimize.objective import DEFAULT_OBJECTIVE, OBJECTIVES
 from dessin.model.pose import load_pose, scenario_names
 
 LIVE_POSE = "pose1"
@@ -23,6 +24,8 @@ def register(sub) -> None:
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="which scenarios (default: all shipped)")
     p.add_argument("--quick", action="store_true", help=f"cap the paper method at {QUICK_PAPER_MAXITER} iterations")
     p.add_argument("--contact-model", choices=CONTACT_MODELS, default="friction")
+    p.add_argument("--objective", choices=OBJECTIVES, default=DEFAULT_OBJECTIVE,
+                   help="both methods' objective: the paper's T + D + Q with the body's volume (the default) or without it")
     p.add_argument("--seeds", type=int, nargs="+", default=list(benchmark.SEEDS), metavar="N",
                    help="the paper method's seeds (the fast method runs each too: it must not change)")
     p.add_argument("--one-shot", action="store_true", help="also time `dessin optimize pose3` as whole processes, fast and paper")
@@ -104,6 +107,7 @@ def run(args) -> int:
     else:
         results = benchmark.run(
             args.scenarios, contact_model=args.contact_model, seeds=tuple(args.seeds), quick=args.quick,
+            objective=args.objective,
             progress=lambda m: print(m, file=sys.stderr, flush=True) if not m.startswith("==") else None,
         )
     if args.one_shot:

@@ -28,8 +28,8 @@ def add_method_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     p.add_argument("--maxiter", type=positive_int, default=None, help="paper method: iteration limit (default 50000)")
     p.add_argument("--objective", choices=OBJECTIVES, default=None,  # None: the default, as Options' (batch resume)
-                   help=f"paper (the paper's T+D+Q exactly) or volume (with the body's volume: limbs keep out of "
-                        f"the body; slower); default {DEFAULT_OBJECTIVE}")
+                   help=f"volume (the paper's T+D+Q, limbs kept out of the body) or paper (the paper's T+D+Q "
+                        f"exactly, to reproduce it); default {DEFAULT_OBJECTIVE}")
     p.add_argument("--alternatives", type=positive_int, default=1, metavar="K",
                    help="K distinct valid suggestions, best first: OUT, then OUT-2.json ... OUT-K.json beside it "
                         "(fast method)")

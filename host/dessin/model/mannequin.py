@@ -123,6 +123,21 @@ def _ovoid(s: Segment, res: dict) -> shapes.Mesh:
     return shapes.ovoid(s.start, s.end, s.radius, roundness=s.roundness, taper=s.taper, section=s.section, **res)
 
 
+def joint_balls(model: BodyModel, data: dict | None = None) -> list[tuple[int, np.ndarray, float, tuple]]:
+    """Each joint's ball, joint by joint: (its child body, its centre in the child's frame, its
+    radius, its section), from the drawing file (mirrored for the right)."""
+    data = data or drawing_data()
+    out = []
+    for j, jname in enumerate(model.joint_names):
+        child = j + 1
+        left, right = _left_of(jname)
+        spec = data.get("joint", {}).get(left, {})
+        r = data["defaults"]["joint_ball"] * spec.get("ball", 1.0) * model.radius[child]
+        at = np.asarray(spec.get("at_r", (0.0, 0.0, 0.0)), dtype=float) * model.radius[child]
+        out.append((child, at * sides.SAGITTAL if right else at, float(r), tuple(spec.get("section", (1.0, 1.0, 1.0)))))
+    return out
+
+
 def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "picture") -> Mannequin:
     """The mannequin of ``model`` at a level of detail of the drawing file (``picture``, ``live``)."""
     data = data or drawing_data()
@@ -141,18 +156,11 @@ def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "pi
     for i, name in enumerate(model.body_names):
         add(_segment(model, i, data, res), i, SEGMENT, -1, name)
 
-    for j, jname in enumerate(model.joint_names):
-        child = j + 1
-        left, _ = _left_of(jname)
-        spec = data.get("joint", {}).get(left, {})
-        r = defaults["joint_ball"] * spec.get("ball", 1.0) * model.radius[child]
+    for j, (child, at, r, section) in enumerate(joint_balls(model, data)):
         if r <= 0:
             continue
-        at = np.asarray(spec.get("at_r", (0.0, 0.0, 0.0)), dtype=float) * model.radius[child]
-        if _left_of(jname)[1]:
-            at = at * sides.SAGITTAL
-        ball = shapes.sphere(at, r, section=spec.get("section", (1.0, 1.0, 1.0)), around=res["around"], along=res["along"] // 2 * 2)
-        add(ball, child, BALL, j, f"joint:{jname}")
+        ball = shapes.sphere(at, r, section=section, around=res["around"], along=res["along"] // 2 * 2)
+        add(ball, child, BALL, j, f"joint:{model.joint_names[j]}")
 
     for i, name, seg in extras(model, data):
         add(_ovoid(seg, res), i, EXTRA, -1, name)

@@ -1,17 +1,19 @@
-"""The body's volume: spheres fitted inside the mannequin's segments, one geometry for all.
+"""The body's volume: spheres fitted inside the mannequin, one geometry for all.
 
 Each body's segment (:func:`dessin.model.mannequin.segment`, the shape the
-pictures and the glTF export draw) is filled by a row of spheres along its
-axis, each as large as fits inside the ovoid at its place; a segment broader
-one way than the other (the pelvis, the chest, a flat hand) gets two more rows
-beside the middle one. Spheres are what keeps the optimizer's distances smooth: two spheres
-keep apart when their centres are at least the sum of their radii apart.
+pictures and the glTF export draw) is filled by rows of spheres along its
+axis, each as large as fits inside the ovoid at its place, at most SPACING
+radii apart; a section broader one way than the other (the pelvis, the
+chest, a flat hand) gets more rows across. The round joint balls (elbows,
+knees, ...) are spheres of their own. Spheres keep the optimizer's distances
+smooth: two spheres keep apart when their centres are at least the sum of
+their radii apart.
 
-:func:`sphere_pairs` chooses the pairs that matter: spheres of two bodies that
-are not parent and child, and that come closer than their radii in at least
-one of a fixed set of random poses within the ranges of motion ("can meet").
-A pair that already overlaps in the zero pose (the thighs at the crotch, the
-upper arm against the chest) may overlap as much as it does there, no more.
+:func:`sphere_pairs`: every pair of spheres of two bodies that are not parent
+and child (which of them matter near a pose, the optimizer chooses:
+:mod:`dessin.optimize.keep_apart`). A pair that already overlaps in the zero
+pose (the thighs at the crotch, the upper arm against the chest) may overlap
+as much as it does there, no more.
 """
 
 from __future__ import annotations
@@ -20,18 +22,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dessin.model import sides
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import Frames, forward
-from dessin.model.mannequin import drawing_data, extras, segment
+from dessin.model.mannequin import drawing_data, extras, joint_balls, segment
 from dessin.model.mesh import frame_of, ovoid_radius
 
-ROWS_AT = 1.15  # a section this much broader one way than the other gets two more rows of spheres
-ROW_OFFSET = 0.8  # of (broad - narrow) semi-axis: the rows' centres, inside the ellipse's ends
-SPACING = 1.0  # sphere centres about this many (narrow) radii apart along a segment
-MAX_ALONG = 6
-REACH_SAMPLES = 400  # random poses within the ranges of motion that decide which pairs can meet
-REACH_SEED = 0
+ROWS_AT = 1.15  # a section this much broader one way than the other gets more rows of spheres
+ROW_OFFSET = 0.9  # of (broad - narrow) semi-axis: the outer rows' centres, inside the ellipse's ends
+SPACING = 0.6  # sphere centres at most about this many (narrow) radii apart, along and across
+MAX_ALONG = 10
+END_T = 0.08  # the first and last spheres' places along a segment (fractions of its length)
+FACET_M = 0.001  # the mesh is facets inside the smooth shapes the spheres are fitted to: a margin
+BALL_FACET_M = 0.002  # the same for a joint ball (fewer facets)
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,11 +53,16 @@ class Spheres:
 @dataclass(frozen=True, eq=False)
 class Pairs:
     """M sphere pairs that may not overlap: sphere indices ``a``, ``b`` (M,), and ``gap`` (M,),
-    the least distance of their centres (the radii's sum, or less where the zero pose has less)."""
+    the least distance of their centres (the radii's sum, or less where the zero pose has less);
+    grouped by the bodies they join: ``group`` (M,) ascending, the index of its pair of bodies in
+    ``bodies`` (G, 2); group g's pairs are ``first[g]:first[g + 1]``."""
 
     a: np.ndarray
     b: np.ndarray
     gap: np.ndarray
+    group: np.ndarray
+    bodies: np.ndarray
+    first: np.ndarray
 
 
 def _inscribed(seg, t: float, off: float, length: float, narrow: float, broad: float) -> float:
@@ -78,19 +85,25 @@ def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
     narrow, broad = min(su, sv), max(su, sv)
     broad_dir = u if su >= sv else v
     n = int(np.clip(np.ceil(length / (SPACING * seg.radius * narrow)), 2, MAX_ALONG))
-    t = (np.arange(n) + 0.5) / n
+    t = np.linspace(END_T, 1.0 - END_T, n)
+    # rows across a broad section: their centres at most SPACING narrow radii apart, the outer
+    # ones ROW_OFFSET of the way to the ellipse's ends
+    rows = int(np.ceil(ROW_OFFSET * (broad - narrow) / (SPACING * narrow))) if broad > ROWS_AT * narrow else 0
     centres, radii = [], []
     for tk in t:
         c = seg.start + tk * axis
-        rows = broad > ROWS_AT * narrow
-        off = ROW_OFFSET * (broad - narrow) * float(ovoid_radius(tk, seg.radius, seg.roundness, seg.taper)) if rows else 0.0
-        r = _inscribed(seg, tk, off, length, narrow, broad)
-        centres.append(c)
-        radii.append(_inscribed(seg, tk, 0.0, length, narrow, broad))
-        if rows:
-            centres += [c + off * broad_dir, c - off * broad_dir]
-            radii += [r, r]
+        reach = ROW_OFFSET * (broad - narrow) * float(ovoid_radius(tk, seg.radius, seg.roundness, seg.taper))
+        for off in np.linspace(-reach, reach, 2 * rows + 1) if rows else (0.0,):
+            centres.append(c + off * broad_dir)
+            radii.append(_inscribed(seg, tk, abs(off), length, narrow, broad) - FACET_M)
     return centres, radii
+
+
+def _balls(model: BodyModel, data: dict) -> list[tuple[int, np.ndarray, float]]:
+    """(body, centre, radius) of the round joint balls (:func:`dessin.model.mannequin.joint_balls`),
+    less the facets' BALL_FACET_M."""
+    return [(body, at, r - BALL_FACET_M) for body, at, r, section in joint_balls(model, data)
+            if r > BALL_FACET_M and tuple(section) == (1.0, 1.0, 1.0)]
 
 
 def fit(model: BodyModel, data: dict | None = None) -> Spheres:
@@ -99,71 +112,110 @@ def fit(model: BodyModel, data: dict | None = None) -> Spheres:
     shapes = [(i, segment(model, i, data)) for i in range(model.n_bodies)]
     shapes += [(i, seg) for i, _, seg in extras(model, data)]  # the nose, the brows, the toe boxes
     body, centre, radius = [], [], []
-    for i, seg in sorted(shapes, key=lambda s: s[0]):  # grouped by body (the mirror index needs it)
+    for i, seg in shapes:
         c, r = _body_spheres(seg)
         body += [i] * len(c)
         centre += c
         radius += r
-    return Spheres(np.array(body, dtype=int), np.array(centre, dtype=float), np.array(radius, dtype=float))
-
-
-def _random_poses(model: BodyModel, n: int, seed: int) -> np.ndarray:
-    lo, hi = model.joint_range[..., 0], model.joint_range[..., 1]
-    return np.random.default_rng(seed).uniform(lo, hi, size=(n, *lo.shape))
+    for i, at, r in _balls(model, data):
+        body.append(i)
+        centre.append(at)
+        radius.append(r)
+    order = np.argsort(body, kind="stable")  # grouped by body (nearest_spheres needs it)
+    body, centre, radius = (np.asarray(x, dtype=float)[order] for x in (body, centre, radius))
+    return Spheres(body.astype(int), centre, radius)
 
 
 def sphere_pairs(model: BodyModel, spheres: Spheres) -> Pairs:
-    """The sphere pairs that can meet (module doc), with their least distances."""
-    adjacent = {(int(model.parent[i]), i) for i in range(1, model.n_bodies)}
+    """Every sphere pair of two bodies that are neither one body nor parent and child, with their
+    least distances, grouped by their pair of bodies."""
     ia, ib = np.triu_indices(len(spheres.body), k=1)
     ba, bb = spheres.body[ia], spheres.body[ib]
-    keep = (ba != bb) & np.array([(x, y) not in adjacent and (y, x) not in adjacent for x, y in zip(ba, bb)])
+    keep = (ba != bb) & (model.parent[bb] != ba) & (model.parent[ba] != bb)
     ia, ib = ia[keep], ib[keep]
-    touch = spheres.radius[ia] + spheres.radius[ib]
     zero = forward(model, np.zeros((1, 3)), np.zeros(3), np.zeros((1, model.n_joints, 3)))
     c0 = spheres.world(zero)[0]
-    gap = np.minimum(touch, np.linalg.norm(c0[ia] - c0[ib], axis=1))
-    joints = _random_poses(model, REACH_SAMPLES, REACH_SEED)
-    frames = forward(model, np.zeros((len(joints), 3)), np.zeros(3), joints)
-    c = spheres.world(frames)
-    meets = (np.linalg.norm(c[:, ia] - c[:, ib], axis=2) < gap).any(axis=0)
-    # the random poses are not symmetric: a pair meets when it or its mirror image does
-    mirror = _mirror_index(model, spheres)
-    met = set(zip(ia[meets].tolist(), ib[meets].tolist()))
-    meets |= np.array([(min(mirror[x], mirror[y]), max(mirror[x], mirror[y])) in met for x, y in zip(ia, ib)])
-    return Pairs(ia[meets], ib[meets], gap[meets])
+    gap = np.minimum(spheres.radius[ia] + spheres.radius[ib], np.linalg.norm(c0[ia] - c0[ib], axis=1))
+    n = model.n_bodies
+    body_pair = spheres.body[ia] * n + spheres.body[ib]
+    order = np.argsort(body_pair, kind="stable")  # grouped by pair of bodies
+    ia, ib, gap, body_pair = ia[order], ib[order], gap[order], body_pair[order]
+    joined, first, group = np.unique(body_pair, return_index=True, return_inverse=True)
+    return Pairs(ia, ib, gap, group, np.stack(np.divmod(joined, n), axis=1), np.append(first, len(ia)))
 
 
-def _mirror_index(model: BodyModel, spheres: Spheres) -> np.ndarray:
-    """Each sphere's mirror image through the sagittal plane (the same place on the other side's body)."""
-    first = np.searchsorted(spheres.body, np.arange(model.n_bodies))
-    other = np.array([model.body_index(sides.other(n)) for n in model.body_names])
-    return first[other[spheres.body]] + (np.arange(len(spheres.body)) - first[spheres.body])
-
-
-@dataclass(frozen=True, eq=False)
 class BodyVolume:
-    """The spheres and the pairs of one model (:func:`body_volume`)."""
+    """The spheres and the pairs of one model (:func:`body_volume`).
 
-    spheres: Spheres
-    pairs: Pairs
+    Distances are worked out only for the pairs of bodies that can be near: each body's spheres
+    lie within ``reach`` of their mean, so no pair of two bodies comes closer than the means'
+    distance less both reaches (a 100,000 pairs' distances are 7 ms a pose, the bodies' 0.1 ms)."""
+
+    def __init__(self, spheres: Spheres, pairs: Pairs):
+        self.spheres, self.pairs = spheres, pairs
+        self._body_first = np.searchsorted(spheres.body, np.arange(spheres.body.max() + 1))
+        self._body_count = np.diff(np.append(self._body_first, len(spheres.body)))
+        mean = np.add.reduceat(spheres.centre, self._body_first, axis=0) / self._body_count[:, None]
+        far = np.linalg.norm(spheres.centre - mean[spheres.body], axis=1) + spheres.radius
+        self.reach = np.maximum.reduceat(far, self._body_first)
+
+    def _lower_bounds(self, centres: np.ndarray) -> np.ndarray:
+        """(B, G) a lower bound of every pair's centre distance less its least distance, per pair of
+        bodies, with the spheres at ``centres`` (B, S, 3)."""
+        mean = np.add.reduceat(centres, self._body_first, axis=1) / self._body_count[:, None]
+        a, b = self.pairs.bodies[:, 0], self.pairs.bodies[:, 1]
+        return np.linalg.norm(mean[:, a] - mean[:, b], axis=2) - self.reach[a] - self.reach[b]
+
+    def _members(self, groups: np.ndarray) -> np.ndarray:
+        first = self.pairs.first
+        return np.concatenate([np.arange(first[g], first[g + 1]) for g in groups] or [np.zeros(0, dtype=int)])
 
     def overlaps(self, centres: np.ndarray) -> np.ndarray:
         """How far each pair comes inside its least distance, (B, M) m (0 where apart)."""
-        d = np.linalg.norm(centres[:, self.pairs.a] - centres[:, self.pairs.b], axis=2)
-        return np.maximum(0.0, self.pairs.gap - d)
+        p = self.pairs
+        idx = self._members(np.flatnonzero(self._lower_bounds(centres).min(axis=0) < 0.0))
+        out = np.zeros((centres.shape[0], len(p.a)))
+        d = np.linalg.norm(centres[:, p.a[idx]] - centres[:, p.b[idx]], axis=2)
+        out[:, idx] = np.maximum(0.0, p.gap[idx] - d)
+        return out
 
     def plane_clearance(self, centres: np.ndarray, normal: np.ndarray, offset: np.ndarray) -> np.ndarray:
         """Each sphere's clearance from each contact plane ``normal . x = offset``: (B, C, S) m,
         the distance of its surface to the plane, negative where it is through it."""
         return np.einsum("ci,bsi->bcs", normal, centres) - offset[None, :, None] - self.spheres.radius
 
+    def slack(self, centres: np.ndarray, within: float = np.inf) -> np.ndarray:
+        """(M,) how far each pair's centres are beyond their least distance with the spheres at
+        ``centres`` (S, 3), or the least of that at any of N poses (N, S, 3); negative: overlapping.
+        Only where that may be less than ``within``: +inf for the other pairs of bodies."""
+        p = self.pairs
+        centres = centres.reshape(-1, *centres.shape[-2:])
+        idx = self._members(np.flatnonzero(self._lower_bounds(centres).min(axis=0) < within))
+        out = np.full(len(p.a), np.inf)
+        out[idx] = (np.linalg.norm(centres[:, p.a[idx]] - centres[:, p.b[idx]], axis=2) - p.gap[idx]).min(axis=0)
+        return out
+
+    def near_groups(self, slack: np.ndarray, margin: float) -> np.ndarray:
+        """Indices of the pairs of bodies with a sphere pair of ``slack`` (:meth:`slack`) below ``margin``."""
+        return np.flatnonzero(np.minimum.reduceat(slack, self.pairs.first[:-1]) < margin)
+
+    def nearest_pairs(self, slack: np.ndarray, group: int, n: int) -> np.ndarray:
+        """The ``n`` sphere pairs of pair of bodies ``group`` nearest to overlapping (least ``slack``)."""
+        lo, hi = self.pairs.first[group], self.pairs.first[group + 1]
+        return lo + np.argsort(slack[lo:hi], kind="stable")[:n]
+
+    def nearest_spheres(self, slack: np.ndarray, body: int, n: int) -> np.ndarray:
+        """The ``n`` spheres of ``body`` of least ``slack`` (S,) (e.g. their clearance from a plane
+        beyond what they must keep)."""
+        lo = self._body_first[body]
+        return lo + np.argsort(slack[lo:lo + self._body_count[body]], kind="stable")[:n]
+
 
 _VOLUMES: dict[int, BodyVolume] = {}
 
 
 def body_volume(model: BodyModel) -> BodyVolume:
-    """``model``'s volume, made on first use in this process (the reach sampling takes a moment)."""
+    """``model``'s volume, made on first use in this process (fitting takes a moment)."""
     key = id(model)
     if key not in _VOLUMES:
         spheres = fit(model)

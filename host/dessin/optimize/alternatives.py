@@ -70,6 +70,13 @@ def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None =
     optimizer = optimizer or Optimizer()
     found, seconds = [], 0.0
     for name, start in starts(pose, model, seed):
+        if name != "input" and suggest_args.get("objective") != "paper":
+            # The paper's program first, then the volume's from its minimum: the two share every
+            # minimum where the body does not collide, and the volume's own path from a far start
+            # misses some (measured: pose2's one arm raised, 2161, found only this way).
+            first = optimizer.suggest(pose, "fast", seed=seed, model=model, warm_start=start,
+                                      **{**suggest_args, "objective": "paper"})
+            start, seconds = first.iterate, seconds + first.report["seconds"]
         out = optimizer.suggest(pose, "fast", seed=seed, model=model, warm_start=None if name == "input" else start,
                                 **suggest_args).pose
         seconds += out.report["seconds"]

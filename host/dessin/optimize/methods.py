@@ -215,7 +215,8 @@ def run_nlp(solvers: nlp.Solvers, problem, space: Space, x0: np.ndarray, *, warm
                     warm_max_iter=max_iter)
     info = {"nlp_status": out["status"], "nlp_success": out["success"], "iterations": out["iterations"],
             "nlp_objective": out["nlp_objective"], "nlp_build_seconds": out["build_seconds"],
-            "nlp_layout": out["layout"], "warm_dual": out["warm_dual"], "nlp_evaluations": out["evaluations"]}
+            "nlp_layout": out["layout"], "warm_dual": out["warm_dual"], "nlp_evaluations": out["evaluations"],
+            "volume_rounds": out["volume_rounds"]}
     return out["x"], None, info
 
 

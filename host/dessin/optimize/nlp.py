@@ -38,7 +38,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from dessin.model.body import BodyModel
+from dessin.model.kinematics import forward
 from dessin.model.rotation import matrix_from_euler_zxy, rot_axis
+from dessin.optimize import keep_apart
+from dessin.optimize.keep_apart import Kept
 from dessin.optimize.symbolic import Layout, build_expressions, decision_size
 from dessin.physics.constraints import body_points, load_point
 from dessin.stopping import uninterrupted
@@ -55,6 +58,7 @@ IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL
 # mu_oracle probing: measured side by side on the lifted NLP, warm re-solves after the
 # benchmark's edit take 4 and 6 iterations on pose1 and pose4 instead of 6 and 11 (the others
 # the same); on cold starts it costs iterations (pose6 26 against 16), so only here.
+MAX_ROUNDS = 4  # solves of one suggestion with the volume (see keep_apart): the first, three more at most
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
 
@@ -139,14 +143,18 @@ def _chains(space):
     return tuple(space.chains), space.size - space.n_root
 
 
-def layout_for(problem, space, settings: ProgramSettings) -> tuple[Layout, Slots]:
-    """``problem``'s layout (universal when ``settings`` say so and it can be) and its slots."""
+def layout_for(problem, space, settings: ProgramSettings, kept: Kept = Kept()) -> tuple[Layout, Slots]:
+    """``problem``'s layout (universal when ``settings`` say so and it can be) and its slots;
+    with the volume, keeping apart what ``kept`` says (:mod:`dessin.optimize.keep_apart`)."""
     chains, n_servos = _chains(space)
     sides = int(problem.weights["pyramid_sides"])
     out = universal_layout(problem, sides, chains, n_servos) if settings.universal_layout else None
     layout, slots = out if out is not None else body_layout(problem, sides, chains, n_servos)
     if problem.volume is not None:
-        layout = replace(layout, volume=True, planes=tuple(int(b) for b in problem.constraints.contact_body))
+        bodies = problem.volume.pairs.bodies
+        kept = kept if kept.planes else Kept(kept.groups, ((),) * problem.constraints.n_contacts)
+        layout = replace(layout, volume=True, planes=kept.planes,
+                         pair_bodies=tuple((int(bodies[g, 0]), int(bodies[g, 1]), n) for g, n in kept.groups))
     return layout, slots
 
 
@@ -160,6 +168,7 @@ class Built:
     nq: int  # pose variables
     nlam: int
     ny: int  # lifted quantities (0: not lifted)
+    napart: int  # the volume's constraints (<= 0), after the equalities
     nlp: dict  # the SX problem, for the other solvers built on first use
     cold: object  # casadi nlpsol
     warm: dict  # max_iter -> nlpsol with IPOPT's warm-start options
@@ -187,6 +196,7 @@ class Solvers:
     settings: ProgramSettings = ProgramSettings()
     built: dict = field(default_factory=dict)  # solver_key -> Built
     last: dict = field(default_factory=dict)  # solver_key -> the last solution (for warm starts)
+    kept: dict = field(default_factory=dict)  # solver_key of a layout without the volume -> the Kept last solved
 
 
 def solver_key(model: BodyModel, layout: Layout) -> tuple:
@@ -206,22 +216,21 @@ def _build(model: BodyModel, layout: Layout, lifted: bool) -> Built:
     import casadi as ca
 
     t0 = time.perf_counter()
-    z, par, terms, residual, P, lift = build_expressions(model, layout, lifted)
+    z, par, terms, residual, apart, P, lift = build_expressions(model, layout, lifted)
     r = ca.SX.sym("r", 6)
     y = lift.stacked(lift.symbols)
     w = ca.vertcat(z, r, y)
     f = terms["torque"] + terms["contact"] + terms["slide"] + terms["target"] + terms["pose"] + terms["ridge"]
-    f += terms.get("volume", 0)
     f += par[P.index["k_equilibrium"]] * ca.sumsqr(r)
-    nlp = {"x": w, "p": par, "f": f, "g": ca.vertcat(r - residual, lift.stacked(lift.constraints))}
+    nlp = {"x": w, "p": par, "f": f, "g": ca.vertcat(r - residual, lift.stacked(lift.constraints), apart)}
     base = {"print_time": False, "ipopt": dict(IPOPT_OPTIONS)}
     cold = ca.nlpsol("dessin_cold", "ipopt", nlp, base)
     names = list(terms)
     term_fn = ca.Function("terms", [w, par], [terms[n] for n in names], ["w", "p"], names)
     lift_fn = ca.Function("lift", [z, par, y], [lift.stacked(lift.constraints)])
     nq = decision_size(model, layout)
-    return Built(layout, P, nq, len(layout.slots) * layout.sides, y.numel(), nlp, cold, {}, term_fn, lift_fn,
-                 time.perf_counter() - t0)
+    return Built(layout, P, nq, len(layout.slots) * layout.sides, y.numel(), apart.numel(), nlp, cold, {}, term_fn,
+                 lift_fn, time.perf_counter() - t0)
 
 
 def lifted_start(built: Built, zq: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -250,15 +259,26 @@ def _warm_solver(built: Built, max_iter: int = MAX_ITER):
 
 def prepare(solvers: Solvers, problem, space) -> None:
     """Build ``problem``'s cold and warm solvers now (see :meth:`dessin.optimize.methods.Optimizer.prepare`)."""
-    layout, _ = layout_for(problem, space, solvers.settings)
+    kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None]) \
+        if problem.volume is not None else Kept()
+    layout, _ = layout_for(problem, space, solvers.settings, kept)
     _warm_solver(solver_for(solvers, problem.model, layout))
 
 
 # ---------------------------------------------------------------- numbers of one problem
 
 
-def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch=None, turns=None) -> np.ndarray:
-    """The parameter vector of ``problem`` for ``built``'s layout (``at``: where its parts go)."""
+def _centres(problem, space, x) -> np.ndarray:
+    """The volume's sphere centres (S, 3) at ``x`` (a vector of ``space``)."""
+    root, joints = space.decode(x)
+    frames = forward(problem.model, root, problem.root_rotation, joints)
+    return problem.volume.spheres.world(frames)[0]
+
+
+def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch=None, turns=None,
+               carried: keep_apart.Carried | None = None) -> np.ndarray:
+    """The parameter vector of ``problem`` for ``built``'s layout (``at``: where its parts go;
+    ``carried``: the volume's spheres the layout's volume terms carry)."""
     lay, P = built.layout, built.P
     w = problem.weights
     sc = problem.constraints
@@ -307,8 +327,8 @@ def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch
         put("w_volume", w["w_volume"])
         put("plane_normal", sc.contact_normal)
         put("plane_offset", sc.contact_offset)
-        # where the objective has no limit (-inf), one no body reaches: 1 km through the plane
-        put("plane_required", np.maximum(problem.plane_required, -1e3))
+        for name, value in keep_apart.parameters(problem, carried).items():
+            put(name, value)
     if lay.chains is not None:
         put("branch", branch)
         put("turns", turns)
@@ -420,53 +440,100 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
     own T + D + Q there (its ridge tie-breaker left out).
     """
     model = problem.model
-    layout, at = layout_for(problem, space, solvers.settings)
-    key = solver_key(model, layout)
-    fresh = key not in solvers.built
-    built = solver_for(solvers, model, layout)
     decision = Decision(space, model)
     branch = turns = None
     if decision.chains is not None:
         branch, turns = _doll_branches(decision, x0)
-    p = parameters(built, at, problem, decision.base_joints, branch, turns)
     q0 = np.clip(decision.to_nlp(x0), decision.lower, decision.upper)
-    ubl = np.zeros(built.nlam)
-    cols = (at.point[:, None] * layout.sides + np.arange(layout.sides)).ravel()
-    ubl[cols] = np.inf
-    args = {"p": p, "lbg": 0.0, "ubg": 0.0,
-            "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6 + built.ny, -np.inf)]),
-            "ubx": np.concatenate([decision.upper, ubl, np.full(6 + built.ny, np.inf)])}
-    last = solvers.last.get(key)
-    dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
-    if dual:  # the start is the last solution: its forces and multipliers too
-        args.update(x0=np.concatenate([q0, last["lam"], last["r"], last["y"]]), lam_x0=last["lam_x"],
-                    lam_g0=last["lam_g"])
+    volume = problem.volume is not None
+    seen = [_centres(problem, space, x0)] if volume else []  # the poses whose nearest spheres are carried
+    kept = keep_apart.near(problem, seen[0][None]) if volume else Kept()
+    if volume:
+        # A warm step from the last solution (the live view's) keeps what that solve kept while it
+        # covers what is near (keep_apart.STILL_NEAR_M): its program, warm. Any other start keeps
+        # what is near it, so its result is what a fresh caller's is.
+        plain = solver_key(model, layout_for(problem, space, solvers.settings)[0])
+        if warm and plain in solvers.kept and solvers.kept[plain].covers(
+                keep_apart.near(problem, seen[0][None], keep_apart.STILL_NEAR_M)):
+            last = solvers.last.get(solver_key(model, layout_for(problem, space, solvers.settings, solvers.kept[plain])[0]))
+            if last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
+                kept = solvers.kept[plain]
+    iterations = evaluations = rounds = 0
+    while True:
+        layout, at = layout_for(problem, space, solvers.settings, kept)
+        key = solver_key(model, layout)
+        fresh = key not in solvers.built
+        built = solver_for(solvers, model, layout)
+        carried = keep_apart.carried_at(problem, np.stack(seen), kept) if volume else None
+        p = parameters(built, at, problem, decision.base_joints, branch, turns, carried)
+        ubl = np.zeros(built.nlam)
+        cols = (at.point[:, None] * layout.sides + np.arange(layout.sides)).ravel()
+        ubl[cols] = np.inf
+        args = {"p": p, "lbg": np.concatenate([np.zeros(6 + built.ny), np.full(built.napart, -np.inf)]), "ubg": 0.0,
+                "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6 + built.ny, -np.inf)]),
+                "ubx": np.concatenate([decision.upper, ubl, np.full(6 + built.ny, np.inf)])}
+        last = solvers.last.get(key)
+        dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
+        if dual:  # the start is the last solution: its forces and multipliers too
+            result, solver = _run(built, key, solvers, args, last, warm_max_iter)
+        else:  # the forces of the force problem at the start
+            args["x0"] = _cold_start(built, problem, space, x0, q0, cols, p, start)
+            result, solver = _run(built, key, solvers, args)
+        stats = solver.stats()
+        iterations, evaluations, rounds = iterations + int(stats["iter_count"]), evaluations + int(stats["n_call_nlp_f"]), rounds + 1
+        if not volume or rounds == MAX_ROUNDS or not stats["success"]:  # a step cut short: the next goes on
+            break
+        seen.append(_centres(problem, space, decision.from_nlp(solvers.last[key]["q"])))
+        wider = keep_apart.next_kept(problem, seen[-1], carried, kept)
+        if wider is None:
+            break
+        # Again from the start, carrying the spheres nearest to overlapping anywhere so far:
+        # from the solution a newly carried pair starts deep inside (measured: IPOPT then takes
+        # hundreds of iterations where feet cross), from the start the solver meets it on its way.
+        kept = wider
+    if volume:
+        solvers.kept[plain] = kept
+    lam = solvers.last[key]["lam"]
+    ridge = float(p[built.P.index["ridge"]][0] * lam @ lam)
+    problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
+    return {
+        "x": decision.from_nlp(solvers.last[key]["q"]), "status": stats["return_status"],
+        "success": bool(stats["success"]), "iterations": iterations, "nlp_objective": float(result["f"]) - ridge,
+        "build_seconds": built.build_seconds if fresh else 0.0, "evaluations": evaluations,
+        "warm_dual": bool(dual), "volume_rounds": rounds if volume else 0,
+        "layout": "universal" if solvers.settings.universal_layout and len(layout.targets) == model.n_bodies else "bodies",
+    }
+
+
+def _cold_start(built: Built, problem, space, x0, q0, cols, p, start) -> np.ndarray:
+    """The NLP's start at ``x0``: the pose, the force problem's forces there (``start``: its
+    Evaluation when the caller has it), their residual, and the lifted quantities."""
+    ev0 = start if start is not None else problem.evaluate(*space.decode(x0))
+    lam0 = np.zeros(built.nlam)
+    if cols.size:
+        lam0[cols] = ev0.statics.magnitudes[0]
+    r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
+    zq = np.concatenate([q0, lam0])
+    return np.concatenate([zq, r0, lifted_start(built, zq, p)])
+
+
+def _run(built: Built, key, solvers: Solvers, args: dict, warm_from: dict | None = None, warm_max_iter: int = MAX_ITER):
+    """One IPOPT solve of ``built`` (cold, or warm from ``warm_from``, a last solution: its point
+    and multipliers), kept as ``key``'s last solution. Returns (result, the solver)."""
+    if warm_from is not None:
+        args = {**args, "x0": np.concatenate([warm_from["q"], warm_from["lam"], warm_from["r"], warm_from["y"]]),
+                "lam_x0": warm_from["lam_x"], "lam_g0": warm_from["lam_g"]}
         solver = _warm_solver(built, warm_max_iter)
-    else:  # the forces of the force problem at the start
-        ev0 = start if start is not None else problem.evaluate(*space.decode(x0))
-        lam0 = np.zeros(built.nlam)
-        if cols.size:
-            lam0[cols] = ev0.statics.magnitudes[0]
-        r0 = np.concatenate([ev0.statics.residual_force[0], ev0.statics.residual_moment[0]])
-        zq = np.concatenate([q0, lam0])
-        args["x0"] = np.concatenate([zq, r0, lifted_start(built, zq, p)])
+    else:
         solver = built.cold
     # CasADi catches the exception a signal handler raises inside IPOPT, prints a warning of
     # its own and only ends the solve early: the doll loop would go on and move the doll after
     # a Ctrl-C. The signals that come during the solve (tens of milliseconds) are raised after it.
     with uninterrupted():
         result = solver(**args)
-    stats = solver.stats()
     w = np.asarray(result["x"]).ravel()
     nz = built.nq + built.nlam
-    q, lam, r, y = w[: built.nq], w[built.nq: nz], w[nz: nz + 6], w[nz + 6:]
-    solvers.last[key] = {"q": q.copy(), "lam": lam.copy(), "r": r.copy(), "y": y.copy(),
-                         "lam_x": np.asarray(result["lam_x"]).ravel(), "lam_g": np.asarray(result["lam_g"]).ravel()}
-    ridge = float(p[built.P.index["ridge"]][0] * lam @ lam)
-    problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
-    return {
-        "x": decision.from_nlp(q), "status": stats["return_status"], "success": bool(stats["success"]),
-        "iterations": int(stats["iter_count"]), "nlp_objective": float(result["f"]) - ridge,
-        "build_seconds": built.build_seconds if fresh else 0.0, "evaluations": int(stats["n_call_nlp_f"]),
-        "warm_dual": bool(dual), "layout": "universal" if solvers.settings.universal_layout and len(layout.targets) == model.n_bodies else "bodies",
-    }
+    solvers.last[key] = {"q": w[: built.nq].copy(), "lam": w[built.nq: nz].copy(), "r": w[nz: nz + 6].copy(),
+                         "y": w[nz + 6:].copy(), "lam_x": np.asarray(result["lam_x"]).ravel(),
+                         "lam_g": np.asarray(result["lam_g"]).ravel()}
+    return result, solver

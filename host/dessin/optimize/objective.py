@@ -46,11 +46,13 @@ root's rotation is the input's):
         mannequin): ``overlap``, how far two spheres of parts that are not
         parent and child come inside each other beyond their zero-pose
         overlap; ``through``, how far a sphere of a body goes through a
-        contact plane of another body, beyond where it was in the input. The
-        paper's objective (``objective="paper"``) is T + D + Q alone: V = 0.
-        Cubed, not squared: its second derivative is continuous where an
-        overlap begins, which IPOPT's Newton steps need (squared, it hit its
-        500 iterations on a pose whose feet cross).
+        contact plane of another body, beyond where it was in the input; each
+        beyond OVERLAP_TOLERANCE_M. The paper's objective
+        (``objective="paper"``) is T + D + Q alone: V = 0. The NLP keeps the
+        volume as constraints instead (:mod:`dessin.optimize.keep_apart`): its
+        suggestions have V = 0, and an input that collides scores its V, so
+        a suggestion that does not collide is better than it. The sampled
+        methods (the paper's CMA-ES) minimise T + D + Q + V as it stands.
 
 Every weight is documented in :data:`OPTIONS` and can be overridden in the
 pose file's ``"options"`` object; an unknown key is a UserError naming it.
@@ -81,13 +83,16 @@ W_HELD = 100.0
 
 # name -> (default, what it is). None: depends on the contact model (see doc).
 
-# Which objective: the paper's T + D + Q, or "volume", with the body's volume V. The default
-# stays the paper's until the volume's NLP is fast enough for the live view and the doll
-# (measured: solves of 0.2-27 s where an overlap is active, against 0.03-0.06 s; docs/optimizer.md).
+# Which objective: "volume" (the default), T + D + Q with the body's volume V (the NLP keeps the
+# parts apart, dessin.optimize.keep_apart), or "paper", the paper's T + D + Q exactly.
 OBJECTIVES = ("volume", "paper")
-DEFAULT_OBJECTIVE = "paper"
+DEFAULT_OBJECTIVE = "volume"
 DEFAULT_W_VOLUME = 1e5  # cubed: 1 cm of overlap costs 1e5, 1 mm 100, 5 mm 12500
 PLANE_SLACK_M = 0.02  # a sphere this far through a contact plane in the input still keeps out of it
+# Overlaps under this cost nothing: the NLP keeps the volume as constraints, met to IPOPT's
+# tolerance (micrometres), so its solutions' V is 0 exactly, not 1e-4.
+OVERLAP_TOLERANCE_M = 5e-4
+COPLANAR_M = 0.01  # two contact planes this close (and parallel) are one surface
 
 OPTIONS: dict[str, tuple[object, str]] = {
     "w_pose": (1000.0, "Eq. 12 weight of the squared joint-angle change (N^2 m^2 per rad^2)"),
@@ -216,7 +221,7 @@ class Problem:
     ):
         """``support``: a guess of the pyramid edges the input's forces load (a nearby input's
         ``statics.support``), used if its length fits: speed only. ``objective``: "volume"
-        (T + D + Q + V) or "paper" (the default: T + D + Q, ``w_volume`` 0)."""
+        (the default: T + D + Q + V) or "paper" (T + D + Q, ``w_volume`` 0)."""
         self.model = model or default_model()
         self.pose = pose
         self.where = where or (f"pose {pose.name!r}" if pose.name else "pose")
@@ -326,7 +331,12 @@ class Problem:
         frames = forward(self.model, self.pose.root_position, self.root_rotation, self.theta0)
         clear = vol.plane_clearance(vol.spheres.world(frames), sc.contact_normal, sc.contact_offset)[0]
         required = np.where(clear >= -PLANE_SLACK_M, np.minimum(0.0, clear), -np.inf)
-        required[sc.contact_body[:, None] == vol.spheres.body[None, :]] = -np.inf
+        # Each body touching a plane (its own contact's, or another's on the same surface: both
+        # feet on the floor) rests on it as its contact says, not as the volume's spheres do.
+        same = (sc.contact_normal @ sc.contact_normal.T > 1.0 - 1e-9) & \
+            (np.abs(sc.contact_offset[:, None] - sc.contact_offset[None, :]) < COPLANAR_M)
+        touching = (same[:, :, None] & (sc.contact_body[None, :, None] == vol.spheres.body[None, None, :])).any(axis=1)
+        required[touching] = -np.inf
         return vol, required
 
     def _volume_cost(self, frames: Frames) -> np.ndarray:
@@ -335,9 +345,9 @@ class Problem:
             return np.zeros(frames.batch)
         s = self.weights["displacement_scale"]
         centres = self.volume.spheres.world(frames)
-        through = np.maximum(0.0, self.plane_required - self.volume.plane_clearance(
+        through = np.maximum(0.0, self.plane_required - OVERLAP_TOLERANCE_M - self.volume.plane_clearance(
             centres, self.constraints.contact_normal, self.constraints.contact_offset))
-        overlap = self.volume.overlaps(centres)
+        overlap = np.maximum(0.0, self.volume.overlaps(centres) - OVERLAP_TOLERANCE_M)
         return self.weights["w_volume"] * (np.sum((overlap / s) ** 3, axis=1) + np.sum((through / s) ** 3, axis=(1, 2)))
 
     def _displacements(self, frames: Frames):

@@ -46,8 +46,11 @@ class Layout:
     pyramid edges per point; ``chains``: None for the model's joint angles as
     variables, else the doll's servo chains ((joint index, axes, servo
     indices), ...) with ``n_servos`` servo angles as variables; ``volume``:
-    whether the objective has the body's volume V, with ``planes`` the body
-    of each contact (whose plane the other bodies stay out of).
+    whether the program keeps the body's volume, with ``planes``, for each
+    contact, the bodies that stay out of its plane with how many of their
+    spheres ((body, count), ...), and ``pair_bodies`` the pairs of bodies kept
+    apart with how many sphere pairs of each ((body, body, count), ...):
+    which spheres is a parameter (:mod:`dessin.optimize.keep_apart`).
     """
 
     slots: tuple[tuple[int, tuple[float, float, float]], ...]
@@ -57,7 +60,8 @@ class Layout:
     chains: tuple[tuple[int, str, tuple[int, ...]], ...] | None = None
     n_servos: int = 0
     volume: bool = False
-    planes: tuple[int, ...] = ()
+    planes: tuple[tuple[tuple[int, int], ...], ...] = ()
+    pair_bodies: tuple[tuple[int, int, int], ...] = ()
 
 
 def _rot(ca, axis: str, a):
@@ -109,7 +113,13 @@ def parameter_layout(model: BodyModel, layout: Layout) -> Params:
         p.take("w_volume", 1)
         p.take("plane_normal", 3 * len(layout.planes))
         p.take("plane_offset", len(layout.planes))
-        p.take("plane_required", len(layout.planes) * volume_of(model).spheres.body.size)  # (planes, spheres)
+        carried = sum(n for _, _, n in layout.pair_bodies)
+        p.take("pair_a", 3 * carried)  # each carried sphere pair's centres, in their bodies' frames
+        p.take("pair_b", 3 * carried)
+        p.take("pair_gap", carried)
+        carried = sum(n for bodies in layout.planes for _, n in bodies)  # plane by plane, body by body
+        p.take("plane_point", 3 * carried)  # a carried sphere's centre, in its body's frame
+        p.take("plane_need", carried)  # the clearance its centre keeps from the plane (radius + required)
     if layout.chains is not None:
         # per chain joint: branch (+1: |x| <= 90 deg, -1: the other ZXY solution) and whole turns (3)
         p.take("branch", len(layout.chains))
@@ -176,11 +186,13 @@ class Lifting:
 
 
 def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
-    """SX expressions of one pose: returns ``(z, p, terms, residual, P, lifting)``.
+    """SX expressions of one pose: returns ``(z, p, terms, residual, apart, P, lifting)``.
 
     ``z`` = [pose variables, lambda (slots x sides)], ``p`` the parameters;
     ``terms``: dict of SX scalars (torque, slide, contact, target, pose, ridge);
     ``residual``: the (6,) SX equilibrium residual (force, moment about the COM);
+    ``apart``: the body's volume as constraints ``<= 0`` (:func:`volume_constraints`; empty
+    without the volume);
     ``lifting``: the :class:`Lifting` (``lifted``: its symbols are more variables,
     its constraints more equalities, and the terms are expressions of them too).
     """
@@ -305,35 +317,32 @@ def build_expressions(model: BodyModel, layout: Layout, lifted: bool = False):
         "pose": par[P.index["w_pose"]] * q_cost,
         "ridge": par[P.index["ridge"]] * ca.sumsqr(lam),
     }
-    if layout.volume:
-        terms["volume"] = volume_term(ca, model, layout, rot, org, par, P)
-    return z, par, terms, residual, P, lift
+    apart = volume_constraints(ca, model, layout, rot, org, par, P) if layout.volume else ca.SX(0, 1)
+    return z, par, terms, residual, apart, P, lift
 
 
-def volume_of(model: BodyModel):
-    from dessin.model.volume import body_volume  # the reach sampling: only for graphs with V
-
-    return body_volume(model)
-
-
-def volume_term(ca, model: BodyModel, layout: Layout, rot, org, par, P):
-    """V (:mod:`dessin.optimize.objective`) of the body frames ``rot``, ``org``: the sphere pairs'
-    overlaps and the spheres through the other bodies' contact planes, cubed: ``fmax(0, .)^3``
-    has continuous first and second derivatives (IPOPT's Hessian)."""
-    vol = volume_of(model)
-    sp, pairs = vol.spheres, vol.pairs
+def volume_constraints(ca, model: BodyModel, layout: Layout, rot, org, par, P):
+    """The body's volume as constraints ``<= 0`` on the body frames ``rot``, ``org``, in units of
+    the displacement scale, over the sphere pairs and plane spheres the parameters carry: each
+    pair's centres at least their least distance apart, each sphere on the free side of the other
+    bodies' contact planes (as far as the parameters say). Constraints, not a penalty in the
+    objective: a penalty steep enough to keep 1 cm took IPOPT hundreds of iterations where feet
+    cross (314 against 15 without it)."""
     inv_s = par[P.index["inv_scale"]]
-    centres = [org[b] + ca.mtimes(rot[b], ca.DM(c)) for b, c in zip(sp.body, sp.centre)]
-    cost = 0
-    for a, b, gap in zip(pairs.a, pairs.b, pairs.gap):
-        d = ca.sqrt(ca.sumsqr(centres[a] - centres[b]) + 1e-12)
-        cost += ca.fmax(0, gap - d) ** 3
+    pa, pb, gap = par[P.index["pair_a"]], par[P.index["pair_b"]], par[P.index["pair_gap"]]
+
+    def world(b, local):
+        return org[b] + ca.mtimes(rot[b], local)
+
+    out = []
+    owners = [(ba, bb) for ba, bb, n in layout.pair_bodies for _ in range(n)]  # the bodies of each carried pair
+    for i, (ba, bb) in enumerate(owners):
+        d = ca.sqrt(ca.sumsqr(world(ba, pa[3 * i:3 * i + 3]) - world(bb, pb[3 * i:3 * i + 3])) + 1e-12)
+        out.append((gap[i] - d) * inv_s)
     normal, offset = par[P.index["plane_normal"]], par[P.index["plane_offset"]]
-    required = par[P.index["plane_required"]]
-    n = sp.body.size
-    for c, body in enumerate(layout.planes):
-        nc = normal[3 * c:3 * c + 3]
-        for s in np.flatnonzero(sp.body != body):
-            clear = ca.dot(nc, centres[s]) - offset[c] - float(sp.radius[s])
-            cost += ca.fmax(0, required[c * n + s] - clear) ** 3
-    return par[P.index["w_volume"]] * cost * inv_s**3
+    point, need = par[P.index["plane_point"]], par[P.index["plane_need"]]
+    owners = [(c, b) for c, bodies in enumerate(layout.planes) for b, n in bodies for _ in range(n)]
+    for i, (c, b) in enumerate(owners):
+        clear = ca.dot(normal[3 * c:3 * c + 3], world(b, point[3 * i:3 * i + 3])) - offset[c]
+        out.append((need[i] - clear) * inv_s)
+    return ca.vertcat(*out) if out else ca.SX(0, 1)
