@@ -28,11 +28,11 @@ from dessin.model.mannequin import drawing_data, extras, joint_balls, segment
 from dessin.model.mesh import frame_of, ovoid_radius
 
 ROWS_AT = 1.15  # a section this much broader one way than the other gets more rows of spheres
-ROW_OFFSET = 0.9  # of (broad - narrow) semi-axis: the outer rows' centres, inside the ellipse's ends
+ROW_OFFSET = 0.95  # where the outer rows' centres are (see _body_spheres)
 SPACING = 0.6  # sphere centres at most about this many (narrow) radii apart, along and across
 MAX_ALONG = 10
 END_T = 0.08  # the first and last spheres' places along a segment (fractions of its length)
-FACET_M = 0.001  # the mesh is facets inside the smooth shapes the spheres are fitted to: a margin
+FACET = 0.02  # the mesh is facets inside the smooth shape: a margin, of the section's broad radius
 BALL_FACET_M = 0.002  # the same for a joint ball (fewer facets)
 
 
@@ -84,18 +84,18 @@ def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
     su, sv = float(np.linalg.norm(section * u)), float(np.linalg.norm(section * v))
     narrow, broad = min(su, sv), max(su, sv)
     broad_dir = u if su >= sv else v
-    n = int(np.clip(np.ceil(length / (SPACING * seg.radius * narrow)), 2, MAX_ALONG))
-    t = np.linspace(END_T, 1.0 - END_T, n)
-    # rows across a broad section: their centres at most SPACING narrow radii apart, the outer
-    # ones ROW_OFFSET of the way to the ellipse's ends
-    rows = int(np.ceil(ROW_OFFSET * (broad - narrow) / (SPACING * narrow))) if broad > ROWS_AT * narrow else 0
+    # rows across a broad section, their centres at most SPACING narrow radii apart, the outer
+    # ones ROW_OFFSET of the way to the centre of the ellipse's curvature at its ends (a circle
+    # there reaches the end: broad - narrow^2 / broad)
+    span = ROW_OFFSET * (broad - narrow**2 / broad)
+    rows = int(np.ceil(span / (SPACING * narrow))) if broad > ROWS_AT * narrow else 0
+    n = int(np.clip(np.ceil(length * (1.0 - 2.0 * END_T) / (SPACING * seg.radius * narrow)) + 1, 2, MAX_ALONG))
     centres, radii = [], []
-    for tk in t:
-        c = seg.start + tk * axis
-        reach = ROW_OFFSET * (broad - narrow) * float(ovoid_radius(tk, seg.radius, seg.roundness, seg.taper))
-        for off in np.linspace(-reach, reach, 2 * rows + 1) if rows else (0.0,):
-            centres.append(c + off * broad_dir)
-            radii.append(_inscribed(seg, tk, abs(off), length, narrow, broad) - FACET_M)
+    for t in np.linspace(END_T, 1.0 - END_T, n):
+        ring = float(ovoid_radius(t, seg.radius, seg.roundness, seg.taper))
+        for off in np.linspace(-span * ring, span * ring, 2 * rows + 1) if rows else (0.0,):
+            centres.append(seg.start + t * axis + off * broad_dir)
+            radii.append(_inscribed(seg, t, abs(off), length, narrow, broad) - FACET * ring * broad)
     return centres, radii
 
 

@@ -34,7 +34,7 @@ NEAR_M = 0.05  # what comes this close at the start (or a solution) is kept apar
 # covers what comes within this of its start: the same program, warm, not a new one to build.
 STILL_NEAR_M = 0.02
 PER_PAIR = 2  # sphere pairs per pair of bodies, spheres per body and plane (at first)
-MAX_PER_PAIR = 8
+MAX_PER_PAIR = 16
 ESCAPE_M = OVERLAP_TOLERANCE_M  # an overlap this small (the pairs beside a carried one at its limit) costs nothing
 
 Counts = tuple[tuple[int, int], ...]  # (item, how many of its sphere pairs or spheres), by ascending item
@@ -47,10 +47,12 @@ def _merge(a: Counts, b: Counts) -> Counts:
     return tuple(sorted(counts.items()))
 
 
-def _more(a: Counts, items) -> Counts:
-    """``a`` with twice as many (at most MAX_PER_PAIR) of each of ``items`` it has."""
+def _more(a: Counts, items, missed) -> Counts:
+    """``a`` with more of each of ``items`` it has: twice as many, or as many more as ``missed``
+    (one number per item) if that is more, at most MAX_PER_PAIR."""
     counts = dict(a)
-    return _merge(a, tuple((int(i), min(2 * counts[i], MAX_PER_PAIR)) for i in items if i in counts))
+    return _merge(a, tuple((int(i), min(max(2 * counts[i], counts[i] + int(m)), MAX_PER_PAIR))
+                           for i, m in zip(items, missed) if i in counts))
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,15 @@ def near(problem, centres: np.ndarray, margin: float = NEAR_M) -> Kept:
     vol = problem.volume
     close = _plane_slack(problem, centres) < margin
     planes = tuple(tuple((int(b), PER_PAIR) for b in np.unique(vol.spheres.body[row])) for row in close)
-    return Kept(tuple((int(g), PER_PAIR) for g in vol.near_groups(vol.slack(centres, margin), margin)), planes)
+    slack = vol.slack(centres, margin)
+    return Kept(tuple((int(g), _count(slack, vol.pairs, g)) for g in vol.near_groups(slack, margin)), planes)
+
+
+def _count(slack: np.ndarray, pairs, group: int) -> int:
+    """How many sphere pairs of ``group`` to carry: PER_PAIR, or as many as overlap (``slack`` < 0,
+    at most MAX_PER_PAIR): a hand inside the chest in the input has a dozen."""
+    overlapping = int((slack[pairs.first[group]:pairs.first[group + 1]] < 0).sum())
+    return int(np.clip(overlapping, PER_PAIR, MAX_PER_PAIR))
 
 
 def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:
@@ -130,8 +140,9 @@ def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept) -> Kep
     through = (_plane_slack(problem, centres[None]) < -ESCAPE_M) & ~spheres
     if not missed.any() and not through.any():
         return None
-    more = Kept(_more(kept.groups, np.unique(vol.pairs.group[missed])),
-                tuple(_more(bodies, np.unique(vol.spheres.body[row])) for bodies, row in zip(kept.planes, through)))
+    more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True)),
+                tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True))
+                      for bodies, row in zip(kept.planes, through)))
     return kept | near(problem, centres[None]) | more
 
 

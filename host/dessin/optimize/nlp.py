@@ -485,7 +485,7 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
             break
         seen.append(_centres(problem, space, decision.from_nlp(solvers.last[key]["q"])))
         wider = keep_apart.next_kept(problem, seen[-1], carried, kept)
-        if wider is None:
+        if wider is None or wider == kept and len(seen) > 2:  # nothing left out, or nothing more to carry
             break
         # Again from the start, carrying the spheres nearest to overlapping anywhere so far:
         # from the solution a newly carried pair starts deep inside (measured: IPOPT then takes
