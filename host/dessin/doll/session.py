@@ -37,6 +37,7 @@ import numpy as np
 from dessin.model import scene as scenes
 from dessin.model.volume import body_volume
 from dessin.doll.search import alternatives_for, prepare_for, suggest
+from dessin.optimize.nlp import ProgramSettings
 from dessin.doll.history import History
 from dessin.doll.link import LED_BUSY, LED_DONE, LED_ERROR, LED_IDLE, DollLink
 from dessin.doll.drive_settings import configure
@@ -133,7 +134,9 @@ class Session:
         self.press_reading = None  # the reading that saw the press (None: the Enter key, or used)
         self.holding: InBackground | None = None  # the bus work that runs while the optimizer thinks
         self.last_suggested: Pose | None = None
-        self.optimizer = Optimizer(progress=self.log)  # every press's suggestion: solvers built once, warm starts
+        # every press's suggestion: solvers built once (before the press, for whatever pose the
+        # user makes near the one the doll is in: ProgramSettings.reuse_wider), warm starts
+        self.optimizer = Optimizer(ProgramSettings(reuse_wider=True), progress=self.log)
 
     # --- the button ---
 

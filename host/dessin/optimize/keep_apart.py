@@ -104,15 +104,7 @@ def near(problem, centres: np.ndarray, margin: float = NEAR_M) -> Kept:
     vol = problem.volume
     close = _plane_slack(problem, centres) < margin
     planes = tuple(tuple((int(b), PER_PAIR) for b in np.unique(vol.spheres.body[row])) for row in close)
-    slack = vol.slack(centres, margin)
-    return Kept(tuple((int(g), _count(slack, vol.pairs, g)) for g in vol.near_groups(slack, margin)), planes)
-
-
-def _count(slack: np.ndarray, pairs, group: int) -> int:
-    """How many sphere pairs of ``group`` to carry: PER_PAIR, or as many as overlap (``slack`` < 0,
-    at most MAX_PER_PAIR): a hand inside the chest in the input has a dozen."""
-    overlapping = int((slack[pairs.first[group]:pairs.first[group + 1]] < 0).sum())
-    return int(np.clip(overlapping, PER_PAIR, MAX_PER_PAIR))
+    return Kept(tuple((int(g), PER_PAIR) for g in vol.near_groups(vol.slack(centres, margin), margin)), planes)
 
 
 def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:

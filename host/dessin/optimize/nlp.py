@@ -76,6 +76,15 @@ class ProgramSettings:
     # universal graph builds in 0.37 s instead of 0.22 s and solves slower on every scenario
     # (median 43 against 33 ms, worst 137 against 58 ms).
     universal_layout: bool = False
+    # With the body's volume, which pairs of bodies a program keeps apart is its structure
+    # (keep_apart): a pose near other ones needs a new program, a build of 0.2-0.6 s. A caller
+    # that cannot wait for one (the doll at its button) sets this: it prepares a program keeping
+    # apart what comes within PREPARE_M of the pose it prepares for, and solves with any program
+    # it has that keeps apart all that is near the start.
+    reuse_wider: bool = False
+
+
+PREPARE_M = 0.15
 
 
 def applicable(problem) -> bool:
@@ -197,6 +206,7 @@ class Solvers:
     built: dict = field(default_factory=dict)  # solver_key -> Built
     last: dict = field(default_factory=dict)  # solver_key -> the last solution (for warm starts)
     kept: dict = field(default_factory=dict)  # solver_key of a layout without the volume -> the Kept last solved
+    programs: dict = field(default_factory=dict)  # the same key -> every Kept built (ProgramSettings.reuse_wider)
 
 
 def solver_key(model: BodyModel, layout: Layout) -> tuple:
@@ -259,8 +269,12 @@ def _warm_solver(built: Built, max_iter: int = MAX_ITER):
 
 def prepare(solvers: Solvers, problem, space) -> None:
     """Build ``problem``'s cold and warm solvers now (see :meth:`dessin.optimize.methods.Optimizer.prepare`)."""
-    kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None]) \
-        if problem.volume is not None else Kept()
+    kept = Kept()
+    if problem.volume is not None:
+        margin = PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
+        kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None], margin)
+        solvers.programs.setdefault(solver_key(problem.model, layout_for(problem, space, solvers.settings)[0]),
+                                    []).append(kept)
     layout, _ = layout_for(problem, space, solvers.settings, kept)
     _warm_solver(solver_for(solvers, problem.model, layout))
 
@@ -458,6 +472,9 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
             last = solvers.last.get(solver_key(model, layout_for(problem, space, solvers.settings, solvers.kept[plain])[0]))
             if last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
                 kept = solvers.kept[plain]
+        elif solvers.settings.reuse_wider:
+            wider = [k for k in solvers.programs.get(plain, []) if k.covers(kept)]
+            kept = min(wider, key=lambda k: len(k.groups)) if wider else kept
     iterations = evaluations = rounds = 0
     while True:
         layout, at = layout_for(problem, space, solvers.settings, kept)
@@ -493,6 +510,8 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         kept = wider
     if volume:
         solvers.kept[plain] = kept
+        if kept not in solvers.programs.setdefault(plain, []):
+            solvers.programs[plain].append(kept)
     lam = solvers.last[key]["lam"]
     ridge = float(p[built.P.index["ridge"]][0] * lam @ lam)
     problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
