@@ -63,9 +63,12 @@ class Solver:
 
     def __init__(self, optimize):
         from dessin.optimize.methods import Optimizer  # not at import: the window's start-up
+        from dessin.optimize.nlp import ProgramSettings
 
         self.optimize = optimize
-        self.optimizer = Optimizer()
+        # a dragged limb comes near other parts of the body: any program built before that keeps
+        # them apart serves, rather than a new one built mid-drag
+        self.optimizer = Optimizer(ProgramSettings(reuse_wider=True))
 
     def suggest(self, pose: Pose, warm: Pose | None):
         result = self.optimize(self.optimizer, pose, warm)
