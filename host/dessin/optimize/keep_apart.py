@@ -33,6 +33,7 @@ NEAR_M = 0.05  # what comes this close at the start (or a solution) is kept apar
 # A warm step (the live view's, from the last solution) keeps what the last solve kept while that
 # covers what comes within this of its start: the same program, warm, not a new one to build.
 STILL_NEAR_M = 0.02
+PREPARE_M = 0.15  # what a program prepared ahead keeps apart (nlp.ProgramSettings.reuse_wider)
 PER_PAIR = 2  # sphere pairs per pair of bodies, spheres per body and plane (at first)
 MAX_PER_PAIR = 16
 ESCAPE_M = OVERLAP_TOLERANCE_M  # an overlap this small (the pairs beside a carried one at its limit) costs nothing

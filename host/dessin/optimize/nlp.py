@@ -58,9 +58,9 @@ IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL
 # mu_oracle probing: measured side by side on the lifted NLP, warm re-solves after the
 # benchmark's edit take 4 and 6 iterations on pose1 and pose4 instead of 6 and 11 (the others
 # the same); on cold starts it costs iterations (pose6 26 against 16), so only here.
-MAX_ROUNDS = 4  # solves of one suggestion with the volume (see keep_apart): the first, three more at most
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
+MAX_ROUNDS = 4  # solves of one suggestion with the volume (see keep_apart): the first, three more at most
 
 
 @dataclass(frozen=True)
@@ -79,12 +79,9 @@ class ProgramSettings:
     # With the body's volume, which pairs of bodies a program keeps apart is its structure
     # (keep_apart): a pose near other ones needs a new program, a build of 0.2-0.6 s. A caller
     # that cannot wait for one (the doll at its button) sets this: it prepares a program keeping
-    # apart what comes within PREPARE_M of the pose it prepares for, and solves with any program
-    # it has that keeps apart all that is near the start.
+    # apart what comes within keep_apart.PREPARE_M of the pose it prepares for, and solves with
+    # any program it has that keeps apart all that is near the start.
     reuse_wider: bool = False
-
-
-PREPARE_M = 0.15
 
 
 def applicable(problem) -> bool:
@@ -271,7 +268,7 @@ def prepare(solvers: Solvers, problem, space) -> None:
     """Build ``problem``'s cold and warm solvers now (see :meth:`dessin.optimize.methods.Optimizer.prepare`)."""
     kept = Kept()
     if problem.volume is not None:
-        margin = PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
+        margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
         kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None], margin)
         solvers.programs.setdefault(solver_key(problem.model, layout_for(problem, space, solvers.settings)[0]),
                                     []).append(kept)
@@ -461,26 +458,16 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
     q0 = np.clip(decision.to_nlp(x0), decision.lower, decision.upper)
     volume = problem.volume is not None
     seen = [_centres(problem, space, x0)] if volume else []  # the poses whose nearest spheres are carried
-    kept = keep_apart.near(problem, seen[0][None]) if volume else Kept()
-    if volume:
-        # A warm step from the last solution (the live view's) keeps what that solve kept while it
-        # covers what is near (keep_apart.STILL_NEAR_M): its program, warm. Any other start keeps
-        # what is near it, so its result is what a fresh caller's is.
-        plain = solver_key(model, layout_for(problem, space, solvers.settings)[0])
-        if warm and plain in solvers.kept and solvers.kept[plain].covers(
-                keep_apart.near(problem, seen[0][None], keep_apart.STILL_NEAR_M)):
-            last = solvers.last.get(solver_key(model, layout_for(problem, space, solvers.settings, solvers.kept[plain])[0]))
-            if last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
-                kept = solvers.kept[plain]
-        elif solvers.settings.reuse_wider:
-            wider = [k for k in solvers.programs.get(plain, []) if k.covers(kept)]
-            kept = min(wider, key=lambda k: len(k.groups)) if wider else kept
+    plain = solver_key(model, layout_for(problem, space, solvers.settings)[0])  # the layout without the volume
+    kept = _kept_for(solvers, problem, space, plain, seen[0], q0, warm) if volume else Kept()
     iterations = evaluations = rounds = 0
+    build_seconds = 0.0
     while True:
         layout, at = layout_for(problem, space, solvers.settings, kept)
         key = solver_key(model, layout)
-        fresh = key not in solvers.built
-        built = solver_for(solvers, model, layout)
+        if key not in solvers.built:
+            build_seconds += solver_for(solvers, model, layout).build_seconds
+        built = solvers.built[key]
         carried = keep_apart.carried_at(problem, np.stack(seen), kept) if volume else None
         p = parameters(built, at, problem, decision.base_joints, branch, turns, carried)
         ubl = np.zeros(built.nlam)
@@ -518,10 +505,28 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
     return {
         "x": decision.from_nlp(solvers.last[key]["q"]), "status": stats["return_status"],
         "success": bool(stats["success"]), "iterations": iterations, "nlp_objective": float(result["f"]) - ridge,
-        "build_seconds": built.build_seconds if fresh else 0.0, "evaluations": evaluations,
+        "build_seconds": build_seconds, "evaluations": evaluations,
         "warm_dual": bool(dual), "volume_rounds": rounds if volume else 0,
         "layout": "universal" if solvers.settings.universal_layout and len(layout.targets) == model.n_bodies else "bodies",
     }
+
+
+def _kept_for(solvers: Solvers, problem, space, plain, centres: np.ndarray, q0, warm: bool) -> Kept:
+    """What a solve from ``q0`` (its spheres at ``centres``) keeps apart at first: what is near.
+    A warm step from the last solution (the live view's) keeps what that solve kept while it
+    covers what is near (keep_apart.STILL_NEAR_M): its program, warm; a caller that reuses wider
+    programs (ProgramSettings.reuse_wider), the smallest it has that covers what is near. Any
+    other start's result is what a fresh caller's is."""
+    kept = keep_apart.near(problem, centres[None])
+    last_kept = solvers.kept.get(plain)
+    if warm and last_kept is not None and last_kept.covers(keep_apart.near(problem, centres[None], keep_apart.STILL_NEAR_M)):
+        last = solvers.last.get(solver_key(problem.model, layout_for(problem, space, solvers.settings, last_kept)[0]))
+        if last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
+            return last_kept
+    if solvers.settings.reuse_wider:
+        wider = [k for k in solvers.programs.get(plain, []) if k.covers(kept)]
+        return min(wider, key=lambda k: len(k.groups)) if wider else kept
+    return kept
 
 
 def _cold_start(built: Built, problem, space, x0, q0, cols, p, start) -> np.ndarray:
