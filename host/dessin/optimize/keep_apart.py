@@ -30,9 +30,6 @@ import numpy as np
 from dessin.optimize.objective import OVERLAP_TOLERANCE_M
 
 NEAR_M = 0.05  # what comes this close at the start (or a solution) is kept apart
-# A warm step (the live view's, from the last solution) keeps what the last solve kept while that
-# covers what comes within this of its start: the same program, warm, not a new one to build.
-STILL_NEAR_M = 0.02
 PREPARE_M = 0.15  # what a program prepared ahead keeps apart (nlp.ProgramSettings.reuse_wider)
 PER_PAIR = 2  # sphere pairs per pair of bodies, spheres per body and plane (at first)
 MAX_PER_PAIR = 16
@@ -122,11 +119,11 @@ def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:
     return Carried(np.array(pairs, dtype=int), np.array(spheres, dtype=int), np.array(plane, dtype=int))
 
 
-def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept) -> Kept | None:
+def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept, margin: float = NEAR_M) -> Kept | None:
     """What to keep apart next after a solution at the pose ``centres`` (S, 3): None when nothing
     ``carried`` leaves out overlaps there (more than ESCAPE_M beyond its limit), else ``kept``
-    with what is near there, and more sphere pairs (spheres) of each pair of bodies (body) whose
-    left-out ones overlap."""
+    with what is within ``margin`` there, and more sphere pairs (spheres) of each pair of bodies
+    (body) whose left-out ones overlap."""
     vol, sc = problem.volume, problem.constraints
     pairs, spheres = carried.masks(len(vol.pairs.a), len(vol.spheres.body), sc.n_contacts)
     missed = (vol.overlaps(centres[None])[0] > ESCAPE_M) & ~pairs
@@ -136,7 +133,7 @@ def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept) -> Kep
     more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True)),
                 tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True))
                       for bodies, row in zip(kept.planes, through)))
-    return kept | near(problem, centres[None]) | more
+    return kept | near(problem, centres[None], margin) | more
 
 
 def parameters(problem, carried: Carried) -> dict[str, np.ndarray]:

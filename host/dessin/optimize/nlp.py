@@ -488,7 +488,9 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         if not volume or rounds == MAX_ROUNDS or not stats["success"]:  # a step cut short: the next goes on
             break
         seen.append(_centres(problem, space, decision.from_nlp(solvers.last[key]["q"])))
-        wider = keep_apart.next_kept(problem, seen[-1], carried, kept)
+        # (a caller that reuses wider programs widely: its next steps come near the same parts)
+        margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
+        wider = keep_apart.next_kept(problem, seen[-1], carried, kept, margin)
         if wider is None or wider == kept and len(seen) > 2:  # nothing left out, or nothing more to carry
             break
         # Again from the start, carrying the spheres nearest to overlapping anywhere so far:
@@ -513,13 +515,13 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
 
 def _kept_for(solvers: Solvers, problem, space, plain, centres: np.ndarray, q0, warm: bool) -> Kept:
     """What a solve from ``q0`` (its spheres at ``centres``) keeps apart at first: what is near.
-    A warm step from the last solution (the live view's) keeps what that solve kept while it
-    covers what is near (keep_apart.STILL_NEAR_M): its program, warm; a caller that reuses wider
+    A warm step from the last solution (the live view's) keeps what that solve kept: its program,
+    warm (what then overlaps is carried in another round, as always); a caller that reuses wider
     programs (ProgramSettings.reuse_wider), the smallest it has that covers what is near. Any
     other start's result is what a fresh caller's is."""
     kept = keep_apart.near(problem, centres[None])
     last_kept = solvers.kept.get(plain)
-    if warm and last_kept is not None and last_kept.covers(keep_apart.near(problem, centres[None], keep_apart.STILL_NEAR_M)):
+    if warm and last_kept is not None:
         last = solvers.last.get(solver_key(problem.model, layout_for(problem, space, solvers.settings, last_kept)[0]))
         if last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0):
             return last_kept
