@@ -128,3 +128,19 @@ def test_statics_reuse_only_the_problem_of_the_pose_asked_about():
         got, fresh = optimizer.statics(pose, s.pose), pose_statics(pose, s.pose)
         assert np.array_equal(got.contact, fresh.contact) and np.allclose(got.points, fresh.points, atol=1e-12)
         assert np.allclose(got.forces, fresh.forces, rtol=1e-6, atol=1e-6)
+
+
+def test_a_caller_that_reuses_wider_programs_builds_none_for_a_nearby_pose():
+    # the doll's pattern: prepare for the pose the doll is in, then the user bends an arm and
+    # presses. The arm comes near parts the prepared pose kept no program for: a default
+    # Optimizer builds one, one that reuses wider programs solves with the prepared one.
+    pose = load_pose("pose3")
+    bent = _turned(pose, "shoulder_r", 2, 20.0)
+    builds = []
+    for program in (ProgramSettings(), ProgramSettings(reuse_wider=True)):
+        optimizer = Optimizer(program)
+        optimizer.prepare(pose)
+        out = optimizer.suggest(bent)
+        assert out.report["valid"]
+        builds.append(out.report["nlp_build_seconds"])
+    assert builds[0] > 0 and builds[1] == 0

@@ -42,6 +42,15 @@ def test_a_pose_nothing_can_hold_exits_3_naming_the_cause(tmp_path, capsys, name
     assert words in line and str(INVALID / f"{name}.json") in line
 
 
+def test_a_pose_without_contacts_is_refused_saying_nothing_holds_it():
+    # the command refuses such a file as it reads it (exit 2); through the API the suggestion
+    # is invalid with the reason (it raised an IndexError naming no contact)
+    pose = load_pose("pose3")
+    pose.contacts = []
+    report = optimize(pose).report
+    assert not report["valid"] and report["invalid_reason"].startswith("nothing holds the body up: the pose has no contacts")
+
+
 def test_lying_on_the_side_names_how_far_the_foot_would_leave_its_floor():
     pose = load_pose(str(INVALID / "lying_on_side.json"))
     report = optimize(pose).report

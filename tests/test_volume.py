@@ -83,6 +83,19 @@ def test_the_volume_keeps_crossing_feet_apart_where_the_paper_does_not(zero_over
     assert gain_paper > OVERLAP_M >= gain_volume, (gain_paper, gain_volume)
 
 
+def test_what_a_solution_brings_together_is_kept_apart_in_another_round(zero_overlaps, monkeypatch):
+    # the crossing feet are not near each other at the start: the first solve carries no pair of
+    # them, crosses them, and the next round (from the start, carrying them) keeps them apart
+    from dessin.optimize import nlp
+
+    pose = load_pose(str(VOLUME / "feet_crossing.json"))
+    rounds = optimize(pose)
+    assert rounds.report["volume_rounds"] >= 2 and glb_overlap.worst_gain(rounds, zero_overlaps)[0] <= OVERLAP_M
+    monkeypatch.setattr(nlp, "MAX_ROUNDS", 1)
+    once = optimize(pose)
+    assert once.report["volume_rounds"] == 1 and glb_overlap.worst_gain(once, zero_overlaps)[0] > OVERLAP_M
+
+
 def test_the_nlp_reports_the_objective_with_the_volume_term_for_term():
     pose = load_pose(str(VOLUME / "feet_crossing.json"))
     out = optimize(pose, objective="volume")

@@ -68,6 +68,8 @@ def why_invalid(pose: Pose, report: dict) -> str | None:
     worse = not after <= before
     if fig["feasible"] and not worse:
         return None
+    if not fig["feasible"] and not contacts:
+        return "nothing holds the body up: the pose has no contacts; add the one it stands on (a floor is [0, 0, 1])"
     if not fig["feasible"] and not any(surface(c.normal) == "floor" for c in contacts):
         kinds = sorted({surface(c.normal) for c in contacts})
         return (f"no pose of this body keeps these contacts: {_bodies(c.body for c in contacts)} push against "
