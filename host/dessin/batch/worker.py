@@ -83,7 +83,7 @@ def _suggest(task: Task, options: Options):
             raise NoValidSuggestion("no search found a valid pose near this one", where=task.label)
     else:
         found = [optimizer().suggest(pose, method=options.method, contact_model=options.contact_model,
-                                     seed=options.seed, paper_settings=settings, objective=options.objective).pose]
+                                     seed=options.seed, paper_settings=settings, objective=options.objective)]
     for out in found:
         out.report["feasibility"] = judged(out.report["physical_after"])
     require_valid(found[0].report, task.label)  # an invalid suggestion fails its row, with the reason
@@ -124,7 +124,7 @@ def solve(task: Task, options: Options) -> Outcome:
     }
     for out in found:
         out.report["batch"] = batch
-    return Outcome(task, found[0].to_dict(), None, [out.to_dict() for out in found[1:]])
+    return Outcome(task, found[0].pose.to_dict(), None, [out.pose.to_dict() for out in found[1:]])
 
 
 def _naming(task: Task, message: str) -> str:

@@ -95,7 +95,7 @@ def _alternatives(args, pose) -> int:
     if not found:
         raise NoValidSuggestion("no search found a valid pose near this one", where=args.pose)
     for rank, out in enumerate(found, 1):
-        _save(out, alternative_path(args.output, rank))
+        _save(out.pose, alternative_path(args.output, rank))
         print(summary(f"{args.pose} #{rank} (from {out.report['start']})", out.report), file=sys.stderr)
     if len(found) < args.alternatives:
         print(f"dessin: {len(found)} distinct valid suggestions of the {args.alternatives} asked for", file=sys.stderr)

@@ -79,8 +79,8 @@ def suggest(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles, 
     """``optimizer``'s suggestion for ``pose`` in the doll's own degrees of freedom.
 
     ``reference_angles``: the present servo angles (rad, bus order); the
-    result's servo angles (its ``servo_angles``) stay in their turn. Its report
-    has the optimizer's fields plus ``search_space: "doll"`` and ``servo_angles_rad``.
+    result's servo angles (its ``servo_angles``, the doll's goals) stay in their turn.
+    Its report has the optimizer's fields plus ``search_space: "doll"`` and the same angles.
     """
     start = warm_start if warm_start is not None else pose
     space = DollSearchSpace(start, smap, reference_angles)
@@ -89,12 +89,13 @@ def suggest(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles, 
 
 
 def alternatives_for(optimizer: Optimizer, pose: Pose, smap: ServoMap, reference_angles, k: int, *,
-                     seed: int = 0) -> list[Pose]:
+                     seed: int = 0, first: Suggestion | None = None, stop=None) -> list[Suggestion]:
     """Up to ``k`` distinct valid suggestions for ``pose`` in the doll's own degrees of freedom, best
-    first (:func:`dessin.optimize.alternatives.alternatives`); each report has ``servo_angles_rad``."""
+    first, each with its ``servo_angles`` (:func:`dessin.optimize.alternatives.alternatives`, its
+    ``first`` and ``stop``: the doll's suggestion, and whether the doll has been released)."""
     from dessin.optimize.alternatives import alternatives
 
-    return alternatives(pose, k, seed=seed, model=smap.doll.model, optimizer=optimizer,
+    return alternatives(pose, k, seed=seed, model=smap.doll.model, optimizer=optimizer, first=first, stop=stop,
                         search_space=DollSearchSpace(pose, smap, reference_angles))
 
 

@@ -45,7 +45,7 @@ from dessin.doll.motion import MoveResult, NotArrived, hold_still
 from dessin.doll.path import Plan, move_clear
 from dessin.doll.plausible import pose_problem, refuse, suggestion_problem
 from dessin.model.pose import Pose
-from dessin.optimize.methods import Optimizer
+from dessin.optimize.methods import Optimizer, Suggestion
 from dessin.optimize.suggestion import headline
 from dessin.stopping import uninterrupted
 
@@ -62,11 +62,15 @@ class CycleReport:
     press_to_first_motion_s: float | None = None
     captured: Pose | None = None
     captured_angles: np.ndarray | None = None  # the servo angles (rad, bus order) at the capture
-    suggested: Pose | None = None
+    suggestion: Suggestion | None = None  # the optimizer's, its servo angles the doll's goals
     move: MoveResult | None = None
     route: Plan | None = None  # the path's check against the body's volume (doll/path.py)
     scene: str = ""
     refused: str | None = None  # why the suggestion was not valid: the doll held the captured pose
+
+    @property
+    def suggested(self) -> Pose | None:
+        return self.suggestion.pose if self.suggestion is not None else None
 
     def lines(self) -> list[str]:
         out = [f"scene: {self.scene}"]
@@ -218,7 +222,7 @@ class Session:
         if (problem := suggestion_problem(suggestion.report)) is not None:
             raise refuse(problem)  # no body pose: torque off, not held (an invalid suggestion of a body pose is)
         suggested.name = "suggested for the doll"
-        report.suggested = suggested
+        report.suggestion = suggestion
         report.stages_s["optimize"] = time.perf_counter() - t
         if not suggested.report["valid"]:
             # no move and no "suggested" record (a record is written only for a step that happened):
@@ -244,10 +248,13 @@ class Session:
         """Hold the suggestion until a single press; each double press moves to the next alternative.
         Returns the search for them (the caller releases the doll, then waits for it to end: the
         optimizer is one thread's at a time)."""
-        finding = None
+        finding, released = None, threading.Event()
         if self.method == "fast" and self.link.doll.button_id is not None:
+            # the doll's suggestion is alternative 1 (not solved again); released: the search
+            # ends after the solve under way, so the next press need not wait for the rest
             finding = InBackground(lambda: alternatives_for(self.optimizer, report.captured, self.link.map,
-                                                            report.captured_angles, ALTERNATIVES, seed=self.seed))
+                                                            report.captured_angles, ALTERNATIVES, seed=self.seed,
+                                                            first=report.suggestion, stop=released.is_set))
         self.log("holding the suggested pose; press again to release"
                  + (", twice quickly for the next alternative" if finding else ""))
         shown = 0
@@ -258,18 +265,20 @@ class Session:
                 continue
             shown = (shown + 1) % len(found)
             self.take_alternative(found[shown], len(found))
+        released.set()
         return finding
 
-    def take_alternative(self, alternative: Pose, count: int) -> None:
+    def take_alternative(self, alternative: Suggestion, count: int) -> None:
         """Move to ``alternative`` by the safe motion; recorded once the doll stands in it."""
+        pose = alternative.pose
         rank, objective = alternative.report["alternative"], alternative.report["objective_after"]
         self.link.led(LED_BUSY)
-        result, _ = move_clear(self.link, np.asarray(alternative.report["servo_angles_rad"]))
+        result, _ = move_clear(self.link, alternative.servo_angles)
         if not result.ok:
             raise NotArrived("did not arrive (blocked?): " + "; ".join(result.not_arrived))
-        alternative.name = "suggested for the doll"
-        self.history.append("suggested", alternative, alternative=rank)
-        self.last_suggested = alternative
+        pose.name = "suggested for the doll"
+        self.history.append("suggested", pose, alternative=rank)
+        self.last_suggested = pose
         self.link.led(LED_DONE)
         worst = max(result.joint_error_deg.values(), default=0.0)
         self.log(f"alternative {rank} of {count}, objective {objective:.1f} (worst arrival error {worst:.2f} deg): "

@@ -2,16 +2,21 @@
 
 The objective can have minima close in value but far apart in pose (pose2: the box lifted
 above the head, objective 1399.6, or the arms hanging, 1401.3, with less than half the effort).
-One search from the input finds only the nearest. Here the fast method starts from the input,
-from structured starts (joint groups put back to the zero pose, ``data/alternatives.toml``) and
-from random perturbations of the input; the valid suggestions (:mod:`dessin.optimize.feasibility`)
-are ranked by objective and kept when they differ from every better one by at least
-``distinct_deg`` at some joint.
+One search from the input finds only the nearest: the first suggestion, alternative 1. Further
+searches start from it with one joint group put back to the zero pose (``data/alternatives.toml``,
+in order of promise). A start that costs more than the input itself is not searched: every
+such start measured on the seven scenarios spent its iterations restoring the contacts it broke
+and fell back into the first minimum. The searches stop once ``k`` distinct valid suggestions
+(:mod:`dessin.optimize.feasibility`) are found, or once they have cost ``budget`` times the first
+suggestion's objective evaluations (a count, not a clock: the same input finds the same
+alternatives on any machine). Two suggestions are distinct when some joint differs by at least
+``distinct_deg``.
 """
 
 from __future__ import annotations
 
 import functools
+import time
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -21,6 +26,7 @@ import numpy as np
 from dessin.model.body import BodyModel, default_model
 from dessin.model.pose import Pose
 from dessin.model.sides import stem
+from dessin.optimize.methods import Optimizer, Suggestion, make_problem
 
 
 @functools.cache
@@ -28,22 +34,28 @@ def settings() -> dict:
     return tomllib.loads(resources.files("dessin").joinpath("data/alternatives.toml").read_text(encoding="utf-8"))
 
 
-def starts(pose: Pose, model: BodyModel, seed: int) -> list[tuple[str, Pose]]:
-    """``(name, start)`` of every search: the input, the structured starts, the perturbed ones."""
-    s = settings()
-    out = [("input", pose)]
-    for spec in s["start"]:
+def starts(first: Pose, model: BodyModel) -> list[tuple[str, Pose]]:
+    """``(name, start)`` of every further search, in order of promise: ``first`` with each
+    ``[[start]]`` group's joints at the zero pose's angle."""
+    out = []
+    for spec in settings()["start"]:
         zero = [j for j, name in enumerate(model.joint_names) if stem(name) in spec["zero"] or name in spec["zero"]]
-        joints = pose.joints.copy()
+        joints = first.joints.copy()
         joints[zero] = 0.0
-        out.append((spec["name"], pose.with_angles(joints=joints)))
-    rng = np.random.default_rng(seed)
-    free = ~model.locked
-    lo, hi = model.joint_range[..., 0], model.joint_range[..., 1]
-    for k in range(int(s["perturbed"])):
-        moved = pose.joints + rng.normal(scale=np.deg2rad(s["sigma_deg"]), size=pose.joints.shape) * free
-        out.append((f"perturbed {k + 1}", pose.with_angles(joints=np.clip(moved, lo, hi))))
+        out.append((spec["name"], first.with_angles(joints=joints)))
     return out
+
+
+def promising(pose: Pose, candidates: list[tuple[str, Pose]], model: BodyModel, contact_model: str,
+              objective: str | None) -> list[tuple[str, Pose]]:
+    """The ``candidates`` whose objective (under ``pose``'s contacts, all in one evaluation) is no
+    higher than ``pose``'s own."""
+    if not candidates:
+        return []
+    problem = make_problem(pose, model, contact_model, objective=objective)
+    ev = problem.evaluate(np.stack([c.root_position for _, c in candidates]), np.stack([c.joints for _, c in candidates]))
+    before = float(problem.initial.total[0])
+    return [c for c, total in zip(candidates, np.asarray(ev.total)) if total <= before]
 
 
 def alternative_path(path, rank: int) -> Path:
@@ -57,36 +69,35 @@ def distinct(a: Pose, b: Pose) -> bool:
     return bool(np.rad2deg(np.abs(a.joints - b.joints)).max() >= settings()["distinct_deg"])
 
 
-def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None = None, optimizer=None,
-                 **suggest_args) -> list[Pose]:
+def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None = None,
+                 optimizer: Optimizer | None = None, first: Suggestion | None = None, stop=None,
+                 contact_model: str = "friction", objective: str | None = None, **suggest_args) -> list[Suggestion]:
     """Up to ``k`` distinct valid suggestions for ``pose``, best objective first (fewer when the
-    searches find fewer), from ``optimizer`` (a :class:`~dessin.optimize.methods.Optimizer`;
-    default a new one: every search shares its solver); each report gains ``alternative`` (its
-    rank, 1 = best), ``start`` (the search it came from) and ``alternatives_seconds`` (all the
-    searches)."""
-    from dessin.optimize.methods import Optimizer
-
+    searches find fewer), from ``optimizer`` (default a new one: every search shares its solver).
+    ``first``: the fast method's suggestion for ``pose`` when the caller has it (made with the
+    same arguments), else it is made here. ``stop``: called before each further search; True
+    ends the search with what it has found (the doll released meanwhile). Each report gains
+    ``alternative`` (its rank, 1 = best), ``start`` (the search it came from) and
+    ``alternatives_seconds`` (all the searches, the first's included)."""
     model = model or default_model()
     optimizer = optimizer or Optimizer()
-    found, seconds = [], 0.0
-    for name, start in starts(pose, model, seed):
-        if name != "input" and suggest_args.get("objective") != "paper":
-            # The paper's program first, then the volume's from its minimum: the two share every
-            # minimum where the body does not collide, and the volume's own path from a far start
-            # misses some (measured: pose2's one arm raised, 2161, found only this way).
-            first = optimizer.suggest(pose, "fast", seed=seed, model=model, warm_start=start,
-                                      **{**suggest_args, "objective": "paper"})
-            start, seconds = first.iterate, seconds + first.report["seconds"]
-        out = optimizer.suggest(pose, "fast", seed=seed, model=model, warm_start=None if name == "input" else start,
-                                **suggest_args).pose
-        seconds += out.report["seconds"]
-        if out.report["valid"]:
+    args = dict(seed=seed, model=model, contact_model=contact_model, objective=objective, **suggest_args)
+    t0 = time.perf_counter() - (first.report["seconds"] if first is not None else 0.0)
+    if first is None:
+        first = optimizer.suggest(pose, "fast", **args)
+    first.report["start"] = "input"
+    found = [first] if first.report["valid"] else []
+    spent, budget = 0, settings()["budget"] * max(first.report["evaluations"], 1)
+    for name, start in promising(pose, starts(first.pose, model), model, contact_model, objective):
+        if len(found) >= k or spent >= budget or (stop is not None and stop()):
+            break
+        out = optimizer.suggest(pose, "fast", warm_start=start, **args)
+        spent += out.report["evaluations"]
+        if out.report["valid"] and all(distinct(out.pose, other.pose) for other in found):
             out.report["start"] = name
             found.append(out)
-    kept: list[Pose] = []
-    for out in sorted(found, key=lambda o: o.report["objective_after"]):
-        if len(kept) < k and all(distinct(out, other) for other in kept):
-            kept.append(out)
+    kept = sorted(found[:k], key=lambda s: s.report["objective_after"])
+    seconds = time.perf_counter() - t0
     for rank, out in enumerate(kept, 1):
         out.report.update(alternative=rank, alternatives_seconds=seconds)
     return kept

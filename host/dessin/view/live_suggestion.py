@@ -77,7 +77,7 @@ class Solver:
     def alternatives(self, pose: Pose, k: int):
         from dessin.optimize.alternatives import alternatives
 
-        return [(alt, _safe_statics(self.optimizer.statics, pose, alt))
+        return [(alt.pose, _safe_statics(self.optimizer.statics, pose, alt.pose))
                 for alt in alternatives(pose, k, optimizer=self.optimizer)]
 
     def close(self) -> None:
