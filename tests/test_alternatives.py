@@ -56,3 +56,42 @@ def test_batch_writes_the_alternatives_beside_each_output(tmp_path):
     reports = [json.loads((tmp_path / "out" / n).read_text())["report"] for n in ("pose2.json", "pose2-2.json", "pose2-3.json")]
     assert [r["alternative"] for r in reports] == [1, 2, 3] and all(r["feasibility"]["feasible"] for r in reports)
     assert _arms_hang(load_pose(str(tmp_path / "out" / "pose2-2.json")))
+
+
+def test_the_first_suggestion_is_alternative_1_and_the_search_stops_at_k():
+    from dessin.optimize.alternatives import alternatives
+    from dessin.optimize.methods import Optimizer
+
+    optimizer = Optimizer()
+    pose = load_pose("pose2")
+    first = optimizer.suggest(pose)
+    found = alternatives(pose, 2, optimizer=optimizer, first=first)
+    assert found[0] is first  # not solved again: the caller's own suggestion
+    assert _arms_hang(found[1].pose) and found[1].servo_angles is None  # the model's own angles, typed
+    # two found: nothing searched after the arms-hanging start
+    assert found[1].report["alternatives_searched"] == ["input", "arms hanging"]
+    assert alternatives(pose, 3, optimizer=optimizer, first=first, stop=lambda: True) == [first]
+
+
+def test_a_start_that_costs_more_than_the_input_is_not_searched():
+    # pose1's starts all lift a foot or a hand off its contact (objective 4e4-5e6 against the
+    # input's 179): each search from them fell back into the first minimum, 35-40 iterations each
+    from dessin.optimize.alternatives import alternatives
+
+    found = alternatives(load_pose("pose1"), 3)
+    assert len(found) == 1 and found[0].report["alternatives_searched"] == ["input"]
+
+
+def test_the_searches_cost_at_most_five_first_suggestions():
+    # --alternatives 3 is to take at most five times a single suggestion: counted in objective
+    # evaluations (the clock's figures: dessin bench-alternatives)
+    from dessin.model.pose import scenario_names
+    from dessin.optimize.alternatives import alternatives
+    from dessin.optimize.methods import Optimizer
+
+    optimizer = Optimizer()
+    for name in scenario_names():
+        pose = load_pose(name)
+        first = optimizer.suggest(pose)
+        found = alternatives(pose, 3, optimizer=optimizer, first=first)
+        assert found[0].report["alternatives_evaluations"] <= 5 * first.report["evaluations"], name

@@ -77,8 +77,9 @@ def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None =
     ``first``: the fast method's suggestion for ``pose`` when the caller has it (made with the
     same arguments), else it is made here. ``stop``: called before each further search; True
     ends the search with what it has found (the doll released meanwhile). Each report gains
-    ``alternative`` (its rank, 1 = best), ``start`` (the search it came from) and
-    ``alternatives_seconds`` (all the searches, the first's included)."""
+    ``alternative`` (its rank, 1 = best), ``start`` (the search it came from), and of all the
+    searches, the first's included: ``alternatives_seconds``, ``alternatives_searched`` (their
+    starts' names, in order) and ``alternatives_evaluations`` (their objective evaluations)."""
     model = model or default_model()
     optimizer = optimizer or Optimizer()
     args = dict(seed=seed, model=model, contact_model=contact_model, objective=objective, **suggest_args)
@@ -87,17 +88,20 @@ def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None =
         first = optimizer.suggest(pose, "fast", **args)
     first.report["start"] = "input"
     found = [first] if first.report["valid"] else []
-    spent, budget = 0, settings()["budget"] * max(first.report["evaluations"], 1)
+    searched, spent = ["input"], 0
+    budget = settings()["budget"] * max(first.report["evaluations"], 1)
     for name, start in promising(pose, starts(first.pose, model), model, contact_model, objective):
         if len(found) >= k or spent >= budget or (stop is not None and stop()):
             break
         out = optimizer.suggest(pose, "fast", warm_start=start, **args)
+        searched.append(name)
         spent += out.report["evaluations"]
         if out.report["valid"] and all(distinct(out.pose, other.pose) for other in found):
             out.report["start"] = name
             found.append(out)
-    kept = sorted(found[:k], key=lambda s: s.report["objective_after"])
-    seconds = time.perf_counter() - t0
+    kept = sorted(found, key=lambda s: s.report["objective_after"])
+    record = {"alternatives_seconds": time.perf_counter() - t0, "alternatives_searched": searched,
+              "alternatives_evaluations": first.report["evaluations"] + spent}
     for rank, out in enumerate(kept, 1):
-        out.report.update(alternative=rank, alternatives_seconds=seconds)
+        out.report.update(alternative=rank, **record)
     return kept
