@@ -70,6 +70,7 @@ def _cpu_seconds() -> float:
         ["import", "bvh", "{bvh}", "-o", "{missing}/pose.json"],
         ["import", "bvh", "{bvh}", "--every", "1", "-o", "{missing}/single.json"],
         ["bench-startup", "--json", "{missing}/startup.json"],
+        ["bench-alternatives", "--json", "{missing}/alternatives.json"],
         ["render", "--gallery", "{missing}/pictures"],
     ],
 )

@@ -43,6 +43,7 @@ COMMANDS = {
     "blender_addon": ("blender-addon",),
     "benchmarks.doll": ("bench-doll",),
     "benchmarks.startup": ("bench-startup",),
+    "benchmarks.alternatives": ("bench-alternatives",),
 }
 _MODULE_OF = {command: module for module, commands in COMMANDS.items() for command in commands}
 
