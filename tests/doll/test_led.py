@@ -61,7 +61,7 @@ def test_led_is_busy_during_optimization(tmp_path, monkeypatch):
         watcher = threading.Thread(target=watch, daemon=True)
         watcher.start()
         try:
-            session.run(once=True)
+            session.run(cycles=1)
         finally:
             stop.set()
             watcher.join()

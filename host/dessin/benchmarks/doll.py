@@ -6,7 +6,11 @@
    reading in which a servo has left its start. Between them: the board's
    debounce, the host seeing the new Press Count, the read, the optimizer,
    and the safe-motion set-up (Goal = Present, torque on, profile, goals).
-   Target: median 0.25 s or less over the six scenarios.
+   Then "again": as a user goes on, the hand presses once to release the
+   suggestion (the loop waits out the double-press window, while the
+   alternatives are searched in the background), bends the doll back into
+   the scenario the moment it goes limp and presses; the same clock, from
+   that press. Target: median 0.25 s or less over the scenarios, both.
 2. Pose read-back rate: `dessin sim` as its own process, the host reading
    every servo and the board in one Sync Read and converting to ZXY, as
    many times as it can for ``--seconds``. Target: 50 Hz or more.
@@ -31,6 +35,8 @@ from dessin.model.pose import load_pose, scenario_names
 
 PRESS_TO_MOTION_TARGET_S = 0.25  # issue 9: the NLP leaves the wait to the motion set-up
 READ_BACK_TARGET_HZ = 50.0
+HAND_S = 0.2  # the hand presses this long after the prompt, or after it has posed the doll
+HAND_POLL_S = 0.005
 
 
 def register(sub) -> None:
@@ -51,28 +57,42 @@ def press_to_motion(name: str, history_path, usb_latency_ms: float = 0.0) -> dic
 
     doll = load_doll()
     with SimDoll(doll, usb_latency_ms=usb_latency_ms) as sim:
-        sim.pose(load_pose(name).joints)
+        joints = load_pose(name).joints
+        sim.pose(joints)
         bus = open_doll_bus(sim.port, doll)
         link = DollLink(bus, doll)
-        pressed: list[float] = []
+        pressed: list[float] = []  # the presses that start a suggestion
+
+        def press(delay_s=HAND_S, starts=True):
+            time.sleep(delay_s)
+            if starts:
+                pressed.append(time.perf_counter())
+            sim.bus.press_button()
+
+        def release_and_pose_again():
+            press(starts=False)
+            while sim.pose(joints)["held"]:  # the hand feels the doll go limp (torque off) and poses it
+                time.sleep(HAND_POLL_S)
+            press()
 
         def log(message):
-            if "press" in message:
-                def press():
-                    time.sleep(0.2)
-                    pressed.append(time.perf_counter())
-                    sim.bus.press_button()
+            if message.startswith("pose the doll") and not pressed:
                 threading.Thread(target=press, daemon=True).start()
+            elif message.startswith("holding the suggested pose"):
+                again = len(pressed) == 1
+                threading.Thread(target=release_and_pose_again if again else lambda: press(starts=False),
+                                 daemon=True).start()
 
         session = Session(link, History(history_path), doll_scene.resolve(name), log=log)
         try:
-            report = session.run(once=True)[0]
+            report, again = session.run(cycles=2)
         finally:
             bus.close()
-    first = report.move.t_first_motion
+    first, then = report.move.t_first_motion, again.move.t_first_motion
     return {
         "scenario": name,
         "press_to_first_motion_s": (first - pressed[0]) if first is not None else None,
+        "again_press_to_first_motion_s": (then - pressed[1]) if then is not None else None,
         "host_press_to_first_motion_s": report.press_to_first_motion_s,
         "stages_s": report.stages_s,
         "torque_reduction_pct": report.suggested.report.get("torque_reduction_pct"),
@@ -110,6 +130,11 @@ def read_back(seconds: float, usb_latency_ms: float = 0.0) -> dict:
     return {"reads": n, "seconds": elapsed, "hz": n / elapsed, "devices": len(doll.servos) + 1}
 
 
+def _median(times) -> float:
+    times = [t for t in times if t is not None]
+    return statistics.median(times) if times else float("nan")
+
+
 def run(args) -> int:
     import tempfile
     from pathlib import Path
@@ -122,22 +147,24 @@ def run(args) -> int:
             print(f"  {name} ...", file=sys.stderr, flush=True)
             rows.append(press_to_motion(name, Path(tmp) / "history.jsonl", args.usb_latency_ms))
     rb = read_back(args.seconds, args.usb_latency_ms)
-    times = [r["press_to_first_motion_s"] for r in rows if r["press_to_first_motion_s"] is not None]
-    median = statistics.median(times) if times else float("nan")
-    print(f"{'scenario':<10} {'press->motion':>13} {'read':>8} {'optimize':>9} {'move':>8} {'reduction':>9} {'arrival':>8} {'hold':>7}")
+    median, again = (_median([r[k] for r in rows]) for k in ("press_to_first_motion_s", "again_press_to_first_motion_s"))
+    print(f"{'scenario':<10} {'press->motion':>13} {'again':>8} {'read':>8} {'optimize':>9} {'move':>8} {'reduction':>9} {'arrival':>8} {'hold':>7}")
     for r in rows:
         s = r["stages_s"]
-        print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {s['read'] * 1000:5.0f} ms "
+        print(f"{r['scenario']:<10} {r['press_to_first_motion_s'] * 1000:10.0f} ms {r['again_press_to_first_motion_s'] * 1000:5.0f} ms "
+              f"{s['read'] * 1000:5.0f} ms "
               f"{s['optimize'] * 1000:6.0f} ms {s['move'] * 1000:5.0f} ms {r['torque_reduction_pct']:9.1f} {r['worst_arrival_error_deg']:6.2f} deg "
               f"{r['worst_hold_current_ma']:4.0f} mA")
-    ok1 = median <= PRESS_TO_MOTION_TARGET_S
+    ok1 = max(median, again) <= PRESS_TO_MOTION_TARGET_S
     ok2 = rb["hz"] >= READ_BACK_TARGET_HZ
     print(f"hold: the worst servo's Present Current holding the suggestion (Goal Current cap {rows[0]['goal_current_cap_ma']:.0f} mA)")
-    print(f"median press -> first motion: {median * 1000:.0f} ms (target <= {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
+    print(f"median press -> first motion: {median * 1000:.0f} ms, again after a release {again * 1000:.0f} ms "
+          f"(target <= {PRESS_TO_MOTION_TARGET_S * 1000:.0f} ms: {'met' if ok1 else 'NOT met'})")
     print(f"pose read-back over the pty ({rb['devices']} devices, two processes, USB latency {args.usb_latency_ms:g} ms): "
           f"{rb['hz']:.0f} Hz "
           f"(target >= {READ_BACK_TARGET_HZ:.0f} Hz: {'met' if ok2 else 'NOT met'})")
     result = {"usb_latency_ms": args.usb_latency_ms, "scenarios": rows, "median_press_to_first_motion_s": median,
+              "median_again_press_to_first_motion_s": again,
               "press_to_first_motion_target_s": PRESS_TO_MOTION_TARGET_S, "read_back": rb,
               "read_back_target_hz": READ_BACK_TARGET_HZ}
     atomic.write_json(args.json, result)

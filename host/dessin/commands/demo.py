@@ -104,7 +104,7 @@ def run(args) -> int:
         link = DollLink(bus, doll)
         session = Session(link, history, scene, method=args.method, seed=args.seed, log=hand.log)
         try:
-            reports = session.run(once=True)
+            reports = session.run(cycles=1)
         except DollFault as e:
             print(f"dessin: error: {e}; torque is off", file=sys.stderr)
             return EXIT_FAULT

@@ -124,7 +124,7 @@ def run(args) -> int:
         session = Session(link, history, scene, method=args.method, seed=args.seed,
                           confirm_eeprom=confirm_eeprom(args.yes))
         try:
-            session.run(once=args.once, on_report=_print_report)
+            session.run(cycles=1 if args.once else None, on_report=_print_report)
         except DollFault as e:
             return fault_exit(e)
         return 0

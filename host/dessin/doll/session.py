@@ -10,7 +10,7 @@ One cycle of :meth:`Session.cycle`:
     would pass a limb through the body: doll/path.py) -> verify -> record
     "suggested" (only a pose the doll reached) -> LED done.
 Then the doll holds the suggestion until the next press, which releases
-torque so the user can pose again; ``once`` ends there. A double press (a
+torque so the user can pose again; ``cycles`` ends there. A double press (a
 second press within DOUBLE_PRESS_S) instead moves it, by the same safe motion,
 to the next of up to ALTERNATIVES distinct valid suggestions of the captured
 pose (:mod:`dessin.optimize.alternatives`, found in the background from the
@@ -284,8 +284,9 @@ class Session:
         self.log(f"alternative {rank} of {count}, objective {objective:.1f} (worst arrival error {worst:.2f} deg): "
                  "holding it; press again to release, twice quickly for the next")
 
-    def run(self, *, once: bool = False, on_report=None) -> list[CycleReport]:
-        """The loop; returns the cycle reports (raises on faults, torque off first)."""
+    def run(self, *, cycles: int | None = None, on_report=None) -> list[CycleReport]:
+        """The loop, ``cycles`` times (None: until stopped); returns the cycle reports (raises on
+        faults, torque off first)."""
         link = self.link
         reports = []
         try:
@@ -315,7 +316,7 @@ class Session:
                 link.led(LED_IDLE)
                 if finding is not None:
                     finding.join()
-                if once:
+                if len(reports) == cycles:
                     return reports
         except BaseException:  # a fault, Ctrl-C or a bug: never leave torque on
             with uninterrupted():  # a second Ctrl-C only hurries it (dessin.stopping)
