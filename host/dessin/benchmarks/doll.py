@@ -95,6 +95,7 @@ def press_to_motion(name: str, history_path, usb_latency_ms: float = 0.0) -> dic
         "again_press_to_first_motion_s": (then - pressed[1]) if then is not None else None,
         "host_press_to_first_motion_s": report.press_to_first_motion_s,
         "stages_s": report.stages_s,
+        "again_stages_s": again.stages_s,
         "torque_reduction_pct": report.suggested.report.get("torque_reduction_pct"),
         "worst_arrival_error_deg": max(report.move.joint_error_deg.values()),
         "worst_hold_current_ma": max(report.move.hold_current_ma.values(), default=0),
