@@ -26,7 +26,7 @@ import numpy as np
 from dessin.model.body import BodyModel, default_model
 from dessin.model.pose import Pose
 from dessin.model.sides import stem
-from dessin.optimize.methods import Optimizer, Suggestion, make_problem
+from dessin.optimize.methods import Optimizer, Suggestion
 
 
 @functools.cache
@@ -46,16 +46,13 @@ def starts(first: Pose, model: BodyModel) -> list[tuple[str, Pose]]:
     return out
 
 
-def promising(pose: Pose, candidates: list[tuple[str, Pose]], model: BodyModel, contact_model: str,
-              objective: str | None) -> list[tuple[str, Pose]]:
-    """The ``candidates`` whose objective (under ``pose``'s contacts, all in one evaluation) is no
-    higher than ``pose``'s own."""
+def promising(optimizer: Optimizer, pose: Pose, candidates: list[tuple[str, Pose]], **judge) -> list[tuple[str, Pose]]:
+    """The ``candidates`` whose objective (:meth:`Optimizer.objectives`, ``judge`` its settings)
+    is no higher than ``pose``'s own."""
     if not candidates:
         return []
-    problem = make_problem(pose, model, contact_model, objective=objective)
-    ev = problem.evaluate(np.stack([c.root_position for _, c in candidates]), np.stack([c.joints for _, c in candidates]))
-    before = float(problem.initial.total[0])
-    return [c for c, total in zip(candidates, np.asarray(ev.total)) if total <= before]
+    before, totals = optimizer.objectives(pose, [c for _, c in candidates], **judge)
+    return [c for c, total in zip(candidates, totals) if total <= before]
 
 
 def alternative_path(path, rank: int) -> Path:
@@ -90,7 +87,8 @@ def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None =
     found = [first] if first.report["valid"] else []
     searched, spent = ["input"], 0
     budget = settings()["budget"] * max(first.report["evaluations"], 1)
-    for name, start in promising(pose, starts(first.pose, model), model, contact_model, objective):
+    judge = dict(contact_model=contact_model, model=model, objective=objective)
+    for name, start in promising(optimizer, pose, starts(first.pose, model), **judge):
         if len(found) >= k or spent >= budget or (stop is not None and stop()):
             break
         out = optimizer.suggest(pose, "fast", warm_start=start, **args)

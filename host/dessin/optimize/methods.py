@@ -367,11 +367,30 @@ class Optimizer:
         force solve)."""
         from dessin.optimize.objective import pose_statics
 
+        return pose_statics(pose, shown, contact_model=contact_model, model=model,
+                            problem=self._problem_of(pose, contact_model, model))
+
+    def objectives(self, pose: Pose, candidates: list[Pose], *, contact_model: str = "friction",
+                   model: BodyModel | None = None, objective: str | None = None) -> tuple[float, np.ndarray]:
+        """The objective of ``pose`` and of each of ``candidates`` under ``pose``'s contacts (one
+        evaluation), from the last suggestion's problem when it was made of this very pose with
+        these settings (the alternatives' starts are judged right after the first suggestion)."""
+        from dessin.optimize.objective import DEFAULT_OBJECTIVE
+
+        model = model or default_model()
+        p = self._problem_of(pose, contact_model, model)
+        if p is None or p.objective != (objective or DEFAULT_OBJECTIVE):
+            p = make_problem(pose, model, contact_model, objective=objective)
+        ev = p.evaluate(np.stack([c.root_position for c in candidates]), np.stack([c.joints for c in candidates]))
+        return float(p.initial.total[0]), np.asarray(ev.total, dtype=float)
+
+    def _problem_of(self, pose: Pose, contact_model: str, model: BodyModel | None):
+        """The last suggestion's problem if it was made of this very pose (unchanged) with these settings, else None."""
         p = self._problem
         same = (p is not None and p.pose is pose and p.model is (model or default_model())
                 and p.contact_model == contact_model and np.array_equal(p.theta0, pose.joints)
                 and np.array_equal(p.pose.root_position, pose.root_position))
-        return pose_statics(pose, shown, contact_model=contact_model, model=model, problem=p if same else None)
+        return p if same else None
 
     def _blas_controller(self):
         """threadpoolctl's view of the loaded BLAS libraries, made again only when casadi (and its
