@@ -18,6 +18,7 @@ from dessin.doll.history import History
 from dessin.doll.session import CycleReport
 from dessin.model.body import default_model
 from dessin.model.pose import RangeWarning, load_pose, pose_from_dict
+from dessin.optimize.methods import Suggestion
 from dessin.optimize.suggestion import headline
 
 
@@ -43,7 +44,8 @@ def test_the_torque_reduction_reads_the_same_everywhere(tmp_path, capsys):
     assert f"{report['objective_before']:.4g} -> {report['objective_after']:.4g}" in said_by_optimize
     assert "-" + f"{report['torque_reduction_pct']:.1f}" not in said_by_optimize  # not "cost -89.7 %"
 
-    loop = CycleReport(captured=load_pose("pose3"), suggested=suggested, scene="pose3").lines()
+    held = Suggestion(suggested, suggested.report, None, suggested)  # as the loop holds it
+    loop = CycleReport(captured=load_pose("pose3"), suggestion=held, scene="pose3").lines()
     assert headline(report) in loop
 
     history = History(tmp_path / "history.jsonl")
