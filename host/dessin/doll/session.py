@@ -258,14 +258,16 @@ class Session:
         self.log("holding the suggested pose; press again to release"
                  + (", twice quickly for the next alternative" if finding else ""))
         shown = 0
-        while self.wait_presses() >= 2 and finding is not None:
-            found = finding.result()
-            if len(found) < 2:
-                self.log("no other valid suggestion of this pose; press again to release")
-                continue
-            shown = (shown + 1) % len(found)
-            self.take_alternative(found[shown], len(found))
-        released.set()
+        try:
+            while self.wait_presses() >= 2 and finding is not None:
+                found = finding.result()
+                if len(found) < 2:
+                    self.log("no other valid suggestion of this pose; press again to release")
+                    continue
+                shown = (shown + 1) % len(found)
+                self.take_alternative(found[shown], len(found))
+        finally:  # released, or a fault or Ctrl-C
+            released.set()
         return finding
 
     def take_alternative(self, alternative: Suggestion, count: int) -> None:
