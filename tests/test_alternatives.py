@@ -73,9 +73,10 @@ def test_the_first_suggestion_is_alternative_1_and_the_search_stops_at_k():
     assert alternatives(pose, 3, optimizer=optimizer, first=first, stop=lambda: True) == [first]
 
 
-def test_a_start_that_costs_more_than_the_input_is_not_searched():
-    # pose1's starts all lift a foot or a hand off its contact (objective 4e4-5e6 against the
-    # input's 179): each search from them fell back into the first minimum, 35-40 iterations each
+def test_a_start_that_costs_more_than_five_first_suggestions_is_not_searched():
+    # pose1's starts all lift a foot or a hand off its contact (objective 385-40000 times the
+    # first suggestion's): each search from them fell back into the first minimum, 34-91
+    # evaluations each against the first's 12
     from dessin.optimize.alternatives import alternatives
 
     found = alternatives(load_pose("pose1"), 3)

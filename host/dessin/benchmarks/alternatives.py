@@ -8,7 +8,9 @@ the whole ``--alternatives 3`` search (its first suggestion included), alternate
 medians is what issue 20 holds to at most 5 (median and worst over the scenarios are
 printed); the suggestions found, their objectives and the starts searched say what the
 search found for that time. Wall and CPU seconds are both recorded: on a shared machine the
-CPU ratio is the steadier.
+CPU ratio is the steadier. The first run of each comes before them, builds included (with the
+body's volume a start near other spheres needs a program of its own): what a one-shot
+``dessin optimize`` pays, shown beside the medians, not in them.
 """
 
 from __future__ import annotations
@@ -49,7 +51,10 @@ def measure(name: str, pose, objective: str, repeats: int) -> dict:
     from dessin.optimize.methods import Optimizer
 
     optimizer = Optimizer()
-    optimizer.suggest(pose, objective=objective)  # the layout's solvers built: a solve, not a build, is timed
+    # the first of each, its programs' builds included (what a one-shot process pays); then
+    # only solves are timed
+    _, first_single_s, _ = _timed(lambda: optimizer.suggest(pose, objective=objective))
+    _, first_alternatives_s, _ = _timed(lambda: alternatives(pose, K, optimizer=optimizer, objective=objective))
     wall = {"single": [], "alternatives": []}
     cpu = {"single": [], "alternatives": []}
     for _ in range(repeats):
@@ -66,6 +71,7 @@ def measure(name: str, pose, objective: str, repeats: int) -> dict:
         "ratio": med["wall"]["alternatives"] / med["wall"]["single"],
         "single_cpu_s": med["cpu"]["single"], "alternatives_cpu_s": med["cpu"]["alternatives"],
         "cpu_ratio": med["cpu"]["alternatives"] / med["cpu"]["single"],
+        "first_single_s": first_single_s, "first_alternatives_s": first_alternatives_s,
         "found": [{"start": s.report["start"], "objective_after": s.report["objective_after"]} for s in found],
         "searched": found[0].report["alternatives_searched"] if found else [],
     }
@@ -81,11 +87,12 @@ def summarize(rows: list[dict]) -> dict:
 
 
 def table(rows: list[dict], summaries: dict) -> str:
-    lines = [f"{'scenario':<8} {'objective':<9} {'single':>8} {'alt. 3':>8} {'ratio':>6} {'cpu':>5}  found (objective, start)"]
+    lines = [f"{'scenario':<8} {'objective':<9} {'single':>8} {'alt. 3':>8} {'ratio':>6} {'cpu':>5} "
+             f"{'1st single':>10} {'1st alt.':>9}  found (objective, start)"]
     for r in rows:
         found = ", ".join(f"{f['objective_after']:.1f} {f['start']}" for f in r["found"])
         lines.append(f"{r['scenario']:<8} {r['objective']:<9} {r['single_s'] * 1000:5.0f} ms {r['alternatives_s'] * 1000:5.0f} ms "
-                     f"{r['ratio']:6.1f} {r['cpu_ratio']:5.1f}  {found}")
+                     f"{r['ratio']:6.1f} {r['cpu_ratio']:5.1f} {r['first_single_s']:8.2f} s {r['first_alternatives_s']:7.2f} s  {found}")
     for objective, s in summaries.items():
         lines.append(f"--objective {objective}: --alternatives {K} / single, median {s['ratio']['median']:.1f}x, "
                      f"worst {s['ratio']['worst']:.1f}x (CPU: median {s['cpu_ratio']['median']:.1f}x, worst "

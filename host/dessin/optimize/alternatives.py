@@ -4,9 +4,10 @@ The objective can have minima close in value but far apart in pose (pose2: the b
 above the head, objective 1399.6, or the arms hanging, 1401.3, with less than half the effort).
 One search from the input finds only the nearest: the first suggestion, alternative 1. Further
 searches start from it with one joint group put back to the zero pose (``data/alternatives.toml``,
-in order of promise). A start that costs more than the input itself is not searched: every
-such start measured on the seven scenarios spent its iterations restoring the contacts it broke
-and fell back into the first minimum. The searches stop once ``k`` distinct valid suggestions
+in order of promise). A start whose objective is more than ``start_within`` times the first
+suggestion's is not searched: such a start has lifted a contact off its plane or put a limb in
+the body, and every such search measured on the seven scenarios spent its iterations undoing
+that and fell back into the first minimum. The searches stop once ``k`` distinct valid suggestions
 (:mod:`dessin.optimize.feasibility`) are found, or once they have cost ``budget`` times the first
 suggestion's objective evaluations (a count, not a clock: the same input finds the same
 alternatives on any machine). Two suggestions are distinct when some joint differs by at least
@@ -46,13 +47,15 @@ def starts(first: Pose, model: BodyModel) -> list[tuple[str, Pose]]:
     return out
 
 
-def promising(optimizer: Optimizer, pose: Pose, candidates: list[tuple[str, Pose]], **judge) -> list[tuple[str, Pose]]:
-    """The ``candidates`` whose objective (:meth:`Optimizer.objectives`, ``judge`` its settings)
-    is no higher than ``pose``'s own."""
+def promising(optimizer: Optimizer, first: Suggestion, pose: Pose, candidates: list[tuple[str, Pose]],
+              **judge) -> list[tuple[str, Pose]]:
+    """The ``candidates`` whose objective for ``pose`` (:meth:`Optimizer.objectives`, ``judge``
+    its settings) is at most ``start_within`` times ``first``'s."""
     if not candidates:
         return []
-    before, totals = optimizer.objectives(pose, [c for _, c in candidates], **judge)
-    return [c for c, total in zip(candidates, totals) if total <= before]
+    _, totals = optimizer.objectives(pose, [c for _, c in candidates], **judge)
+    limit = settings()["start_within"] * first.report["objective_after"]
+    return [c for c, total in zip(candidates, totals) if total <= limit]
 
 
 def alternative_path(path, rank: int) -> Path:
@@ -88,7 +91,7 @@ def alternatives(pose: Pose, k: int, *, seed: int = 0, model: BodyModel | None =
     searched, spent = ["input"], 0
     budget = settings()["budget"] * max(first.report["evaluations"], 1)
     judge = dict(contact_model=contact_model, model=model, objective=objective)
-    for name, start in promising(optimizer, pose, starts(first.pose, model), **judge):
+    for name, start in promising(optimizer, first, pose, starts(first.pose, model), **judge):
         if len(found) >= k or spent >= budget or (stop is not None and stop()):
             break
         out = optimizer.suggest(pose, "fast", warm_start=start, **args)
