@@ -96,3 +96,12 @@ def test_the_searches_cost_at_most_five_first_suggestions():
         first = optimizer.suggest(pose)
         found = alternatives(pose, 3, optimizer=optimizer, first=first)
         assert found[0].report["alternatives_evaluations"] <= 5 * first.report["evaluations"], name
+
+
+def test_the_search_stops_at_its_budget():
+    # pose5 with the paper's objective: three starts within 5 times the first suggestion (the
+    # arms, each arm hanging), but after two the searches have cost 1.5 first suggestions
+    from dessin.optimize.alternatives import alternatives
+
+    found = alternatives(load_pose("pose5"), 3, objective="paper")
+    assert found[0].report["alternatives_searched"] == ["input", "arms hanging", "left arm hanging"]
