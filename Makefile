@@ -9,6 +9,11 @@ STAMP := $(VENV)/.installed
 BLENDER_VENV ?= .venv-blender
 BLENDER_STAMP := $(BLENDER_VENV)/.installed
 TEST_STAMP := $(VENV)/.installed-test
+# The suite on TEST_WORKERS processes (pytest-xdist): most tests wait on processes, the pty and
+# timers, so 4 share 2 cores. --dist load hands out one test at a time (a worker keeps 2 queued),
+# the long ones first (tests/conftest.py), so they start together and the run ends together.
+TEST_WORKERS ?= 4
+PYTEST_PARALLEL := -n $(TEST_WORKERS) --dist load --maxschedchunk 1
 
 .PHONY: demo test setup setup-test system system-test clean
 
@@ -16,8 +21,8 @@ demo: setup
 	$(VENV)/bin/dessin demo
 
 test: setup-test
-	$(MAKE) -C firmware all test
-	$(VENV)/bin/python -m pytest
+	$(MAKE) -j2 -C firmware all test
+	$(VENV)/bin/python -m pytest $(PYTEST_PARALLEL)
 
 # What the demo runs on: the runtime packages only. The tests add theirs (.[test], Blender, Xvfb, AVR, clang).
 setup: system $(STAMP)

@@ -89,6 +89,7 @@ def temp():
     shutil.rmtree(folder, ignore_errors=True)
 
 
+@pytest.mark.slow
 def test_a_local_ray_stays_here_and_sigterm_ends_it_in_one_line(inputs, tmp_path, temp):
     proc = subprocess.Popen([*DESSIN, "batch", *inputs, "-o", str(tmp_path / "out"), "--workers", "1", "--ray"],
                             env={**os.environ, "TMPDIR": str(temp)}, stderr=subprocess.PIPE, text=True)

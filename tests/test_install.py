@@ -89,6 +89,7 @@ def test_every_data_file_is_installed(installed):
         assert (site / package_path).is_file(), package_path
 
 
+@pytest.mark.slow
 def test_sim_run_and_demo_from_an_empty_folder(installed):
     sim = _popen(installed, "sim")
     try:

@@ -126,6 +126,7 @@ def test_cli_bad_input(tmp_path, capsys):
     assert not (tmp_path / "x.json").exists()
 
 
+@pytest.mark.slow
 def test_bench_quick_writes_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--scenarios", "pose3", "--seeds", "0", "1", "--json", str(out)]) == 0

@@ -73,6 +73,7 @@ def test_distances_worked_out_only_near_are_the_brute_force_ones():
     assert np.all(slack[~near] >= 0.05)  # worked out, or +inf: never a false "near"
 
 
+@pytest.mark.slow
 def test_the_volume_keeps_crossing_feet_apart_where_the_paper_does_not(zero_overlaps):
     pose = load_pose(str(VOLUME / "feet_crossing.json"))
     paper = optimize(pose, objective="paper")
@@ -96,6 +97,7 @@ def test_what_a_solution_brings_together_is_kept_apart_in_another_round(zero_ove
     assert once.report["volume_rounds"] == 1 and glb_overlap.worst_gain(once, zero_overlaps)[0] > OVERLAP_M
 
 
+@pytest.mark.slow
 def test_the_nlp_reports_the_objective_with_the_volume_term_for_term():
     pose = load_pose(str(VOLUME / "feet_crossing.json"))
     out = optimize(pose, objective="volume")

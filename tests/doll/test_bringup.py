@@ -35,6 +35,7 @@ def _eeprom(port, baud, ids, name):
         return bus.read_values(address, size, ids)[0]
 
 
+@pytest.mark.slow
 def test_setup_brings_a_factory_doll_up_and_doctor_agrees(tmp_path):
     s = Sim(tmp_path, "--factory")
     try:
@@ -259,6 +260,7 @@ def test_setup_gives_a_servo_on_a_duplicate_id_its_own(tmp_path, sim):
     assert sorted(d["id"] for d in sim.send("state")["servos"]) == sorted([s.id for s in DOLL.servos] + [DOLL.button_id])
 
 
+@pytest.mark.slow
 def test_setup_survives_lost_replies(tmp_path):
     """30 % of replies lost: an ID or baud-rate write whose status reply is lost has taken all the
     same, and the device is looked for where it should now be (not written again where it was)."""

@@ -99,6 +99,7 @@ def _invariant(sim, path) -> str:
     return "behind"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("step, state", [("file written", "behind"), ("eeprom written", "new")])
 def test_a_kill_at_each_step_leaves_file_and_servos_agreeing_or_named(tmp_path, doll_sim, step, state):
     path = tmp_path / "doll.toml"

@@ -156,6 +156,7 @@ def test_reads_are_never_stale(tmp_path):
     ([("delay", 0.06, 0.3, 5)], 200),
     ([("delay", 0.06, 0.3, 6), ("drop", 0.05), ("corrupt", 0.01, 6, "both")], 60),
 ], ids=["late", "late+lost+corrupt"])
+@pytest.mark.slow
 def test_reads_are_never_stale_under_late_replies(faults, reads):
     """30 % of replies come 60 ms late, after their request timed out (with lost and corrupted
     bytes too): the pose changed before each read, every one returns the pose of its own time

@@ -38,6 +38,7 @@ def _start_run(tmp_path, sim, *extra):
     return p, out, err
 
 
+@pytest.mark.slow
 def test_corrupted_bytes_the_loop_still_completes(tmp_path, sim):
     sim.send("pose pose3")
     assert sim.send("fault corrupt 0.05 7")["event"] == "fault"

@@ -8,6 +8,8 @@ import re
 import subprocess
 from pathlib import Path
 
+import pytest
+
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 
 
@@ -17,6 +19,7 @@ def _make(build: Path, *targets: str, **variables) -> subprocess.CompletedProces
                           capture_output=True, text=True, timeout=1800)
 
 
+@pytest.mark.slow
 def test_libfuzzer_runs_a_million_inputs_through_the_parser(tmp_path):
     run = _make(tmp_path, "libfuzzer", LIBFUZZER_RUNS=1_000_000)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]

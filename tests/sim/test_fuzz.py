@@ -9,6 +9,8 @@ from __future__ import annotations
 import random
 from collections import Counter
 
+import pytest
+
 from dxlsim import Bus
 from dxlsim import packet as P
 from dxlsim.bus import make_button_board
@@ -43,6 +45,7 @@ def _params(rng: random.Random) -> bytes:
     return bytes(params)
 
 
+@pytest.mark.slow
 def test_a_million_malformed_packets_are_answered_or_ignored_never_raised():
     rng = random.Random(18)
     sent, answered, flagged = Counter(), Counter(), Counter()
