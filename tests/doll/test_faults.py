@@ -14,6 +14,7 @@ import time
 
 import pytest
 
+from dessin.doll.bus import DollFault
 from dessin.doll.description import load_doll
 from dessin.model.pose import Pose
 
@@ -87,6 +88,16 @@ def test_fault_mid_run_turns_torque_off_and_exits_3(tmp_path, sim, fault, words)
     assert board["led_mode"] == 4  # error
     hist = read_history(tmp_path)
     assert [h["kind"] for h in hist][:1] == ["captured"] and len(hist) <= 2
+
+
+def test_an_overload_that_latched_before_the_move_is_named_by_the_torque_on(rig):
+    """A servo whose overload latched while the optimizer ran refuses Torque Enable (the shutdown
+    holds until a reboot): the move's torque-on names the overload, not only the write that did
+    not take (on a loaded machine the test above injected its fault there)."""
+    sim, link = rig
+    sim.servo(9).shutdown(0x20)
+    with pytest.raises(DollFault, match=r"^overload on servo 9 \(shoulder_l, Z\)$"):
+        link.torque(True)
 
 
 def test_blocked_joint_is_named_and_released(tmp_path, sim):

@@ -95,6 +95,9 @@ class DollLink:
             self.bus.sync_write_verified(address, size, group, signed=signed)
         except LostDevices as e:
             raise self.lost(e) from None
+        except DollFault:
+            self.raise_hardware_errors(list(group))  # a latched error refuses Torque Enable: name the cause
+            raise
 
     def currents(self) -> dict[int, int]:
         """{id: Present Current (mA, signed)} of the servos that measure current (XL330)."""
