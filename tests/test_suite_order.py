@@ -17,8 +17,8 @@ def test_the_slow_tests_are_collected_first_and_the_rest_keep_their_order(tmp_pa
     (tmp_path / "test_a.py").write_text(PLAIN)
     (tmp_path / "test_b.py").write_text(SLOW)
     (tmp_path / "pytest.ini").write_text("[pytest]\nmarkers = slow: long\n")  # the folder is its own root
-    run = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider", str(tmp_path)],
-                         capture_output=True, text=True, cwd=tmp_path)
+    run = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+                          str(tmp_path)], capture_output=True, text=True, cwd=tmp_path)
     assert run.returncode == 0, run.stdout + run.stderr
     ids = [line for line in run.stdout.splitlines() if "::" in line]
     assert ids == ["test_b.py::test_long", "test_a.py::test_one", "test_a.py::test_two", "test_b.py::test_quick"]
