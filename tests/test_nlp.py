@@ -172,6 +172,7 @@ def test_ctrl_c_during_a_solve_reaches_the_caller(capfd):
     pose = load_pose("pose3")
     optimizer = Optimizer()
     optimizer.suggest(pose)  # the solver built: the loop below is solves
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # Python's own Ctrl-C (conftest restores the handler)
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     end = time.monotonic() + HANG_GUARD_S  # the signal comes at 0.5 s; this only ends a hang
