@@ -18,6 +18,7 @@ as much as it does there, no more.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,15 +66,21 @@ class Pairs:
     first: np.ndarray
 
 
-def _inscribed(seg, t: float, off: float, length: float, narrow: float, broad: float) -> float:
+def _inscribed(seg, length: float, narrow: float, broad: float):
     """The radius of the largest sphere inside the segment's ovoid centred at fraction ``t`` of
-    its axis, ``off`` from the axis along the broad direction: the least distance from there to
-    the surface's rings, each an ellipse (semi-axes the ring's radius times broad and narrow)."""
+    its axis, ``off`` from the axis along the broad direction, as a function of (t, off): the
+    least distance from there to the surface's rings, each an ellipse (semi-axes the ring's
+    radius times broad and narrow). The rings are worked out once per segment."""
     tt = np.linspace(0.0, 1.0, 201)[:, None]
     phi = np.linspace(0.0, 2.0 * np.pi, 91)[None, :]
     ring = ovoid_radius(tt, seg.radius, seg.roundness, seg.taper)
-    across = np.hypot(ring * broad * np.cos(phi) - off, ring * narrow * np.sin(phi))
-    return float(np.sqrt((length * (tt - t)) ** 2 + across**2).min())
+    across_u, across_v2 = ring * broad * np.cos(phi), (ring * narrow * np.sin(phi)) ** 2
+
+    @functools.cache
+    def radius(t: float, off: float) -> float:
+        return float(np.sqrt(((length * (tt - t)) ** 2 + across_v2) + (across_u - off) ** 2).min())
+
+    return radius
 
 
 def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
@@ -90,12 +97,13 @@ def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
     span = ROW_OFFSET * (broad - narrow**2 / broad)
     rows = int(np.ceil(span / (SPACING * narrow))) if broad > ROWS_AT * narrow else 0
     n = int(np.clip(np.ceil(length * (1.0 - 2.0 * END_T) / (SPACING * seg.radius * narrow)) + 1, 2, MAX_ALONG))
+    inscribed = _inscribed(seg, length, narrow, broad)
     centres, radii = [], []
     for t in np.linspace(END_T, 1.0 - END_T, n):
         ring = float(ovoid_radius(t, seg.radius, seg.roundness, seg.taper))
         for off in np.linspace(-span * ring, span * ring, 2 * rows + 1) if rows else (0.0,):
             centres.append(seg.start + t * axis + off * broad_dir)
-            radii.append(_inscribed(seg, t, abs(off), length, narrow, broad) - FACET * ring * broad)
+            radii.append(inscribed(float(t), abs(float(off))) - FACET * ring * broad)  # +-off alike
     return centres, radii
 
 
