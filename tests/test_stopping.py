@@ -54,5 +54,7 @@ def test_a_second_signal_inside_a_shutdown_section_hurries_it(installed):
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), signal.SIGINT)
     with stopping.uninterrupted():
-        os.kill(os.getpid(), signal.SIGINT)
+        # at the main thread, which the section blocks: os.kill's process-wide signal may go to
+        # another thread of the process (pytest-xdist's), whose handler then runs a moment later
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         assert stopping.hurried()  # at once, not only after the section
