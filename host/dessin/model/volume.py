@@ -178,13 +178,18 @@ class BodyVolume:
         first = self.pairs.first
         return np.concatenate([np.arange(first[g], first[g + 1]) for g in groups] or [np.zeros(0, dtype=int)])
 
-    def overlaps(self, centres: np.ndarray) -> np.ndarray:
-        """How far each pair comes inside its least distance, (B, M) m (0 where apart)."""
+    def overlapping(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`overlaps` of the pairs that may overlap only: their indices (K,) and overlaps (B, K)."""
         p = self.pairs
         idx = self._members(np.flatnonzero(self._lower_bounds(centres).min(axis=0) < 0.0))
-        out = np.zeros((centres.shape[0], len(p.a)))
         d = np.linalg.norm(centres[:, p.a[idx]] - centres[:, p.b[idx]], axis=2)
-        out[:, idx] = np.maximum(0.0, p.gap[idx] - d)
+        return idx, np.maximum(0.0, p.gap[idx] - d)
+
+    def overlaps(self, centres: np.ndarray) -> np.ndarray:
+        """How far each pair comes inside its least distance, (B, M) m (0 where apart)."""
+        idx, values = self.overlapping(centres)
+        out = np.zeros((centres.shape[0], len(self.pairs.a)))
+        out[:, idx] = values
         return out
 
     def plane_clearance(self, centres: np.ndarray, normal: np.ndarray, offset: np.ndarray) -> np.ndarray:

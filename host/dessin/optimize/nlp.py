@@ -270,8 +270,7 @@ def prepare(solvers: Solvers, problem, space) -> None:
     if problem.volume is not None:
         margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
         kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None], margin)
-        solvers.programs.setdefault(solver_key(problem.model, layout_for(problem, space, solvers.settings)[0]),
-                                    []).append(kept)
+        _remember(solvers, solver_key(problem.model, layout_for(problem, space, solvers.settings)[0]), kept)
     layout, _ = layout_for(problem, space, solvers.settings, kept)
     _warm_solver(solver_for(solvers, problem.model, layout))
 
@@ -335,7 +334,6 @@ def parameters(built: Built, at: Slots, problem, base_joints: np.ndarray, branch
         masses[i] += sc.load_mass[li]
     put("load_mass", masses)
     if lay.volume:
-        put("w_volume", w["w_volume"])
         put("plane_normal", sc.contact_normal)
         put("plane_offset", sc.contact_offset)
         for name, value in keep_apart.parameters(problem, carried).items():
@@ -499,8 +497,7 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         kept = wider
     if volume:
         solvers.kept[plain] = kept
-        if kept not in solvers.programs.setdefault(plain, []):
-            solvers.programs[plain].append(kept)
+        _remember(solvers, plain, kept)
     lam = solvers.last[key]["lam"]
     ridge = float(p[built.P.index["ridge"]][0] * lam @ lam)
     problem.hint_support(lam[cols])  # the caller's evaluation of the result starts from these edges
@@ -511,6 +508,14 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         "warm_dual": bool(dual), "volume_rounds": rounds if volume else 0,
         "layout": "universal" if solvers.settings.universal_layout and len(layout.targets) == model.n_bodies else "bodies",
     }
+
+
+def _remember(solvers: Solvers, plain, kept: Kept) -> None:
+    """Note that ``solvers`` has a program keeping apart ``kept`` for the layout ``plain`` (once:
+    the doll prepares before every press)."""
+    known = solvers.programs.setdefault(plain, [])
+    if kept not in known:
+        known.append(kept)
 
 
 def _kept_for(solvers: Solvers, problem, space, plain, centres: np.ndarray, q0, warm: bool) -> Kept:

@@ -347,7 +347,8 @@ class Problem:
         centres = self.volume.spheres.world(frames)
         through = np.maximum(0.0, self.plane_required - OVERLAP_TOLERANCE_M - self.volume.plane_clearance(
             centres, self.constraints.contact_normal, self.constraints.contact_offset))
-        overlap = np.maximum(0.0, self.volume.overlaps(centres) - OVERLAP_TOLERANCE_M)
+        # the pairs that may overlap only: every evaluation (the paper's CMA-ES: whole batches)
+        overlap = np.maximum(0.0, self.volume.overlapping(centres)[1] - OVERLAP_TOLERANCE_M)
         return self.weights["w_volume"] * (np.sum((overlap / s) ** 3, axis=1) + np.sum((through / s) ** 3, axis=(1, 2)))
 
     def _displacements(self, frames: Frames):

@@ -110,7 +110,6 @@ def parameter_layout(model: BodyModel, layout: Layout) -> Params:
     p.take("target_weight", 3 * len(layout.targets))  # a_j per held axis; 0: not held
     p.take("load_mass", len(layout.loads))
     if layout.volume:
-        p.take("w_volume", 1)
         p.take("plane_normal", 3 * len(layout.planes))
         p.take("plane_offset", len(layout.planes))
         carried = sum(n for _, _, n in layout.pair_bodies)
@@ -327,7 +326,7 @@ def volume_constraints(ca, model: BodyModel, layout: Layout, rot, org, par, P):
     pair's centres at least their least distance apart, each sphere on the free side of the other
     bodies' contact planes (as far as the parameters say). Constraints, not a penalty in the
     objective: a penalty steep enough to keep 1 cm took IPOPT hundreds of iterations where feet
-    cross (314 against 15 without it)."""
+    cross (314 against 25 as constraints)."""
     inv_s = par[P.index["inv_scale"]]
     pa, pb, gap = par[P.index["pair_a"]], par[P.index["pair_b"]], par[P.index["pair_gap"]]
 
