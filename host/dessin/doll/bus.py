@@ -54,6 +54,7 @@ MAX_ROUND_STRETCH = 4  # the first two retried rounds wait this many times the S
 MARKER_TRIES = 5  # marker round trips before settling falls back to a timed drain
 MARKER_WAIT_S = 3.0  # at most this long behind a stream of older replies for one marker
 MARKER_QUIET_S = 0.15  # a line quiet this long after a marker went out has lost it: send another
+READ_WAIT_S = 0.001  # a read of the port waits this long for its bytes (see Bus.set_baud)
 
 
 class DollFault(Exception):
@@ -246,6 +247,10 @@ class Bus:
     def set_baud(self, baud_rate: int) -> None:
         if not self.port.setBaudRate(baud_rate):
             raise UserError(f"{self.port_name}: cannot set {baud_rate} baud")
+        # The SDK opens the port non-blocking and polls it until a reply or its timeout: a scan
+        # of absent IDs spun a core. A read that waits up to READ_WAIT_S for its bytes returns as
+        # soon as they are there (no latency added) and sleeps in the kernel while none come.
+        self.port.ser.timeout = READ_WAIT_S
         self.baud_rate = baud_rate
         self._marker_id = None  # who answers at one rate says nothing about another
         self._in_doubt = True
