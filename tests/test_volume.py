@@ -97,6 +97,21 @@ def test_what_a_solution_brings_together_is_kept_apart_in_another_round(zero_ove
     assert once.report["volume_rounds"] == 1 and glb_overlap.worst_gain(once, zero_overlaps)[0] > OVERLAP_M
 
 
+def test_a_round_whose_left_out_overlap_is_shallow_goes_on_from_its_solution(monkeypatch):
+    # pose6's first solve puts the head 2 mm past the plane of the chair's front (which it did not
+    # carry): the next round carries it, from the solution, to the same pose in fewer iterations
+    from dessin.optimize import keep_apart
+
+    pose = load_pose("pose6")
+    resumed = optimize(pose)
+    monkeypatch.setattr(keep_apart, "RESUME_M", 0.0)
+    restarted = optimize(pose)
+    assert resumed.report["volume_rounds"] == restarted.report["volume_rounds"] == 2
+    assert resumed.report["valid"] and restarted.report["valid"]
+    assert resumed.report["iterations"] < 0.8 * restarted.report["iterations"]
+    assert resumed.report["objective_after"] == pytest.approx(restarted.report["objective_after"], rel=1e-6)
+
+
 @pytest.mark.slow
 def test_the_nlp_reports_the_objective_with_the_volume_term_for_term():
     pose = load_pose(str(VOLUME / "feet_crossing.json"))

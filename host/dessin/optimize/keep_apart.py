@@ -14,11 +14,12 @@ carries only what can matter near its start:
   enough), of each kept body the PER_PAIR spheres nearest to the plane (the same).
 
 Nearest "at any of the poses seen": the start, then each solution. A
-solution where something left out overlaps is solved again from the start
+solution where something left out overlaps is solved again
 (:func:`dessin.optimize.nlp.solve`) with what :func:`next_kept` says: what is
 near there too, and twice the sphere pairs (up to MAX_PER_PAIR) of a pair of
 bodies whose left-out pairs overlapped (a forearm sliding along a thigh
-passes the two pairs that were nearest at the start).
+passes the two pairs that were nearest at the start); from that solution when
+what it left out is at most RESUME_M inside, else from the start.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ NEAR_M = 0.05  # what comes this close at the start (or a solution) is kept apar
 PREPARE_M = 0.15  # what a program prepared ahead keeps apart (nlp.ProgramSettings.reuse_wider)
 PER_PAIR = 2  # sphere pairs per pair of bodies, spheres per body and plane (at first)
 MAX_PER_PAIR = 16
+RESUME_M = 0.01  # a round whose left-out overlaps are this shallow goes on from its solution (nlp.solve)
 ESCAPE_M = OVERLAP_TOLERANCE_M  # an overlap this small (the pairs beside a carried one at its limit) costs nothing
 
 Counts = tuple[tuple[int, int], ...]  # (item, how many of its sphere pairs or spheres), by ascending item
@@ -119,21 +121,24 @@ def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:
     return Carried(np.array(pairs, dtype=int), np.array(spheres, dtype=int), np.array(plane, dtype=int))
 
 
-def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept, margin: float = NEAR_M) -> Kept | None:
-    """What to keep apart next after a solution at the pose ``centres`` (S, 3): None when nothing
-    ``carried`` leaves out overlaps there (more than ESCAPE_M beyond its limit), else ``kept``
-    with what is within ``margin`` there, and more sphere pairs (spheres) of each pair of bodies
-    (body) whose left-out ones overlap."""
+def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept,
+              margin: float = NEAR_M) -> tuple[Kept | None, float]:
+    """What to keep apart next after a solution at the pose ``centres`` (S, 3), and how deep (m)
+    the deepest of what ``carried`` leaves out is there: None when nothing left out overlaps
+    (more than ESCAPE_M beyond its limit), else ``kept`` with what is within ``margin`` there,
+    and more sphere pairs (spheres) of each pair of bodies (body) whose left-out ones overlap."""
     vol, sc = problem.volume, problem.constraints
     pairs, spheres = carried.masks(len(vol.pairs.a), len(vol.spheres.body), sc.n_contacts)
-    missed = (vol.overlaps(centres[None])[0] > ESCAPE_M) & ~pairs
-    through = (_plane_slack(problem, centres[None]) < -ESCAPE_M) & ~spheres
+    overlap = np.where(pairs, 0.0, vol.overlaps(centres[None])[0])
+    through_by = np.where(spheres, 0.0, -_plane_slack(problem, centres[None]))
+    missed, through = overlap > ESCAPE_M, through_by > ESCAPE_M
+    depth = max(float(overlap.max(initial=0.0)), float(through_by.max(initial=0.0)))
     if not missed.any() and not through.any():
-        return None
+        return None, depth
     more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True)),
                 tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True))
                       for bodies, row in zip(kept.planes, through)))
-    return kept | near(problem, centres[None], margin) | more
+    return kept | near(problem, centres[None], margin) | more, depth
 
 
 def parameters(problem, carried: Carried) -> dict[str, np.ndarray]:

@@ -32,8 +32,10 @@ Outcomes: IPOPT's return status goes into the report; whatever the status,
 
 from __future__ import annotations
 
+import ctypes
 import time
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -219,10 +221,22 @@ def solver_for(solvers: Solvers, model: BodyModel, layout: Layout) -> Built:
     return solvers.built[key]
 
 
+def _one_blas_thread() -> None:
+    """CasADi's own OpenBLAS (MUMPS's; threadpoolctl does not know its name) on one thread. The
+    KKT systems are small: measured, its worker thread spun a second core through every pose1
+    solve (59 ms CPU on each of two threads for a 58 ms solve), and one thread solves as fast."""
+    import casadi as ca
+
+    lib = Path(ca.__file__).parent / "libcasadi-tp-openblas.so.0"
+    if lib.exists():  # a casadi built against another BLAS has none of its own
+        ctypes.CDLL(str(lib)).openblas_set_num_threads(1)
+
+
 def _build(model: BodyModel, layout: Layout, lifted: bool) -> Built:
     import casadi as ca
 
     t0 = time.perf_counter()
+    _one_blas_thread()
     z, par, terms, residual, apart, P, lift = build_expressions(model, layout, lifted)
     r = ca.SX.sym("r", 6)
     y = lift.stacked(lift.symbols)
@@ -460,6 +474,7 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
     kept = _kept_for(solvers, problem, space, plain, seen[0], q0, warm) if volume else Kept()
     iterations = evaluations = rounds = 0
     build_seconds = 0.0
+    resume = None  # a round that goes on from the last round's solution: its point and multipliers
     while True:
         layout, at = layout_for(problem, space, solvers.settings, kept)
         key = solver_key(model, layout)
@@ -475,9 +490,11 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
                 "lbx": np.concatenate([decision.lower, np.zeros(built.nlam), np.full(6 + built.ny, -np.inf)]),
                 "ubx": np.concatenate([decision.upper, ubl, np.full(6 + built.ny, np.inf)])}
         last = solvers.last.get(key)
-        dual = warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
+        dual = rounds == 0 and warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
         if dual:  # the start is the last solution: its forces and multipliers too
             result, solver = _run(built, key, solvers, args, last, warm_max_iter)
+        elif resume is not None:  # the last round's solution, its multipliers where they carry over
+            result, solver = _run(built, key, solvers, args, _resumed(resume, built))
         else:  # the forces of the force problem at the start
             args["x0"] = _cold_start(built, problem, space, x0, q0, cols, p, start)
             result, solver = _run(built, key, solvers, args)
@@ -488,12 +505,14 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         seen.append(_centres(problem, space, decision.from_nlp(solvers.last[key]["q"])))
         # (a caller that reuses wider programs widely: its next steps come near the same parts)
         margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
-        wider = keep_apart.next_kept(problem, seen[-1], carried, kept, margin)
+        wider, depth = keep_apart.next_kept(problem, seen[-1], carried, kept, margin)
         if wider is None or wider == kept and len(seen) > 2:  # nothing left out, or nothing more to carry
             break
-        # Again from the start, carrying the spheres nearest to overlapping anywhere so far:
-        # from the solution a newly carried pair starts deep inside (measured: IPOPT then takes
-        # hundreds of iterations where feet cross), from the start the solver meets it on its way.
+        # Again, carrying the spheres nearest to overlapping anywhere so far: from the solution
+        # where what it left out is only just inside (a head an inch past a plane: a few
+        # iterations), else from the start: from the solution a newly carried pair deep inside
+        # took IPOPT hundreds of iterations where feet cross; from the start it meets it on its way.
+        resume = solvers.last[key] if depth <= keep_apart.RESUME_M else None
         kept = wider
     if volume:
         solvers.kept[plain] = kept
@@ -534,6 +553,13 @@ def _kept_for(solvers: Solvers, problem, space, plain, centres: np.ndarray, q0, 
         wider = [k for k in solvers.programs.get(plain, []) if k.covers(kept)]
         return min(wider, key=lambda k: len(k.groups)) if wider else kept
     return kept
+
+
+def _resumed(last: dict, built: Built) -> dict:
+    """``last`` (a round's solution) as the start of the next round, whose program carries other
+    volume constraints after the same equalities: their multipliers start at zero."""
+    equalities = 6 + built.ny
+    return {**last, "lam_g": np.concatenate([last["lam_g"][:equalities], np.zeros(built.napart)])}
 
 
 def _cold_start(built: Built, problem, space, x0, q0, cols, p, start) -> np.ndarray:
