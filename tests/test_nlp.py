@@ -128,6 +128,27 @@ def test_a_warm_start_from_the_last_solution_reuses_its_multipliers(suggestions)
     assert warm.report["objective_after"] <= cold.report["objective_after"] * (1 + 1e-4)
 
 
+def test_the_warm_solver_on_the_cold_ones_derivatives_steps_as_one_that_makes_its_own(monkeypatch):
+    # given the cold solver's derivative functions, the warm solver is made in a tenth of the time;
+    # given another program's, or the wrong ones, its iterates would differ
+    from dessin.benchmarks.optimizer import edited
+
+    pose = load_pose("pose4")
+
+    def warm_step():
+        optimizer = Optimizer()
+        first = optimizer.suggest(pose).pose
+        return optimizer.suggest(edited(pose), warm_start=first)
+
+    shared = warm_step()
+    monkeypatch.setattr(nlp, "DERIVATIVES", {})
+    own = warm_step()
+    assert shared.report["warm_dual"] and own.report["warm_dual"] and shared.report["iterations"] > 3
+    assert shared.report["iterations"] == own.report["iterations"]
+    assert np.array_equal(shared.pose.joints, own.pose.joints)
+    assert np.array_equal(shared.pose.root_position, own.pose.root_position)
+
+
 def test_the_paper_contact_model_takes_the_sampled_path():
     settings = FastSettings(local_maxiter=3, paper_model_restart=PaperSettings(maxiter=2))
     out = optimize(load_pose("pose5"), contact_model="paper", fast_settings=settings)

@@ -62,6 +62,8 @@ IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL
 # the same); on cold starts it costs iterations (pose6 26 against 16), so only here.
 WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
+# CasADi's IPOPT options for the derivative functions, and the names it gives those it generates
+DERIVATIVES = {"hess_lag": "nlp_hess_l", "jac_g": "nlp_jac_g", "grad_f": "nlp_grad_f"}
 MAX_ROUNDS = 4  # solves of one suggestion with the volume (see keep_apart): the first, three more at most
 
 
@@ -269,11 +271,15 @@ def lifted_start(built: Built, zq: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 def _warm_solver(built: Built, max_iter: int = MAX_ITER):
     """The solver with IPOPT's warm-start options and an iteration limit (options are fixed
-    when a solver is made, so each limit is one more build; only the live loops need them)."""
+    when a solver is made, so each limit is one more solver; only the live loops need them).
+    It takes the cold solver's derivatives: generating them again was 0.38 s of a new
+    program's first warm step (pose1), given they are 0.02 s, and the iterates bit for bit the same."""
     import casadi as ca
 
     if max_iter not in built.warm:
-        opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS, "max_iter": int(max_iter)}}
+        derivatives = {option: built.cold.get_function(name) for option, name in DERIVATIVES.items()}
+        opts = {"print_time": False, "ipopt": {**IPOPT_OPTIONS, **WARM_OPTIONS, "max_iter": int(max_iter)},
+                **derivatives}
         built.warm[max_iter] = ca.nlpsol("dessin_warm", "ipopt", built.nlp, opts)
     return built.warm[max_iter]
 
