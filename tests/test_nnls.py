@@ -89,3 +89,27 @@ def test_a_single_problem_takes_its_own_path_to_the_same_optimum():
         ref = scipy_nnls(np.vstack([t_rows[i], np.sqrt(RIDGE) * np.eye(n)]), np.concatenate([t[i], np.zeros(n)]))[0]
         np.testing.assert_allclose(plain[0], ref, atol=1e-8)
     assert ((batch > 0).sum(axis=1) < n).all()  # the bounds are active: a real test
+
+
+def test_one_problem_without_a_guess_begins_from_every_variable(monkeypatch):
+    """A single problem with most variables positive at its optimum (a contact's pyramid edges):
+    beginning from all of them reaches the optimum of beginning from none in fewer passive solves."""
+    from dessin.physics import nnls as module
+
+    rng = np.random.default_rng(4)
+    n = 30
+    t_rows, _, a, _, h, _ = _heavy_rows(rng, 1, n, 40, 3)
+    held = np.abs(rng.normal(size=(1, n))) * (rng.random((1, n)) < 0.8)  # 4 in 5 edges carry force
+    e = np.einsum("bri,bi->br", a, held)
+    g = np.einsum("bki,bk->bi", t_rows, np.einsum("bki,bi->bk", t_rows, held) + 0.01 * rng.normal(size=(1, 40)))
+    solves = []
+    real = module._One.solve
+    monkeypatch.setattr(module._One, "solve", lambda self, passive: solves.append(1) or real(self, passive))
+    guessed, ok = nnls(h, g, a, e, K)
+    n_guessed = len(solves)
+    solves.clear()
+    plain, ok_plain = nnls(h, g, a, e, K, start=np.zeros(n, dtype=bool))
+    assert ok.all() and ok_plain.all()
+    assert (plain > 0).sum() > n // 2  # most edges carry force, as at a real contact
+    np.testing.assert_allclose(guessed, plain, rtol=1e-9, atol=1e-12)
+    assert n_guessed < len(solves) / 3

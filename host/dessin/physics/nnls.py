@@ -206,6 +206,12 @@ def nnls(
     if a is None:
         a, e = np.zeros((b, 0, n)), np.zeros((b, 0))
     prob = _Problem(h, g, np.asarray(a, dtype=float), np.asarray(e, dtype=float), float(k))
+    if start is None and b == 1 and stacked is None:
+        # One problem and no guess (a suggestion's input): begin from every variable. Dropping
+        # those that come out negative takes a few solves; adding them one at a time took one
+        # solve each (the seven scenarios' inputs: 0.1-1.1 ms against 0.9-4.3 ms, the same optimum
+        # bit for bit).
+        start = np.ones((1, n), dtype=bool)
     if stacked is None:
         if start is not None:
             start = np.broadcast_to(np.asarray(start, dtype=bool), (b, n))
