@@ -55,8 +55,11 @@ WARM_MU_INIT = 1e-6  # a warm start begins near the old solution's barrier
 # The start is a good point (the input, its forces the force problem's exact solution):
 # pushed only 1e-6 into the bounds' interior it keeps them (measured: 201 iterations over
 # the six scenarios against 235 with IPOPT's 1e-2).
+# MUMPS without its scaling and permuting (a weighted matching, at every solve's analysis): measured
+# side by side, the seven scenarios' solves 3-13 % faster (a one-iteration warm step 7.6 against 9.0
+# ms), the same iterations and optima to 1e-15.
 IPOPT_OPTIONS = {"print_level": 0, "sb": "yes", "max_iter": MAX_ITER, "tol": TOL, "mu_strategy": "adaptive",
-                 "bound_push": 1e-6, "bound_frac": 1e-6}
+                 "bound_push": 1e-6, "bound_frac": 1e-6, "mumps_permuting_scaling": 0, "mumps_scaling": 0}
 # mu_oracle probing: measured side by side on the lifted NLP, warm re-solves after the
 # benchmark's edit take 4 and 6 iterations on pose1 and pose4 instead of 6 and 11 (the others
 # the same); on cold starts it costs iterations (pose6 26 against 16), so only here.
