@@ -75,6 +75,26 @@ def test_suggester_solves_in_the_background_then_warm_starts():
         sug.close()
 
 
+def test_a_swinging_arm_is_followed_by_suggestions_not_by_its_input():
+    # Each step warm from the last one's iterate, as the window's worker runs them, the arm moved
+    # 4 degrees between steps (80 degrees a second, a step every 50 ms; no clock involved): a step
+    # that stops short above its input shows the input, as half the steps did at 8 iterations in
+    # programs that kept apart everything within 15 cm.
+    from dessin.commands.bench import LIVE_POSE, _swung
+    from dessin.model.pose import load_pose
+    from dessin.view.live_suggestion import Solver
+
+    base = load_pose(LIVE_POSE)
+    solver = Solver(default_optimize)
+    result, _ = solver.suggest(base, None)
+    showed_input = []
+    for k in range(1, 21):
+        result, _ = solver.suggest(_swung(base, 0.05 * k), result.iterate)
+        showed_input.append(result.report["kept_input"])
+        assert result.report["warm_start"]
+    assert sum(showed_input) <= 2, showed_input
+
+
 def test_the_solver_process_keeps_one_optimizer_for_the_session():
     # The window's default: the solver in a process of its own, which keeps its Optimizer, so a
     # re-solve after a small change starts from the last solution's forces and multipliers too.

@@ -315,6 +315,8 @@ def table(results: dict) -> str:
     if "live" in results:
         v = results["live"]
         lines.append(f"live view: {v['solves_per_s']:.1f} re-optimizations per second while the pose changes "
-                     f"(target >= 30: {_verdict(v['solves_per_s'], 30, at_least=True)}), solve median {v['solve_median_s'] * 1000:.0f} ms")
+                     f"(target >= 30: {_verdict(v['solves_per_s'], 30, at_least=True)}), solve median {v['solve_median_s'] * 1000:.0f} ms"
+                     + (f", {v['showed_input_share'] * 100:.0f} % of them showing the input (a step cut short above it)"
+                        if "showed_input_share" in v else ""))
     parts.append("\n".join(lines))
     return "\n\n".join(parts)

@@ -64,7 +64,7 @@ def live_rate(seconds: float) -> dict:
         sug.submit(base)
         sug.wait_idle(120)  # the solver process started, its solver built
         first = sug.snapshot().solves
-        times = []
+        times, showed_input = [], []
         t0 = time.perf_counter()
         last = None
         while time.perf_counter() - t0 < seconds:
@@ -72,14 +72,17 @@ def live_rate(seconds: float) -> dict:
             snap = sug.snapshot()
             if snap.solves != last and snap.seconds is not None:
                 times.append(snap.seconds)
+                showed_input.append(bool(snap.suggestion.report.get("kept_input")))
                 last = snap.solves
             time.sleep(1 / 60)
         elapsed = time.perf_counter() - t0
         solves = sug.snapshot().solves - first
     finally:
         sug.close()
+    # a step that ends above its input shows the input, not a suggestion (live_suggestion.py)
     return {"pose": LIVE_POSE, "seconds": elapsed, "solves": solves, "solves_per_s": solves / elapsed,
-            "solve_median_s": statistics.median(times) if times else float("nan")}
+            "solve_median_s": statistics.median(times) if times else float("nan"),
+            "showed_input_share": sum(showed_input) / len(showed_input) if showed_input else float("nan")}
 
 
 def _read(path: str) -> dict:

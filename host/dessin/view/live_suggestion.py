@@ -39,10 +39,12 @@ from dessin.model.pose import Pose
 
 INPUT_STATICS_PERIOD_S = 0.3  # how often the input's statics are refreshed before any suggestion
 LOOK_PERIOD_S = 1 / 60  # the worker looks for a new pose at most this often: twice the 30 Hz it must follow
-# A warm re-solve stops after this many IPOPT iterations, so the suggestion follows a moving
-# pose at 30 Hz or more (dessin bench --live-seconds); an unfinished step is continued, warm,
-# until one converges (at most LIVE_MAX_STEPS in a row).
-LIVE_MAX_ITER = 8
+# A warm re-solve stops after this many IPOPT iterations (a step that passes parts near others
+# can take a hundred); an unfinished step is continued, warm, until one converges (at most
+# LIVE_MAX_STEPS in a row). Measured while an arm swings (docs/optimizer.md): a step from the last
+# suggestion takes a median 12 iterations; at 8 half the steps were cut short above their input
+# and showed the input instead of a suggestion.
+LIVE_MAX_ITER = 30
 LIVE_MAX_STEPS = 50
 UNFINISHED = "Maximum_Iterations_Exceeded"
 
@@ -63,12 +65,13 @@ class Solver:
 
     def __init__(self, optimize):
         from dessin.optimize.methods import Optimizer  # not at import: the window's start-up
-        from dessin.optimize.nlp import ProgramSettings
 
         self.optimize = optimize
-        # a dragged limb comes near other parts of the body: any program built before that keeps
-        # them apart serves, rather than a new one built mid-drag
-        self.optimizer = Optimizer(ProgramSettings(reuse_wider=True))
+        # Programs that keep apart only what is near (not ProgramSettings.reuse_wider): a dragged
+        # limb that comes near another part costs one build (0.3-0.5 s), but every step in a
+        # wider program cost more (measured while an arm swings: 11 steps a second, half of them
+        # cut short, against 14 a second, all but 1 in 140 converged).
+        self.optimizer = Optimizer()
 
     def suggest(self, pose: Pose, warm: Pose | None):
         result = self.optimize(self.optimizer, pose, warm)
