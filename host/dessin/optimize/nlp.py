@@ -67,6 +67,7 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_s
                 "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9, "mu_oracle": "probing"}
 # CasADi's IPOPT options for the derivative functions, and the names it gives those it generates
 DERIVATIVES = {"hess_lag": "nlp_hess_l", "jac_g": "nlp_jac_g", "grad_f": "nlp_grad_f"}
+LIFT_SWEEPS = 16  # see lifted_start
 MAX_ROUNDS = 4  # solves of one suggestion with the volume (see keep_apart): the first, three more at most
 
 
@@ -187,6 +188,7 @@ class Built:
     warm: dict  # max_iter -> nlpsol with IPOPT's warm-start options
     terms: object  # casadi Function w, p -> the objective's terms (torque, contact, slide, target, pose, ridge)
     lift: object  # casadi Function z, p, y -> the lifting's constraint residuals (see lifted_start)
+    sweeps: object  # casadi Function y, z, p -> y after LIFT_SWEEPS sweeps (see lifted_start)
     build_seconds: float
 
 
@@ -254,16 +256,20 @@ def _build(model: BodyModel, layout: Layout, lifted: bool) -> Built:
     names = list(terms)
     term_fn = ca.Function("terms", [w, par], [terms[n] for n in names], ["w", "p"], names)
     lift_fn = ca.Function("lift", [z, par, y], [lift.stacked(lift.constraints)])
+    ym, zm, pm = ca.MX.sym("y", y.numel()), ca.MX.sym("z", z.numel()), ca.MX.sym("p", par.numel())
+    sweeps = ca.Function("sweep", [ym, zm, pm], [ym - lift_fn(zm, pm, ym)]).fold(LIFT_SWEEPS)
     nq = decision_size(model, layout)
     return Built(layout, P, nq, len(layout.slots) * layout.sides, y.numel(), apart.numel(), nlp, cold, {}, term_fn,
-                 lift_fn, time.perf_counter() - t0)
+                 lift_fn, sweeps, time.perf_counter() - t0)
 
 
 def lifted_start(built: Built, zq: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The lifted quantities' values at the pose and forces ``zq``: each constraint is
     ``y_i - expr_i(earlier y) = 0``, so sweeping ``y <- y - h(y)`` is exact after as many
-    sweeps as the longest chain of quantities (about 15: the tree's depth, twice)."""
-    y = np.zeros(built.ny)
+    sweeps as the longest chain of quantities (about 15: the tree's depth, twice): LIFT_SWEEPS of
+    them in one call (a call each was 4.5 ms of pose1's cold start, the fold 0.9 ms), then one at
+    a time until one changes nothing."""
+    y = np.asarray(built.sweeps(np.zeros(built.ny), zq, p)).ravel()
     for _ in range(built.ny + 1):
         nxt = y - np.asarray(built.lift(zq, p, y)).ravel()
         if np.array_equal(nxt, y):
