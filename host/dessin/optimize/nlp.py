@@ -524,7 +524,7 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         if wider is None or wider == kept and len(seen) > 2:  # nothing left out, or nothing more to carry
             break
         # Again, carrying the spheres nearest to overlapping anywhere so far: from the solution
-        # where what it left out is only just inside (a head an inch past a plane: a few
+        # where what it left out is only just inside (pose6: the head 2 mm past a plane; a few
         # iterations), else from the start: from the solution a newly carried pair deep inside
         # took IPOPT hundreds of iterations where feet cross; from the start it meets it on its way.
         resume = solvers.last[key] if depth <= keep_apart.RESUME_M else None
