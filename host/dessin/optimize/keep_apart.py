@@ -33,7 +33,10 @@ from dessin.optimize.objective import OVERLAP_TOLERANCE_M
 NEAR_M = 0.05  # what comes this close at the start (or a solution) is kept apart
 PREPARE_M = 0.15  # what a program prepared ahead keeps apart (nlp.ProgramSettings.reuse_wider)
 PER_PAIR = 2  # sphere pairs per pair of bodies, spheres per body and plane (at first)
-MAX_PER_PAIR = 16
+# Feet sliding along each other: 16 sphere pairs of 4356 left them 12-27 mm through each other in
+# four colliding random inputs (tests/measure_volume.py), 64 in one
+MAX_PER_PAIR = 64
+MAX_PER_BODY = 16  # of a body's spheres, per plane (the neck has 7, a thigh 10)
 RESUME_M = 0.01  # a round whose left-out overlaps are this shallow goes on from its solution (nlp.solve)
 ESCAPE_M = OVERLAP_TOLERANCE_M  # an overlap this small (the pairs beside a carried one at its limit) costs nothing
 
@@ -47,11 +50,11 @@ def _merge(a: Counts, b: Counts) -> Counts:
     return tuple(sorted(counts.items()))
 
 
-def _more(a: Counts, items, missed) -> Counts:
+def _more(a: Counts, items, missed, most: int) -> Counts:
     """``a`` with more of each of ``items`` it has: twice as many, or as many more as ``missed``
-    (one number per item) if that is more, at most MAX_PER_PAIR."""
+    (one number per item) if that is more, at most ``most``."""
     counts = dict(a)
-    return _merge(a, tuple((int(i), min(max(2 * counts[i], counts[i] + int(m)), MAX_PER_PAIR))
+    return _merge(a, tuple((int(i), min(max(2 * counts[i], counts[i] + int(m)), most))
                            for i, m in zip(items, missed) if i in counts))
 
 
@@ -107,11 +110,24 @@ def near(problem, centres: np.ndarray, margin: float = NEAR_M) -> Kept:
     return Kept(tuple((int(g), PER_PAIR) for g in vol.near_groups(vol.slack(centres, margin), margin)), planes)
 
 
+def _nearest_in_turn(vol, slacks: np.ndarray, group: int, n: int) -> np.ndarray:
+    """The ``n`` sphere pairs of pair of bodies ``group`` nearest to overlapping at the poses whose
+    slacks (:meth:`~dessin.model.volume.BodyVolume.slack`) are ``slacks`` (N, M), the last pose
+    first: each pose's nearest, then each one's second nearest, and so on; ordered by their least
+    slack at any pose (so one pose's are its ``nearest_pairs``). The least slack alone chose only
+    the start's pairs where a limb started deep in another: the feet slid through each other at
+    the pairs beside them, solution after solution."""
+    turns = np.stack([vol.nearest_pairs(s, group, n) for s in slacks[::-1]], axis=1).ravel()
+    chosen = np.array(list(dict.fromkeys(turns.tolist()))[:n], dtype=int)
+    return chosen[np.lexsort((chosen, slacks.min(axis=0)[chosen]))]
+
+
 def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:
-    """``kept``'s sphere pairs and plane spheres nearest to overlapping at any of the poses ``centres`` (N, S, 3)."""
+    """``kept``'s sphere pairs (:func:`_nearest_in_turn`) and plane spheres nearest to overlapping
+    at the poses ``centres`` (N, S, 3)."""
     vol = problem.volume
-    slack = vol.slack(centres, NEAR_M)  # the kept pairs of bodies were near in one of these poses
-    pairs = [p for g, n in kept.groups for p in vol.nearest_pairs(slack, g, n)]
+    slacks = np.stack([vol.slack(c, NEAR_M) for c in centres])  # the kept pairs of bodies were near in one of these poses
+    pairs = [p for g, n in kept.groups for p in _nearest_in_turn(vol, slacks, g, n)]
     plane_slack = _plane_slack(problem, centres)
     spheres, plane = [], []
     for c, bodies in enumerate(kept.planes):
@@ -135,8 +151,8 @@ def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept,
     depth = max(float(overlap.max(initial=0.0)), float(through_by.max(initial=0.0)))
     if not missed.any() and not through.any():
         return None, depth
-    more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True)),
-                tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True))
+    more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True), MAX_PER_PAIR),
+                tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True), MAX_PER_BODY)
                       for bodies, row in zip(kept.planes, through)))
     return kept | near(problem, centres[None], margin) | more, depth
 

@@ -68,7 +68,12 @@ WARM_OPTIONS = {"warm_start_init_point": "yes", "mu_init": WARM_MU_INIT, "warm_s
 # CasADi's IPOPT options for the derivative functions, and the names it gives those it generates
 DERIVATIVES = {"hess_lag": "nlp_hess_l", "jac_g": "nlp_jac_g", "grad_f": "nlp_grad_f"}
 LIFT_SWEEPS = 16  # see lifted_start
-MAX_ROUNDS = 4  # solves of one suggestion with the volume (see keep_apart): the first, three more at most
+# solves of one suggestion with the volume (see keep_apart): the first, seven more at most (only
+# where each solution still overlaps somewhere: four left a foot through the other in a colliding input)
+MAX_ROUNDS = 8
+# a round from a solution deep inside (_pushed_apart): the share of its overlap there a newly
+# carried sphere pair may keep, solve after solve, before the last solve keeps it out
+PUSH_SHARES = (1.0, 0.5)
 
 
 @dataclass(frozen=True)
@@ -508,6 +513,10 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         dual = rounds == 0 and warm and last is not None and np.allclose(last["q"], q0, atol=1e-6, rtol=0)
         if dual:  # the start is the last solution: its forces and multipliers too
             result, solver = _run(built, key, solvers, args, last, warm_max_iter)
+        elif resume is not None and deep:  # from there, the pairs it leaves out pushed apart step by step
+            result, solver, pushed = _pushed_apart(built, key, solvers, args, problem, carried, seen[-1],
+                                                   _resumed(resume, built))
+            iterations, evaluations = iterations + pushed[0], evaluations + pushed[1]
         elif resume is not None:  # the last round's solution, its multipliers where they carry over
             result, solver = _run(built, key, solvers, args, _resumed(resume, built))
         else:  # the forces of the force problem at the start
@@ -523,11 +532,10 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         wider, depth = keep_apart.next_kept(problem, seen[-1], carried, kept, margin)
         if wider is None or wider == kept and len(seen) > 2:  # nothing left out, or nothing more to carry
             break
-        # Again, carrying the spheres nearest to overlapping anywhere so far: from the solution
-        # where what it left out is only just inside (pose6: the head 2 mm past a plane; a few
-        # iterations), else from the start: from the solution a newly carried pair deep inside
-        # took IPOPT hundreds of iterations where feet cross; from the start it meets it on its way.
-        resume = solvers.last[key] if depth <= keep_apart.RESUME_M else None
+        # Again, carrying the spheres nearest to overlapping anywhere so far, from the solution:
+        # where what it left out is only just inside (pose6: the head 2 mm past a plane) in one
+        # solve of a few iterations, else step by step (_pushed_apart).
+        resume, deep = solvers.last[key], depth > keep_apart.RESUME_M
         kept = wider
     if volume:
         solvers.kept[plain] = kept
@@ -575,6 +583,28 @@ def _resumed(last: dict, built: Built) -> dict:
     volume constraints after the same equalities: their multipliers start at zero."""
     equalities = 6 + built.ny
     return {**last, "lam_g": np.concatenate([last["lam_g"][:equalities], np.zeros(built.napart)])}
+
+
+def _pushed_apart(built: Built, key, solvers: Solvers, args: dict, problem, carried: keep_apart.Carried,
+                  centres: np.ndarray, resume: dict):
+    """A round from a solution (``resume``, its spheres at ``centres``) where what the last round
+    left out is deep inside. Started there, a newly carried pair deep inside took IPOPT hundreds
+    of iterations where feet cross; started again from the input, the feet went through each
+    other at other sphere pairs. So each carried pair may first keep as much of its overlap there
+    as PUSH_SHARES says, share after share, and then none, each solve warm from the one before:
+    the start is inside every constraint and the pairs come out the way they are nearest to.
+    Returns the last solve's (result, solver) and the earlier solves' (iterations, evaluations)."""
+    vol, gap = problem.volume, built.P.index["pair_gap"]
+    a, b = vol.pairs.a[carried.pairs], vol.pairs.b[carried.pairs]
+    inside = np.maximum(0.0, vol.pairs.gap[carried.pairs] - np.linalg.norm(centres[a] - centres[b], axis=1))
+    iterations = evaluations = 0
+    for share in PUSH_SHARES:
+        p = args["p"].copy()
+        p[gap] -= share * inside
+        stats = _run(built, key, solvers, {**args, "p": p}, resume)[1].stats()
+        iterations, evaluations = iterations + int(stats["iter_count"]), evaluations + int(stats["n_call_nlp_f"])
+        resume = solvers.last[key]
+    return (*_run(built, key, solvers, args, resume), (iterations, evaluations))
 
 
 def _cold_start(built: Built, problem, space, x0, q0, cols, p, start) -> np.ndarray:
