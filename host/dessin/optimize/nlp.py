@@ -530,7 +530,9 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         # (a caller that reuses wider programs widely: its next steps come near the same parts)
         margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
         wider, depth = keep_apart.next_kept(problem, seen[-1], carried, kept, margin)
-        if wider is None or wider == kept and len(seen) > 2:  # nothing left out, or nothing more to carry
+        # nothing left out, or nothing more to carry and what is left out shallow (deep inside, the
+        # same pairs of bodies carry other sphere pairs, the nearest at this solution too)
+        if wider is None or wider == kept and len(seen) > 2 and depth <= keep_apart.RESUME_M:
             break
         # Again, carrying the spheres nearest to overlapping anywhere so far, from the solution:
         # where what it left out is only just inside (pose6: the head 2 mm past a plane) in one
