@@ -97,19 +97,51 @@ def test_what_a_solution_brings_together_is_kept_apart_in_another_round(zero_ove
     assert once.report["volume_rounds"] == 1 and glb_overlap.worst_gain(once, zero_overlaps)[0] > OVERLAP_M
 
 
-def test_a_round_whose_left_out_overlap_is_shallow_goes_on_from_its_solution(monkeypatch):
+def test_a_round_whose_left_out_overlap_is_shallow_goes_on_from_its_solution_in_one_solve(monkeypatch):
     # pose6's first solve puts the head 2 mm past the plane of the chair's front (which it did not
-    # carry): the next round carries it, from the solution, to the same pose in fewer iterations
-    from dessin.optimize import keep_apart
+    # carry): the next round carries it, from the solution, in one solve; were that deep, the round
+    # would push it out share by share (nlp.PUSH_SHARES), to the same pose
+    from dessin.optimize import keep_apart, nlp
 
+    solves = []
+    run = nlp._run
+    monkeypatch.setattr(nlp, "_run", lambda *a, **k: solves.append(1) or run(*a, **k))
     pose = load_pose("pose6")
     resumed = optimize(pose)
+    once = len(solves)
     monkeypatch.setattr(keep_apart, "RESUME_M", 0.0)
-    restarted = optimize(pose)
-    assert resumed.report["volume_rounds"] == restarted.report["volume_rounds"] == 2
-    assert resumed.report["valid"] and restarted.report["valid"]
-    assert resumed.report["iterations"] < 0.8 * restarted.report["iterations"]
-    assert resumed.report["objective_after"] == pytest.approx(restarted.report["objective_after"], rel=1e-6)
+    pushed = optimize(pose)
+    assert resumed.report["volume_rounds"] == pushed.report["volume_rounds"] == 2
+    assert once == 2 and len(solves) - once == 2 + len(nlp.PUSH_SHARES)
+    assert resumed.report["valid"] and pushed.report["valid"]
+    assert resumed.report["objective_after"] == pytest.approx(pushed.report["objective_after"], rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["random4", "random3"])
+def test_an_input_that_already_collides_gets_a_suggestion_that_does_not(name, zero_overlaps):
+    # random4: the first solve crosses the feet 40 mm deep, pushed apart from there (nlp._pushed_apart)
+    # with the sphere pairs nearest at each solution in turn (keep_apart); random3: the left hand in the
+    # abdomen, where the mesh's corners were 12 mm outside its spheres (volume._cover). Before, they
+    # ended 28.9 and 14.4 mm in on the GLB.
+    pose = load_pose(str(VOLUME / "colliding" / f"{name}.json"))
+    assert glb_overlap.worst_gain(pose, zero_overlaps)[0] > 0.04  # the input: 44 and 61 mm in
+    out = optimize(pose)
+    assert out.report["valid"]
+    assert glb_overlap.worst_gain(out, zero_overlaps)[0] <= OVERLAP_M
+
+
+def test_no_vertex_of_a_segments_mesh_is_far_outside_its_bodys_spheres():
+    from dessin.model.mannequin import drawing_data, extras, segment, segment_mesh
+    from dessin.model.volume import COVER_M
+
+    model, vol, data = default_model(), body_volume(default_model()), drawing_data()
+    shapes = [(i, segment(model, i, data)) for i in range(model.n_bodies)] + [(i, g) for i, _, g in extras(model, data)]
+    for i, seg in shapes:
+        mine = vol.spheres.body == i
+        vertices = segment_mesh(seg, data).positions  # in the body's frame, as the spheres' centres
+        outside = np.linalg.norm(vertices[:, None] - vol.spheres.centre[mine][None], axis=2) - vol.spheres.radius[mine]
+        worst = float(outside.min(axis=1).max())  # before the cover spheres: the pelvis's 16.9 mm, the thorax's 15.1 mm
+        assert worst <= COVER_M + 1e-9, (model.body_names[i], worst)
 
 
 @pytest.mark.slow
