@@ -13,13 +13,14 @@ carries only what can matter near its start:
   PER_PAIR sphere pairs nearest to overlapping (more where that was not
   enough), of each kept body the PER_PAIR spheres nearest to the plane (the same).
 
-Nearest "at any of the poses seen": the start, then each solution. A
-solution where something left out overlaps is solved again
-(:func:`dessin.optimize.nlp.solve`) with what :func:`next_kept` says: what is
-near there too, and twice the sphere pairs (up to MAX_PER_PAIR) of a pair of
-bodies whose left-out pairs overlapped (a forearm sliding along a thigh
-passes the two pairs that were nearest at the start); from that solution when
-what it left out is at most RESUME_M inside, else from the start.
+Nearest "at the poses seen": the start, then each solution, in turn (the
+last solution's nearest first, :func:`_nearest_in_turn`). A solution where
+something left out overlaps is solved again (:func:`dessin.optimize.nlp.solve`)
+from that solution with what :func:`next_kept` says: what is near there too,
+and twice the sphere pairs (up to MAX_PER_PAIR) of a pair of bodies whose
+left-out pairs overlapped (a forearm sliding along a thigh passes the two
+pairs that were nearest at the start); in one solve when what it left out is
+at most RESUME_M inside, else pushed out share by share (``nlp._pushed_apart``).
 """
 
 from __future__ import annotations
