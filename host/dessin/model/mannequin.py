@@ -138,22 +138,12 @@ def joint_balls(model: BodyModel, data: dict | None = None) -> list[tuple[int, n
     return out
 
 
-def resolution(data: dict, level: str = "picture") -> dict:
-    """The vertices around and the rings along a shape at a level of detail of the drawing file."""
-    defaults = data["defaults"]
-    around, along = data.get("levels", {}).get(level, (defaults["around"], defaults["along"]))
-    return {"around": int(around), "along": int(along)}
-
-
-def segment_mesh(s: Segment, data: dict, level: str = "picture") -> shapes.Mesh:
-    """A segment's (or an extra shape's) mesh as the mannequin draws it at ``level``."""
-    return _ovoid(s, resolution(data, level))
-
-
 def build_mannequin(model: BodyModel, data: dict | None = None, level: str = "picture") -> Mannequin:
     """The mannequin of ``model`` at a level of detail of the drawing file (``picture``, ``live``)."""
     data = data or drawing_data()
-    res = resolution(data, level)
+    defaults = data["defaults"]
+    around, along = data.get("levels", {}).get(level, (defaults["around"], defaults["along"]))
+    res = {"around": int(around), "along": int(along)}
     meshes, bodies, kinds, joints, names = [], [], [], [], []
 
     def add(m, body, kind, joint, name):

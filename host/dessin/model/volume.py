@@ -4,9 +4,7 @@ Each body's segment (:func:`dessin.model.mannequin.segment`, the shape the
 pictures and the glTF export draw) is filled by rows of spheres along its
 axis, each as large as fits inside the ovoid at its place, at most SPACING
 radii apart; a section broader one way than the other (the pelvis, the
-chest, a flat hand) gets more rows across. Where the mannequin's mesh still
-leaves those spheres by more than COVER_M (the torso's boxy corners, the
-ends of the shanks), a few more spheres cover it (:func:`_cover`). The round joint balls (elbows,
+chest, a flat hand) gets more rows across. The round joint balls (elbows,
 knees, ...) are spheres of their own. Spheres keep the optimizer's distances
 smooth: two spheres keep apart when their centres are at least the sum of
 their radii apart.
@@ -27,7 +25,7 @@ import numpy as np
 
 from dessin.model.body import BodyModel
 from dessin.model.kinematics import Frames, forward
-from dessin.model.mannequin import drawing_data, extras, joint_balls, segment, segment_mesh
+from dessin.model.mannequin import drawing_data, extras, joint_balls, segment
 from dessin.model.mesh import frame_of, ovoid_radius
 
 ROWS_AT = 1.15  # a section this much broader one way than the other gets more rows of spheres
@@ -37,12 +35,6 @@ MAX_ALONG = 10
 END_T = 0.08  # the first and last spheres' places along a segment (fractions of its length)
 FACET = 0.02  # the mesh is facets inside the smooth shape: a margin, of the section's broad radius
 BALL_FACET_M = 0.002  # the same for a joint ball (fewer facets)
-# Where a segment's surface is more than COVER_M outside its spheres, a sphere more (_cover): the
-# torso's boxy corners were 12-17 mm outside, and a hand went that far into it unseen
-COVER_M = 0.008
-MAX_COVER = 16  # more spheres per segment at most
-COVER_STEPS = 8  # halvings of the depth of a cover sphere's centre
-COVER_RINGS = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,22 +66,15 @@ class Pairs:
     first: np.ndarray
 
 
-def _rings(seg, narrow: float, broad: float):
-    """The segment's surface as rings, each an ellipse (semi-axes the ring's radius times broad
-    and narrow): fractions ``tt`` (T, 1) of its axis, and across it along the broad and the
-    narrow direction (T, A)."""
-    tt = np.linspace(0.0, 1.0, 201)[:, None]
-    phi = np.linspace(0.0, 2.0 * np.pi, 91)[None, :]
-    ring = ovoid_radius(tt, seg.radius, seg.roundness, seg.taper)
-    return tt, ring * broad * np.cos(phi), ring * narrow * np.sin(phi)
-
-
 def _inscribed(seg, length: float, narrow: float, broad: float):
     """The radius of the largest sphere inside the segment's ovoid centred at fraction ``t`` of
     its axis, ``off`` from the axis along the broad direction, as a function of (t, off): the
-    least distance from there to the surface's rings (:func:`_rings`, worked out once per segment)."""
-    tt, across_u, across_v = _rings(seg, narrow, broad)
-    across_v2 = across_v**2
+    least distance from there to the surface's rings, each an ellipse (semi-axes the ring's
+    radius times broad and narrow). The rings are worked out once per segment."""
+    tt = np.linspace(0.0, 1.0, 201)[:, None]
+    phi = np.linspace(0.0, 2.0 * np.pi, 91)[None, :]
+    ring = ovoid_radius(tt, seg.radius, seg.roundness, seg.taper)
+    across_u, across_v2 = ring * broad * np.cos(phi), (ring * narrow * np.sin(phi)) ** 2
 
     @functools.cache
     def radius(t: float, off: float) -> float:
@@ -98,42 +83,14 @@ def _inscribed(seg, length: float, narrow: float, broad: float):
     return radius
 
 
-def _cover(mesh, rings: np.ndarray, margin: np.ndarray, centres: list, radii: list) -> None:
-    """Spheres more (appended to ``centres``, ``radii``) until no vertex of the segment's ``mesh``
-    (the mannequin's, :func:`dessin.model.mannequin.segment_mesh`) is more than COVER_M outside
-    them all, MAX_COVER at most: at the vertex furthest outside, the largest sphere along its
-    inward normal that comes within half of COVER_M of it and stays inside the smooth surface
-    (``rings`` (N, 3), :func:`_rings`) by ``margin`` (N,) (the facets) where it is centred."""
-    vertices = mesh.positions
-    outside = (np.linalg.norm(vertices[:, None] - np.array(centres)[None], axis=2) - np.array(radii)).min(axis=1)
-
-    def sphere(worst: int, depth: float) -> tuple[np.ndarray, float]:
-        at = vertices[worst] - depth * mesh.normals[worst]
-        fits = np.linalg.norm(rings - at, axis=1)
-        return at, float(fits.min() - margin[np.argmin(fits)])
-
-    for _ in range(MAX_COVER):
-        worst = int(np.argmax(outside))
-        if outside[worst] <= COVER_M:
-            return
-        lo, hi = 0.0, float(np.linalg.norm(rings - vertices[worst], axis=1).max())
-        for _ in range(COVER_STEPS):  # the deepest centre whose sphere still reaches the vertex
-            mid = (lo + hi) / 2
-            lo, hi = (mid, hi) if sphere(worst, mid)[1] >= mid - COVER_M / 2 else (lo, mid)
-        best = sphere(worst, lo)
-        centres.append(best[0])
-        radii.append(best[1])
-        outside = np.minimum(outside, np.linalg.norm(vertices - best[0], axis=1) - best[1])
-
-
-def _body_spheres(seg, mesh) -> tuple[list[np.ndarray], list[float]]:
+def _body_spheres(seg) -> tuple[list[np.ndarray], list[float]]:
     axis = seg.end - seg.start
     length = float(np.linalg.norm(axis))
     u, v, _ = frame_of(axis)
     section = np.asarray(seg.section, dtype=float)
     su, sv = float(np.linalg.norm(section * u)), float(np.linalg.norm(section * v))
     narrow, broad = min(su, sv), max(su, sv)
-    broad_dir, narrow_dir = (u, v) if su >= sv else (v, u)
+    broad_dir = u if su >= sv else v
     # rows across a broad section, their centres at most SPACING narrow radii apart, the outer
     # ones ROW_OFFSET of the way to the centre of the ellipse's curvature at its ends (a circle
     # there reaches the end: broad - narrow^2 / broad)
@@ -147,11 +104,6 @@ def _body_spheres(seg, mesh) -> tuple[list[np.ndarray], list[float]]:
         for off in np.linspace(-span * ring, span * ring, 2 * rows + 1) if rows else (0.0,):
             centres.append(seg.start + t * axis + off * broad_dir)
             radii.append(inscribed(float(t), abs(float(off))) - FACET * ring * broad)  # +-off alike
-    tt, across_u, across_v = _rings(seg, narrow, broad)
-    rings = seg.start + tt[..., None] * axis + across_u[..., None] * broad_dir + across_v[..., None] * narrow_dir
-    margin = np.broadcast_to(FACET * np.abs(across_u).max(axis=1, keepdims=True), across_u.shape)
-    # every COVER_RINGS-th ring: a sphere's fit comes out at most 0.1 mm larger, four times as fast
-    _cover(mesh, rings[::COVER_RINGS].reshape(-1, 3), margin[::COVER_RINGS].ravel(), centres, radii)
     return centres, radii
 
 
@@ -169,7 +121,7 @@ def fit(model: BodyModel, data: dict | None = None) -> Spheres:
     shapes += [(i, seg) for i, _, seg in extras(model, data)]  # the nose, the brows, the toe boxes
     body, centre, radius = [], [], []
     for i, seg in shapes:
-        c, r = _body_spheres(seg, segment_mesh(seg, data))
+        c, r = _body_spheres(seg)
         body += [i] * len(c)
         centre += c
         radius += r
