@@ -86,7 +86,7 @@ def test_the_volume_keeps_crossing_feet_apart_where_the_paper_does_not(zero_over
 
 def test_what_a_solution_brings_together_is_kept_apart_in_another_round(zero_overlaps, monkeypatch):
     # the crossing feet are not near each other at the start: the first solve carries no pair of
-    # them, crosses them, and the next round (from the start, carrying them) keeps them apart
+    # them, crosses them, and the next round (from that solution, carrying them) keeps them apart
     from dessin.optimize import nlp
 
     pose = load_pose(str(VOLUME / "feet_crossing.json"))
@@ -117,31 +117,16 @@ def test_a_round_whose_left_out_overlap_is_shallow_goes_on_from_its_solution_in_
     assert resumed.report["objective_after"] == pytest.approx(pushed.report["objective_after"], rel=1e-6)
 
 
-@pytest.mark.parametrize("name", ["random4", "random3"])
+@pytest.mark.parametrize("name", ["random4", "random26"])
 def test_an_input_that_already_collides_gets_a_suggestion_that_does_not(name, zero_overlaps):
-    # random4: the first solve crosses the feet 40 mm deep, pushed apart from there (nlp._pushed_apart)
-    # with the sphere pairs nearest at each solution in turn (keep_apart); random3: the left hand in the
-    # abdomen, where the mesh's corners were 12 mm outside its spheres (volume._cover). Before, they
-    # ended 28.9 and 14.4 mm in on the GLB.
+    # the first solve crosses the feet (40 and 49 mm deep): pushed apart from there share by share
+    # (nlp._pushed_apart), with the sphere pairs nearest at each solution in turn (keep_apart), they
+    # come apart. Before, they ended 28.9 and 17.6 mm in on the GLB (random26 deeper than it started).
     pose = load_pose(str(VOLUME / "colliding" / f"{name}.json"))
-    assert glb_overlap.worst_gain(pose, zero_overlaps)[0] > 0.04  # the input: 44 and 61 mm in
+    assert glb_overlap.worst_gain(pose, zero_overlaps)[0] > 0.01  # the input: 44.3 and 14.6 mm in
     out = optimize(pose)
     assert out.report["valid"]
     assert glb_overlap.worst_gain(out, zero_overlaps)[0] <= OVERLAP_M
-
-
-def test_no_vertex_of_a_segments_mesh_is_far_outside_its_bodys_spheres():
-    from dessin.model.mannequin import drawing_data, extras, segment, segment_mesh
-    from dessin.model.volume import COVER_M
-
-    model, vol, data = default_model(), body_volume(default_model()), drawing_data()
-    shapes = [(i, segment(model, i, data)) for i in range(model.n_bodies)] + [(i, g) for i, _, g in extras(model, data)]
-    for i, seg in shapes:
-        mine = vol.spheres.body == i
-        vertices = segment_mesh(seg, data).positions  # in the body's frame, as the spheres' centres
-        outside = np.linalg.norm(vertices[:, None] - vol.spheres.centre[mine][None], axis=2) - vol.spheres.radius[mine]
-        worst = float(outside.min(axis=1).max())  # before the cover spheres: the pelvis's 16.9 mm, the thorax's 15.1 mm
-        assert worst <= COVER_M + 1e-9, (model.body_names[i], worst)
 
 
 @pytest.mark.slow

@@ -34,10 +34,10 @@ from dessin.optimize.objective import OVERLAP_TOLERANCE_M
 NEAR_M = 0.05  # what comes this close at the start (or a solution) is kept apart
 PREPARE_M = 0.15  # what a program prepared ahead keeps apart (nlp.ProgramSettings.reuse_wider)
 PER_PAIR = 2  # sphere pairs per pair of bodies, spheres per body and plane (at first)
-# Feet sliding along each other: 16 sphere pairs of 4356 left them 12-27 mm through each other in
-# four colliding random inputs (tests/measure_volume.py), 64 in one
+# of a pair of bodies' sphere pairs: feet sliding along each other (4356 pairs) stayed 12-27 mm
+# through each other with 16 carried, in four colliding random inputs (tests/measure_volume.py)
 MAX_PER_PAIR = 64
-MAX_PER_BODY = 16  # of a body's spheres, per plane (the neck has 7, a thigh 10)
+MAX_PER_BODY = 16  # of a body's spheres, per plane
 RESUME_M = 0.01  # a round whose left-out overlaps are this shallow goes on from its solution (nlp.solve)
 ESCAPE_M = OVERLAP_TOLERANCE_M  # an overlap this small (the pairs beside a carried one at its limit) costs nothing
 
@@ -51,11 +51,11 @@ def _merge(a: Counts, b: Counts) -> Counts:
     return tuple(sorted(counts.items()))
 
 
-def _more(a: Counts, items, missed, most: int) -> Counts:
+def _more(a: Counts, items, missed, most: np.ndarray) -> Counts:
     """``a`` with more of each of ``items`` it has: twice as many, or as many more as ``missed``
-    (one number per item) if that is more, at most ``most``."""
+    (one number per item) if that is more, at most ``most`` (per item: as many as it has)."""
     counts = dict(a)
-    return _merge(a, tuple((int(i), min(max(2 * counts[i], counts[i] + int(m)), most))
+    return _merge(a, tuple((int(i), min(max(2 * counts[i], counts[i] + int(m)), int(most[i])))
                            for i, m in zip(items, missed) if i in counts))
 
 
@@ -152,8 +152,10 @@ def next_kept(problem, centres: np.ndarray, carried: Carried, kept: Kept,
     depth = max(float(overlap.max(initial=0.0)), float(through_by.max(initial=0.0)))
     if not missed.any() and not through.any():
         return None, depth
-    more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True), MAX_PER_PAIR),
-                tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True), MAX_PER_BODY)
+    per_group = np.minimum(np.diff(vol.pairs.first), MAX_PER_PAIR)  # the neck has 7 spheres
+    per_body = np.minimum(np.bincount(vol.spheres.body), MAX_PER_BODY)
+    more = Kept(_more(kept.groups, *np.unique(vol.pairs.group[missed], return_counts=True), per_group),
+                tuple(_more(bodies, *np.unique(vol.spheres.body[row], return_counts=True), per_body)
                       for bodies, row in zip(kept.planes, through)))
     return kept | near(problem, centres[None], margin) | more, depth
 
