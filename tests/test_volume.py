@@ -117,13 +117,13 @@ def test_a_round_whose_left_out_overlap_is_shallow_goes_on_from_its_solution_in_
     assert resumed.report["objective_after"] == pytest.approx(pushed.report["objective_after"], rel=1e-6)
 
 
-@pytest.mark.parametrize("name", ["random4", "random26"])
+@pytest.mark.parametrize("name", ["random4", "random20"])
 def test_an_input_that_already_collides_gets_a_suggestion_that_does_not(name, zero_overlaps):
-    # the first solve crosses the feet (40 and 49 mm deep): pushed apart from there share by share
-    # (nlp._pushed_apart), with the sphere pairs nearest at each solution in turn (keep_apart), they
-    # come apart. Before, they ended 28.9 and 17.6 mm in on the GLB (random26 deeper than it started).
+    # the first solve puts the feet 40 and 27 mm through each other: pushed apart from there share
+    # by share (nlp._pushed_apart), with the sphere pairs nearest at each solution in turn
+    # (keep_apart), they come apart. Before, they ended 28.9 and 18.6 mm in on the GLB.
     pose = load_pose(str(VOLUME / "colliding" / f"{name}.json"))
-    assert glb_overlap.worst_gain(pose, zero_overlaps)[0] > 0.01  # the input: 44.3 and 14.6 mm in
+    assert glb_overlap.worst_gain(pose, zero_overlaps)[0] > 0.03  # the input: 44.3 and 30.4 mm in
     out = optimize(pose)
     assert out.report["valid"]
     assert glb_overlap.worst_gain(out, zero_overlaps)[0] <= OVERLAP_M
