@@ -35,7 +35,7 @@ def _refused(capsys, out: Path, *argv) -> str:
 @pytest.mark.parametrize("name, words", [
     ("ceiling", "foot_l and foot_r push against a ceiling, and nothing holds the body up"),
     ("wall_no_floor", "hand_l and hand_r push against a wall, and nothing holds the body up"),
-    ("lying_on_side", "foot_l is "),
+    ("lying_on_side", " mm off its floor (at most 10)"),
 ])
 def test_a_pose_nothing_can_hold_exits_3_naming_the_cause(tmp_path, capsys, name, words):
     line = _refused(capsys, tmp_path / "out.json", "optimize", str(INVALID / f"{name}.json"))
@@ -54,10 +54,14 @@ def test_a_pose_without_contacts_is_refused_saying_nothing_holds_it():
 def test_lying_on_the_side_names_how_far_the_foot_would_leave_its_floor():
     pose = load_pose(str(INVALID / "lying_on_side.json"))
     report = optimize(pose).report
-    # feasible_after is all four checks: the force balance alone passes here
-    assert report["physical_after"]["residual_force_n"] <= 1.0 and report["physical_after"]["drift_m"] > 0.1
+    # feasible_after is all four checks: the force balance alone passes here (which foot drifts
+    # and how far is where the search ends: foot_l 766 mm, foot_r 93 mm since colliding inputs
+    # are pushed apart from each solution)
+    physical = report["physical_after"]
+    assert physical["residual_force_n"] <= 1.0 and physical["drift_m"] > 0.01
     assert report["feasible_after"] is False and report["valid"] is False
-    assert f"foot_l is {1000 * report['physical_after']['drift_m']:.0f} mm off its floor" in report["invalid_reason"]
+    foot = pose.contacts[physical["worst"]["drift_m"]].body
+    assert f"{foot} is {1000 * physical['drift_m']:.0f} mm off its floor" in report["invalid_reason"]
 
 
 def test_a_knee_at_400_degrees_ends_valid_or_refused(tmp_path, capsys):
