@@ -494,7 +494,9 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
     kept = _kept_for(solvers, problem, space, plain, seen[0], q0, warm) if volume else Kept()
     iterations = evaluations = rounds = 0
     build_seconds = 0.0
-    resume = None  # a round that goes on from the last round's solution: its point and multipliers
+    # a round that goes on from the last round's solution: its point and multipliers; whether
+    # what that left out is deep inside (then pushed out share by share)
+    resume, deep = None, False
     while True:
         layout, at = layout_for(problem, space, solvers.settings, kept)
         key = solver_key(model, layout)
