@@ -127,7 +127,8 @@ def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:
     """``kept``'s sphere pairs (:func:`_nearest_in_turn`) and plane spheres nearest to overlapping
     at the poses ``centres`` (N, S, 3)."""
     vol = problem.volume
-    slacks = np.stack([vol.slack(c, NEAR_M) for c in centres])  # the kept pairs of bodies were near in one of these poses
+    # the kept pairs of bodies were near in one of these poses
+    slacks = np.stack([vol.slack(c, NEAR_M) for c in centres])
     pairs = [p for g, n in kept.groups for p in _nearest_in_turn(vol, slacks, g, n)]
     plane_slack = _plane_slack(problem, centres)
     spheres, plane = [], []
