@@ -123,13 +123,29 @@ def _nearest_in_turn(vol, slacks: np.ndarray, group: int, n: int) -> np.ndarray:
     return chosen[np.lexsort((chosen, slacks.min(axis=0)[chosen]))]
 
 
-def carried_at(problem, centres: np.ndarray, kept: Kept) -> Carried:
+class Seen:
+    """The poses one solve has seen (the start, then each solution): their sphere centres (S, 3)
+    and, worked out once each, the sphere pairs' slacks there (the kept pairs of bodies were near
+    in one of them: within NEAR_M)."""
+
+    def __init__(self, problem, start: np.ndarray):
+        self.problem, self.centres, self.slacks = problem, [], []
+        self.add(start)
+
+    def add(self, centres: np.ndarray) -> None:
+        self.centres.append(centres)
+        self.slacks.append(self.problem.volume.slack(centres, NEAR_M))
+
+    def __len__(self) -> int:
+        return len(self.centres)
+
+
+def carried_at(problem, seen: Seen, kept: Kept) -> Carried:
     """``kept``'s sphere pairs (:func:`_nearest_in_turn`) and plane spheres nearest to overlapping
-    at the poses ``centres`` (N, S, 3)."""
+    at the poses ``seen``."""
     vol = problem.volume
-    # the kept pairs of bodies were near in one of these poses
-    slacks = np.stack([vol.slack(c, NEAR_M) for c in centres])
-    pairs = [p for g, n in kept.groups for p in _nearest_in_turn(vol, slacks, g, n)]
+    centres = np.stack(seen.centres)
+    pairs = [p for g, n in kept.groups for p in _nearest_in_turn(vol, np.stack(seen.slacks), g, n)]
     plane_slack = _plane_slack(problem, centres)
     spheres, plane = [], []
     for c, bodies in enumerate(kept.planes):

@@ -96,6 +96,12 @@ class ProgramSettings:
     # any program it has that keeps apart all that is near the start.
     reuse_wider: bool = False
 
+    @property
+    def near_m(self) -> float:
+        """What a program keeps apart when it is prepared or widened (after a solution): what comes
+        this close (a caller that reuses wider programs: its next steps come near the same parts)."""
+        return keep_apart.PREPARE_M if self.reuse_wider else keep_apart.NEAR_M
+
 
 def applicable(problem) -> bool:
     """Whether the NLP states ``problem`` exactly: the friction model, with T's residual
@@ -302,8 +308,8 @@ def prepare(solvers: Solvers, problem, space) -> None:
     """Build ``problem``'s cold and warm solvers now (see :meth:`dessin.optimize.methods.Optimizer.prepare`)."""
     kept = Kept()
     if problem.volume is not None:
-        margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
-        kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None], margin)
+        kept = keep_apart.near(problem, _centres(problem, space, space.encode_pose(problem.pose))[None],
+                               solvers.settings.near_m)
         _remember(solvers, solver_key(problem.model, layout_for(problem, space, solvers.settings)[0]), kept)
     layout, _ = layout_for(problem, space, solvers.settings, kept)
     _warm_solver(solver_for(solvers, problem.model, layout))
@@ -489,9 +495,9 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         branch, turns = _doll_branches(decision, x0)
     q0 = np.clip(decision.to_nlp(x0), decision.lower, decision.upper)
     volume = problem.volume is not None
-    seen = [_centres(problem, space, x0)] if volume else []  # the poses whose nearest spheres are carried
+    seen = keep_apart.Seen(problem, _centres(problem, space, x0)) if volume else None  # whose nearest are carried
     plain = solver_key(model, layout_for(problem, space, solvers.settings)[0])  # the layout without the volume
-    kept = _kept_for(solvers, problem, space, plain, seen[0], q0, warm) if volume else Kept()
+    kept = _kept_for(solvers, problem, space, plain, seen.centres[0], q0, warm) if volume else Kept()
     iterations = evaluations = rounds = 0
     build_seconds = 0.0
     # a round that goes on from the last round's solution: its point and multipliers; whether
@@ -503,7 +509,7 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         if key not in solvers.built:
             build_seconds += solver_for(solvers, model, layout).build_seconds
         built = solvers.built[key]
-        carried = keep_apart.carried_at(problem, np.stack(seen), kept) if volume else None
+        carried = keep_apart.carried_at(problem, seen, kept) if volume else None
         p = parameters(built, at, problem, decision.base_joints, branch, turns, carried)
         ubl = np.zeros(built.nlam)
         cols = (at.point[:, None] * layout.sides + np.arange(layout.sides)).ravel()
@@ -516,7 +522,7 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         if dual:  # the start is the last solution: its forces and multipliers too
             result, solver = _run(built, key, solvers, args, last, warm_max_iter)
         elif resume is not None and deep:  # from there, the pairs it leaves out pushed apart step by step
-            result, solver, pushed = _pushed_apart(built, key, solvers, args, problem, carried, seen[-1],
+            result, solver, pushed = _pushed_apart(built, key, solvers, args, problem, carried, seen.centres[-1],
                                                    _resumed(resume, built))
             iterations, evaluations = iterations + pushed[0], evaluations + pushed[1]
         elif resume is not None:  # the last round's solution, its multipliers where they carry over
@@ -528,10 +534,8 @@ def solve(solvers: Solvers, problem, space, x0: np.ndarray, *, warm: bool = Fals
         iterations, evaluations, rounds = iterations + int(stats["iter_count"]), evaluations + int(stats["n_call_nlp_f"]), rounds + 1
         if not volume or rounds == MAX_ROUNDS or not stats["success"]:  # a step cut short: the next goes on
             break
-        seen.append(_centres(problem, space, decision.from_nlp(solvers.last[key]["q"])))
-        # (a caller that reuses wider programs widely: its next steps come near the same parts)
-        margin = keep_apart.PREPARE_M if solvers.settings.reuse_wider else keep_apart.NEAR_M
-        wider, depth = keep_apart.next_kept(problem, seen[-1], carried, kept, margin)
+        seen.add(_centres(problem, space, decision.from_nlp(solvers.last[key]["q"])))
+        wider, depth = keep_apart.next_kept(problem, seen.centres[-1], carried, kept, solvers.settings.near_m)
         # nothing left out, or nothing more to carry and what is left out shallow (deep inside, the
         # same pairs of bodies carry other sphere pairs, the nearest at this solution too)
         if wider is None or wider == kept and len(seen) > 2 and depth <= keep_apart.RESUME_M:
